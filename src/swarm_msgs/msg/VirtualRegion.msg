@@ -1,0 +1,21 @@
+# A virtual circular region O_c(t) of radius r_c that the swarm occupies (paper Sec. III-A, IV).
+# Published by the central node (Phase 1, the first circle) and then by the master agent
+# (Phase 2, one per planning step) on /swarm/region, reliable + transient local, depth 1.
+
+uint8 PHASE_1 = 1
+uint8 PHASE_2 = 2
+
+# How the fitter found this circle.
+uint8 MODE_INITIAL = 0      # first free circle near the swarm (Phase 1)
+uint8 MODE_DIRECT = 1       # next free circle towards the target
+uint8 MODE_BOUNDARY = 2     # Bug-style boundary following around a blocking obstacle
+uint8 MODE_ARRIVED = 3      # the circle is centred on the target
+uint8 MODE_BLOCKED = 4      # no free circle exists (Assumption 2 violated); centre is the last one
+
+std_msgs/Header header      # stamp: sim/ROS time the circle was fitted; frame_id: "world"
+geometry_msgs/Point center  # circle centre O_c, metres, frame "world" (z = 0)
+float64 radius              # r_c, metres
+uint32 seq                  # planning step number: 0 for Phase 1, then 1, 2, ... in Phase 2
+uint8 phase                 # PHASE_1 or PHASE_2
+uint8 mode                  # MODE_* above
+int32 planner_id            # agent id of the master that fitted it, -1 for the central node
