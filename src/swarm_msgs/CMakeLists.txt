@@ -14,6 +14,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MissionStatus.msg"
   "msg/ObjectState.msg"
   "msg/ObstacleMap.msg"
+  "msg/StepAck.msg"
+  "msg/ObjectLoad.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -15,7 +15,9 @@ float64 progress            # 0..1, share of the start-to-target distance covere
 float64 distance_to_target  # metres from the swarm/object centre to the target T
 float64 eta_s               # estimated sim seconds left, negative when unknown
 uint32 goals_seq            # seq of the latest GoalAssignment the sim has seen
-uint32 region_seq           # seq of the latest VirtualRegion the sim has seen
+uint32 region_seq           # seq of the latest VirtualRegion the sim has seen (0 = none yet)
+uint32 load_seq             # seq of the latest ObjectLoad the sim has seen
+uint32 master_term          # term of the latest MasterDesignation the sim has seen
 int32 master_id             # current master, -1 before designation
 uint32 collisions           # collisions so far (agent-obstacle plus agent-agent)
 float64 min_clearance       # smallest agent-to-obstacle clearance so far, metres

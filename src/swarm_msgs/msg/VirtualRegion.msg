@@ -15,7 +15,7 @@ uint8 MODE_BLOCKED = 4      # no free circle exists (Assumption 2 violated); cen
 std_msgs/Header header      # stamp: sim/ROS time the circle was fitted; frame_id: "world"
 geometry_msgs/Point center  # circle centre O_c, metres, frame "world" (z = 0)
 float64 radius              # r_c, metres
-uint32 seq                  # planning step number: 0 for Phase 1, then 1, 2, ... in Phase 2
+uint32 seq                  # region number: 1 for the Phase 1 circle, then 2, 3, ... per Phase 2 plan
 uint8 phase                 # PHASE_1 or PHASE_2
 uint8 mode                  # MODE_* above
 int32 planner_id            # agent id of the master that fitted it, -1 for the central node
