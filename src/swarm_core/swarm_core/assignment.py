@@ -1,0 +1,213 @@
+"""Goal assignment, paper Eqs. 10-12, plus optional optimal matching.
+
+* Segments S1..S4 are the four quadrants about ``O_c``, numbered counter-clockwise from +x in world
+  axes: S1 holds angles in ``[0, pi/2)``, S2 ``[pi/2, pi)``, S3 ``[pi, 3pi/2)``, S4 ``[3pi/2, 2pi)``
+  (a point exactly at ``O_c`` counts in S1). The test uses coordinate signs, so it is exact.
+* Eq. 10: ``Delta_i`` counts triangle centroids inside segment i AND strictly inside the object's
+  footprint (placed at ``O_c`` with fixed orientation).
+* Segment pair (NOTES.md): the paper takes "the two segments with max Delta" and its example uses
+  S1 and S3; "load evenly distributed" implies diagonally opposite quadrants.
+  ``"opposite_max_min"`` (default) takes the opposite pair (1, 3) or (2, 4) maximising
+  ``min(Delta_a, Delta_b)``, ties to (1, 3); ``"two_largest"`` is the literal reading (two largest
+  Delta, ties to the lower index), which may pick neighbours.
+* Eqs. 11-12: greedy without replacement, farthest from ``O_c`` first. The first segment of the
+  pair (larger Delta; ties to the lower index) supplies ``ceil(N/2)`` goals to agents
+  ``0..ceil(N/2)-1``, the other ``floor(N/2)`` goals to the rest. Odd N, which the paper does not
+  cover, thus puts the extra agent in the better-filled segment. Ties in distance (the grid is
+  symmetric) are broken by angle counter-clockwise from +x, then by centroid index. Distances and
+  angles are computed from centroid offsets relative to ``O_c``, so the order does not depend on
+  where the circle is.
+* Matching: ``"index"`` is the paper's (agent i takes the i-th goal). ``"total"`` reorders the same
+  goal set to minimise total start-to-goal distance (``scipy.optimize.linear_sum_assignment``);
+  ``"bottleneck"`` minimises the largest start-to-goal distance, then the total among those.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import shapely
+from scipy.optimize import linear_sum_assignment
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import maximum_bipartite_matching
+
+from swarm_core.errors import ConfigError
+from swarm_core.geometry import as_points, as_polygon
+from swarm_core.packing import _center, local_triangle_centroids
+from swarm_core.params import MATCHING_RULES, SEGMENT_PAIR_RULES
+
+#: Distances equal to within this (m) are ties in the Eq. 11-12 order.
+TIE_QUANTUM = 1e-9
+
+
+def segment_index(points: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """Quadrant segment 1..4 of each point about ``center``, ``(K,)`` int (counter-clockwise from +x)."""
+    pts = as_points(points)
+    d = pts - _center(center)
+    return _segment_of_offsets(d)
+
+
+def _segment_of_offsets(d: np.ndarray) -> np.ndarray:
+    x, y = d[:, 0], d[:, 1]
+    seg = np.ones(d.shape[0], dtype=np.int64)
+    seg[(x <= 0) & (y > 0)] = 2
+    seg[(x < 0) & (y <= 0)] = 3
+    seg[(x >= 0) & (y < 0)] = 4
+    return seg
+
+
+@dataclasses.dataclass(frozen=True)
+class Assignment:
+    """Result of Eqs. 10-12: one goal per agent (row = agent id), world frame, m."""
+
+    goals: np.ndarray  # (N, 2)
+    goal_segments: np.ndarray  # (N,) int 1..4, segment of each agent's goal
+    chosen_segments: tuple[int, int]  # (first, second): first supplies ceil(N/2) goals
+    segment_counts: tuple[int, int, int, int]  # Delta_1..Delta_4 (Eq. 10)
+    centroids: np.ndarray  # (2 n^2, 2) all triangle centroids (Eq. 9)
+    in_footprint: np.ndarray  # (2 n^2,) bool, centroid strictly inside the footprint
+    matching: str  # "index", "total" or "bottleneck"
+
+
+def choose_segment_pair(counts: tuple[int, int, int, int], rule: str = "opposite_max_min") -> tuple[int, int]:
+    """Pick the two segments (first, second); the first has the larger Delta (ties: lower index)."""
+    if rule == "opposite_max_min":
+        pairs = ((1, 3), (2, 4))
+        score = [min(counts[a - 1], counts[b - 1]) for a, b in pairs]
+        a, b = pairs[0] if score[0] >= score[1] else pairs[1]
+    elif rule == "two_largest":
+        order = sorted(range(1, 5), key=lambda s: (-counts[s - 1], s))
+        a, b = order[0], order[1]
+    else:
+        raise ConfigError("segment_pair", f"unknown choice '{rule}'", f"use one of: {', '.join(SEGMENT_PAIR_RULES)}")
+    if counts[b - 1] > counts[a - 1] or (counts[b - 1] == counts[a - 1] and b < a):
+        a, b = b, a
+    return int(a), int(b)
+
+
+def farthest_first_order(offsets: np.ndarray) -> np.ndarray:
+    """Indices of ``offsets`` (relative to ``O_c``) farthest first; ties by angle ccw from +x, then index."""
+    dist = np.hypot(offsets[:, 0], offsets[:, 1])
+    dq = np.round(dist / TIE_QUANTUM)
+    ang = np.mod(np.arctan2(offsets[:, 1], offsets[:, 0]), 2.0 * np.pi)
+    idx = np.arange(offsets.shape[0])
+    return np.lexsort((idx, ang, -dq))
+
+
+def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.ndarray, n_agents: int,
+                 segment_pair: str = "opposite_max_min", matching: str = "index",
+                 start_positions: np.ndarray | None = None) -> Assignment:
+    """Eqs. 10-12: goals for ``n_agents`` agents in the circle ``(center, r_c)`` packed with n x n sub-squares.
+
+    ``footprint_world`` is the object's polygon ``(K, 2)`` in the world frame (placed at ``O_c``).
+    Raises :class:`ConfigError` (field ``n_agents``) when a chosen segment holds fewer centroids under
+    the object than the agents it must take, and for unknown rules or missing start positions.
+    """
+    c = _center(center)
+    if int(n_agents) != n_agents or n_agents < 1:
+        raise ConfigError("n_agents", f"must be a whole number >= 1, got {n_agents}", "use at least one agent")
+    n_agents = int(n_agents)
+    if matching not in MATCHING_RULES:
+        raise ConfigError("matching", f"unknown choice '{matching}'", f"use one of: {', '.join(MATCHING_RULES)}")
+    if matching != "index" and start_positions is None:
+        raise ConfigError("matching", f"'{matching}' matching needs the agents' start positions",
+                          "pass start_positions, or use matching 'index'")
+    poly = as_polygon(footprint_world, "footprint")
+    local = local_triangle_centroids(r_c, n)
+    centroids = c + local
+    geom = shapely.Polygon(poly)
+    if not geom.is_valid:
+        raise ConfigError("footprint", f"the object footprint is not a simple polygon ({shapely.is_valid_reason(geom)})",
+                          "list the footprint vertices in order around the boundary, without self-crossings")
+    inside = shapely.contains_xy(geom, centroids[:, 0], centroids[:, 1])
+    seg = _segment_of_offsets(local)
+    counts = tuple(int(np.count_nonzero(inside & (seg == s))) for s in range(1, 5))
+    first, second = choose_segment_pair(counts, segment_pair)  # type: ignore[arg-type]
+    need = ((first, (n_agents + 1) // 2), (second, n_agents // 2))
+    goal_idx = []
+    goal_seg = []
+    for s, k in need:
+        avail = np.flatnonzero(inside & (seg == s))
+        if avail.size < k:
+            raise ConfigError(
+                "n_agents",
+                f"{n_agents} agents need {k} goals in segment S{s}, but only {avail.size} triangle centroids of "
+                f"S{s} lie under the object (Delta = {list(counts)}, n = {n})",
+                "use fewer agents, a larger object, or a larger n (Theorem 1 permitting)")
+        order = avail[farthest_first_order(local[avail])][:k]
+        goal_idx.append(order)
+        goal_seg.append(np.full(k, s, dtype=np.int64))
+    gi = np.concatenate(goal_idx)
+    goals = centroids[gi]
+    goal_segments = np.concatenate(goal_seg)
+    if matching != "index":
+        start = as_points(start_positions, "start_positions")
+        if start.shape[0] != n_agents:
+            raise ConfigError("start_positions", f"expected {n_agents} start positions, got {start.shape[0]}",
+                              "pass one [x, y] row per agent")
+        perm = optimal_matching(start, goals, matching)
+        goals = goals[perm]
+        goal_segments = goal_segments[perm]
+    return Assignment(goals=goals, goal_segments=goal_segments, chosen_segments=(first, second),
+                      segment_counts=counts, centroids=centroids, in_footprint=inside, matching=matching)
+
+
+def _distance_matrix(start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    diff = start[:, None, :] - goals[None, :, :]
+    return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+
+
+def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str) -> np.ndarray:
+    """Permutation ``perm`` so agent i takes ``goals[perm[i]]``, optimal for ``criterion``.
+
+    ``"total"``: minimum sum of start-to-goal distances (Hungarian, ``linear_sum_assignment``).
+    ``"bottleneck"``: minimum largest distance, found by binary search over the sorted distinct
+    distances with a bipartite perfect-matching check (Hopcroft-Karp); then minimum total among the
+    assignments that respect it.
+    """
+    cost = _distance_matrix(as_points(start), as_points(goals))
+    if cost.shape[0] != cost.shape[1]:
+        raise ConfigError("start_positions", f"{cost.shape[0]} agents for {cost.shape[1]} goals",
+                          "pass one start position per goal")
+    if criterion == "total":
+        rows, cols = linear_sum_assignment(cost)
+    elif criterion == "bottleneck":
+        limit = bottleneck_value(cost)
+        masked = np.where(cost <= limit, cost, np.inf)
+        rows, cols = linear_sum_assignment(masked)
+    else:
+        raise ConfigError("matching", f"unknown optimal criterion '{criterion}'", "use total or bottleneck")
+    perm = np.empty(cost.shape[0], dtype=np.int64)
+    perm[rows] = cols
+    return perm
+
+
+def bottleneck_value(cost: np.ndarray) -> float:
+    """Smallest threshold t such that a perfect matching uses only entries ``<= t``."""
+    n = cost.shape[0]
+    values = np.unique(cost)
+    # the optimum is at least the largest row minimum and column minimum
+    lower = max(cost.min(axis=1).max(), cost.min(axis=0).max())
+    lo = int(np.searchsorted(values, lower))
+    hi = values.size - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if _perfect(cost <= values[mid], n):
+            hi = mid
+        else:
+            lo = mid + 1
+    return float(values[lo])
+
+
+def _perfect(adj: np.ndarray, n: int) -> bool:
+    match = maximum_bipartite_matching(csr_matrix(adj), perm_type="column")
+    return bool(np.all(match >= 0)) and match.size == n
+
+
+def matching_cost(start_positions: np.ndarray, goals: np.ndarray) -> tuple[float, float]:
+    """(total, max) start-to-goal distance, m, when agent i goes to ``goals[i]``."""
+    s = as_points(start_positions, "start_positions")
+    g = as_points(goals, "goals")
+    d = np.hypot(*(s - g).T)
+    return float(d.sum()), float(d.max()) if d.size else 0.0

@@ -1,0 +1,163 @@
+"""Agent dynamics, paper Eq. 1, with a top speed.
+
+Eq. 1: ``dp_i/dt = -k_c (p_i - Omega_i) + k_r sum_{j != i} w(||p_i - p_j||) (p_i - p_j)``.
+The printed weight is ``w(d) = exp(-d / r_s^2)`` (``params.repulsion == "literal"``); the default is the
+squared reading ``w(d) = exp(-d^2 / r_s^2)`` of the source model (Gazi & Passino 2004; NOTES.md),
+whose repulsion region is about ``2 r_s`` as Theorem 1 assumes. Real robots have a top speed the
+paper does not state, so each agent's velocity is saturated at ``params.v_max`` (direction kept).
+
+Neighbours farther than the cutoff, where ``w(d) d`` has fallen below 1e-12 of its peak, are
+skipped (a k-d tree finds the rest for large N); the result equals the dense sum to that relative
+accuracy.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from swarm_core.errors import ConfigError
+from swarm_core.geometry import as_points
+from swarm_core.params import Params
+
+#: Relative size of the neglected repulsion terms.
+CUTOFF_REL = 1e-12
+#: Below this many agents the O(N^2) dense sum is cheaper than a k-d tree.
+_DENSE_MAX = 160
+
+
+def repulsion_weight(d: np.ndarray, r_s: float, form: str) -> np.ndarray:
+    """Eq. 1 repulsion weight ``w(d)`` (dimensionless) for distances ``d`` in m."""
+    if form == "squared":
+        return np.exp(-(d * d) / (r_s * r_s))
+    if form == "literal":
+        return np.exp(-d / (r_s * r_s))
+    raise ConfigError("repulsion", f"unknown choice '{form}'", "use one of: squared, literal")
+
+
+@functools.lru_cache(maxsize=64)
+def repulsion_cutoff(r_s: float, form: str, rel: float = CUTOFF_REL) -> float:
+    """Distance (m) beyond which ``w(d) d`` stays below ``rel`` times its peak value."""
+    if form == "squared":
+        peak_d = r_s / math.sqrt(2.0)
+        f = lambda d: d * math.exp(-(d * d) / (r_s * r_s))  # noqa: E731
+    elif form == "literal":
+        peak_d = r_s * r_s
+        f = lambda d: d * math.exp(-d / (r_s * r_s))  # noqa: E731
+    else:
+        raise ConfigError("repulsion", f"unknown choice '{form}'", "use one of: squared, literal")
+    target = rel * f(peak_d)
+    lo, hi = peak_d, peak_d * 2.0
+    while f(hi) > target:
+        lo, hi = hi, hi * 2.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if f(mid) > target:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def saturate(velocities: np.ndarray, v_max: float) -> np.ndarray:
+    """Scale every row whose norm exceeds ``v_max`` (m/s) down to ``v_max``, direction kept."""
+    v = np.asarray(velocities, dtype=np.float64)
+    speed = np.sqrt(np.einsum("ij,ij->i", v, v))
+    over = speed > v_max
+    if np.any(over):
+        v = v.copy()
+        v[over] *= (v_max / speed[over])[:, None]
+        # guard against a last-ulp overshoot of the scaled norm
+        again = np.sqrt(np.einsum("ij,ij->i", v[over], v[over])) > v_max
+        if np.any(again):
+            idx = np.flatnonzero(over)[again]
+            v[idx] *= np.nextafter(1.0, 0.0)
+    return v
+
+
+def _repulsion_dense(pos: np.ndarray, rows: np.ndarray, r_s: float, form: str, cutoff: float) -> np.ndarray:
+    """Sum of Eq. 1 repulsion terms for ``rows`` against all agents, ``(R, 2)`` (without k_r)."""
+    diff = pos[rows, None, :] - pos[None, :, :]
+    d2 = np.einsum("ijk,ijk->ij", diff, diff)
+    d = np.sqrt(d2) if form == "literal" else None
+    w = np.exp(-d2 / (r_s * r_s)) if form == "squared" else np.exp(-d / (r_s * r_s))
+    w[d2 > cutoff * cutoff] = 0.0
+    return np.einsum("ij,ijk->ik", w, diff)
+
+
+def _repulsion_tree(pos: np.ndarray, r_s: float, form: str, cutoff: float) -> np.ndarray:
+    """Sum of Eq. 1 repulsion terms for all agents using k-d tree neighbour pairs, ``(N, 2)``."""
+    pairs = cKDTree(pos).query_pairs(cutoff, output_type="ndarray")
+    out = np.zeros_like(pos)
+    if pairs.shape[0] == 0:
+        return out
+    i, j = pairs[:, 0], pairs[:, 1]
+    diff = pos[i] - pos[j]
+    d2 = np.einsum("ij,ij->i", diff, diff)
+    w = np.exp(-d2 / (r_s * r_s)) if form == "squared" else np.exp(-np.sqrt(d2) / (r_s * r_s))
+    term = w[:, None] * diff
+    np.add.at(out, i, term)
+    np.subtract.at(out, j, term)
+    return out
+
+
+def eq1_velocity(positions: np.ndarray, goals: np.ndarray, params: Params, rows: np.ndarray | None = None) -> np.ndarray:
+    """Eq. 1 velocity command (m/s, world frame), saturated at ``params.v_max``.
+
+    ``positions`` ``(N, 2)`` m, row = agent id. Without ``rows``: ``goals`` is ``(N, 2)`` and the
+    result ``(N, 2)``. With ``rows`` (agent ids): only those agents are computed (against all
+    neighbours); ``goals`` is then ``(len(rows), 2)`` in the order of ``rows`` or, when it has N rows
+    and ``len(rows) != N``, the full goal table indexed by agent id.
+    """
+    pos = as_points(positions, "positions")
+    g = as_points(goals, "goals")
+    n = pos.shape[0]
+    if rows is None:
+        sel = None
+        if g.shape[0] != n:
+            raise ConfigError("goals", f"expected {n} goals (one per agent), got {g.shape[0]}", "pass an (N, 2) goal array")
+    else:
+        sel = np.atleast_1d(np.asarray(rows, dtype=np.int64))
+        if sel.size and (sel.min() < 0 or sel.max() >= n):
+            raise ConfigError("rows", f"agent ids must be in 0..{n - 1}, got {sel.tolist()}", "pass valid agent ids")
+        if g.shape[0] == sel.size:
+            pass
+        elif g.shape[0] == n:
+            g = g[sel]
+        else:
+            raise ConfigError("goals", f"expected {sel.size} or {n} goals, got {g.shape[0]}",
+                              "pass the goals of the selected rows or the full (N, 2) table")
+    p_sel = pos if sel is None else pos[sel]
+    v = -params.k_c * (p_sel - g)
+    if params.k_r != 0.0 and n > 1:
+        cutoff = repulsion_cutoff(params.r_s, params.repulsion)
+        if sel is None:
+            if n <= _DENSE_MAX:
+                rep = _repulsion_dense(pos, np.arange(n), params.r_s, params.repulsion, cutoff)
+            else:
+                rep = _repulsion_tree(pos, params.r_s, params.repulsion, cutoff)
+        elif sel.size * n <= 64 * _DENSE_MAX or sel.size <= 8:
+            rep = _repulsion_dense(pos, sel, params.r_s, params.repulsion, cutoff)
+        else:
+            rep = _repulsion_tree(pos, params.r_s, params.repulsion, cutoff)[sel]
+        v = v + params.k_r * rep
+    return saturate(v, params.v_max)
+
+
+def eq1_velocity_dense(positions: np.ndarray, goals: np.ndarray, params: Params) -> np.ndarray:
+    """Reference Eq. 1 with the full O(N^2) sum and no cutoff (for tests and benchmarks)."""
+    pos = as_points(positions, "positions")
+    diff = pos[:, None, :] - pos[None, :, :]
+    d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+    w = repulsion_weight(d, params.r_s, params.repulsion)
+    np.fill_diagonal(w, 0.0)
+    v = -params.k_c * (pos - as_points(goals, "goals")) + params.k_r * np.einsum("ij,ijk->ik", w, diff)
+    return saturate(v, params.v_max)
+
+
+def integrate(positions: np.ndarray, velocities: np.ndarray, dt: float) -> np.ndarray:
+    """Explicit (forward) Euler step ``p + v dt``: m, m/s, s. Velocities are held over the step."""
+    return np.asarray(positions, dtype=np.float64) + dt * np.asarray(velocities, dtype=np.float64)

@@ -1,0 +1,145 @@
+"""Range sensing, paper Eqs. 2-5.
+
+Each agent i carries m range sensors; beam j (1-based) points at ``(j-1) * 2 pi / m + beta_i``
+in the world frame (Eq. 3, ``z = 2 pi / m``). ``RangeSensor.scan`` returns the readings
+``d^i = [d^i_1 ... d^i_m]`` of every agent (Eq. 2) as one ``(N, m)`` array. ``scan_points`` turns
+them into the world points ``R^i_j = p^i + d^i_j [cos, sin]`` (Eq. 3); the agent's ``2 x m`` block is
+Eq. 4 and the swarm's ``2 x (m N)`` cloud is Eq. 5, returned here as ``(K, 2)`` rows. The paper gives
+no sensor range: beams with no obstacle within ``max_range`` read ``max_range`` and are not obstacle
+points (NOTES.md).
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from swarm_core.errors import ConfigError
+from swarm_core.geometry import as_points, polygon_segments
+
+_PARALLEL_EPS = 1e-12
+#: Beam x segment pairs per chunk of the intersection kernel.
+_CHUNK = 1 << 18
+
+
+def beam_angles(m: int, beta: float | np.ndarray = 0.0) -> np.ndarray:
+    """Beam directions ``(j-1) 2 pi / m + beta``, rad (Eq. 3).
+
+    A scalar ``beta`` gives ``(m,)``; an ``(N,)`` array gives ``(N, m)`` (one row per agent).
+    """
+    if int(m) != m or m < 1:
+        raise ConfigError("m", f"the number of beams must be a positive integer, got {m}", "set m >= 3 (Table I: 8)")
+    base = np.arange(int(m), dtype=np.float64) * (2.0 * np.pi / int(m))
+    b = np.asarray(beta, dtype=np.float64)
+    if b.ndim == 0:
+        return base + float(b)
+    return b.reshape(-1, 1) + base
+
+
+class RangeSensor:
+    """m-beam range sensors against polygonal obstacles and the world's outer boundary (Eqs. 2-3).
+
+    ``obstacles``: list of ``(K, 2)`` polygons, m. ``bounds``: the outer world polygon or None; its
+    edges return ranges too. ``max_range`` in m. ``noise_std`` (m) adds seeded Gaussian noise to real
+    returns only; noisy readings are clipped to ``[0, max_range]``.
+
+    Work per scan is culled per agent: only segments whose bounding box meets the agent's
+    ``max_range`` box are intersected, so cost scales with nearby edges, not all edges.
+    """
+
+    def __init__(self, obstacles: Sequence[np.ndarray], bounds: np.ndarray | None, max_range: float, m: int,
+                 noise_std: float = 0.0, seed: int | None = None) -> None:
+        if not (np.isfinite(max_range) and max_range > 0):
+            raise ConfigError("sensor_range", f"must be a positive finite distance, got {max_range}",
+                              "set sensor_range in metres, e.g. 25")
+        if not (np.isfinite(noise_std) and noise_std >= 0):
+            raise ConfigError("sensor_noise_std", f"must be >= 0, got {noise_std}", "set sensor_noise_std to 0 or more")
+        polys = list(obstacles) + ([bounds] if bounds is not None else [])
+        self.segments: np.ndarray = polygon_segments(polys)
+        self.max_range = float(max_range)
+        self.m = int(m)
+        self.noise_std = float(noise_std)
+        self.rng = np.random.default_rng(seed)
+        self._base = beam_angles(self.m, 0.0)
+        s = self.segments
+        self._ax, self._ay = s[:, 0].copy(), s[:, 1].copy()
+        self._ex, self._ey = s[:, 2] - s[:, 0], s[:, 3] - s[:, 1]
+        self._xmin = np.minimum(s[:, 0], s[:, 2])
+        self._xmax = np.maximum(s[:, 0], s[:, 2])
+        self._ymin = np.minimum(s[:, 1], s[:, 3])
+        self._ymax = np.maximum(s[:, 1], s[:, 3])
+
+    def scan(self, positions: np.ndarray, beta: float | np.ndarray = 0.0) -> np.ndarray:
+        """Ranges ``(N, m)`` in m of every agent's beams (Eq. 2); ``max_range`` where no return."""
+        pos = as_points(positions, "positions")
+        n_agents = pos.shape[0]
+        ranges = np.full((n_agents, self.m), self.max_range)
+        if n_agents == 0 or self.segments.shape[0] == 0:
+            return ranges
+        angles = beam_angles(self.m, beta)
+        if angles.ndim == 1:
+            angles = np.broadcast_to(angles, (n_agents, self.m))
+        elif angles.shape[0] != n_agents:
+            raise ConfigError("beta", f"expected one heading per agent ({n_agents}), got {angles.shape[0]}",
+                              "pass a scalar beta or an (N,) array")
+        r = self.max_range
+        px, py = pos[:, 0:1], pos[:, 1:2]
+        near = ((self._xmax >= px - r) & (self._xmin <= px + r) & (self._ymax >= py - r) & (self._ymin <= py + r))
+        agent_idx, seg_idx = np.nonzero(near)
+        if agent_idx.size == 0:
+            return ranges
+        cos_a, sin_a = np.cos(angles), np.sin(angles)
+        best = np.full((n_agents, self.m), np.inf)
+        step = max(1, _CHUNK // self.m)
+        for lo in range(0, agent_idx.size, step):
+            ai, si = agent_idx[lo:lo + step], seg_idx[lo:lo + step]
+            t = _ray_segment_t(pos[ai, 0:1], pos[ai, 1:2], cos_a[ai], sin_a[ai],
+                               self._ax[si, None], self._ay[si, None], self._ex[si, None], self._ey[si, None])
+            # pairs come sorted by agent (row-major nonzero): reduce each agent's block
+            starts = np.flatnonzero(np.r_[True, ai[1:] != ai[:-1]])
+            block_min = np.minimum.reduceat(t, starts, axis=0)
+            rows = ai[starts]
+            best[rows] = np.minimum(best[rows], block_min)
+        hit = best <= r
+        if self.noise_std > 0:
+            noisy = best[hit] + self.rng.normal(0.0, self.noise_std, size=int(hit.sum()))
+            best[hit] = np.clip(noisy, 0.0, r)
+        ranges[hit] = best[hit]
+        return ranges
+
+
+def _ray_segment_t(px, py, dx, dy, ax, ay, ex, ey) -> np.ndarray:
+    """Distance along unit rays ``p + t d`` to segments ``a + u e`` (``inf`` when missed).
+
+    Parallel (including collinear) ray/segment pairs count as a miss: the polygon's adjacent edges
+    give the return instead.
+    """
+    denom = dx * ey - dy * ex
+    wx, wy = ax - px, ay - py
+    ok = np.abs(denom) > _PARALLEL_EPS * np.sqrt(ex * ex + ey * ey)
+    inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=ok)
+    t = (wx * ey - wy * ex) * inv
+    u = (wx * dy - wy * dx) * inv
+    valid = ok & (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+    return np.where(valid, t, np.inf)
+
+
+def scan_points(positions: np.ndarray, ranges: np.ndarray, beta: float | np.ndarray, max_range: float) -> np.ndarray:
+    """World points ``p^i + d^i_j [cos, sin]`` of real returns only, ``(K, 2)`` m (Eqs. 3-5).
+
+    Readings ``>= max_range`` (no return) are dropped. Rows are ordered agent by agent, beam by beam.
+    """
+    pos = as_points(positions, "positions")
+    d = np.asarray(ranges, dtype=np.float64)
+    if d.ndim != 2 or d.shape[0] != pos.shape[0]:
+        raise ConfigError("ranges", f"expected an (N, m) array with N = {pos.shape[0]}, got shape {d.shape}",
+                          "pass the output of RangeSensor.scan for the same positions")
+    angles = beam_angles(d.shape[1], beta)
+    if angles.ndim == 1:
+        angles = np.broadcast_to(angles, d.shape)
+    hit = np.isfinite(d) & (d < max_range)
+    rows, beams = np.nonzero(hit)
+    a = angles[rows, beams]
+    dist = d[rows, beams]
+    return np.column_stack([pos[rows, 0] + dist * np.cos(a), pos[rows, 1] + dist * np.sin(a)])
