@@ -69,12 +69,8 @@ def saturate(velocities: np.ndarray, v_max: float) -> np.ndarray:
     over = speed > v_max
     if np.any(over):
         v = v.copy()
-        v[over] *= (v_max / speed[over])[:, None]
-        # guard against a last-ulp overshoot of the scaled norm
-        again = np.sqrt(np.einsum("ij,ij->i", v[over], v[over])) > v_max
-        if np.any(again):
-            idx = np.flatnonzero(over)[again]
-            v[idx] *= np.nextafter(1.0, 0.0)
+        # 4 ulp inside v_max, so no norm implementation rounds the result above it
+        v[over] *= (v_max * (1.0 - 4.0 * np.finfo(np.float64).eps) / speed[over])[:, None]
     return v
 
 

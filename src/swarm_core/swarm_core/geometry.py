@@ -19,7 +19,7 @@ from swarm_core.errors import ConfigError
 _CHUNK_PAIRS = 1 << 20
 #: Above this many point x segment pairs the k-d tree pruning path is used.
 _DENSE_LIMIT = 1 << 21
-_KD_NEIGHBOURS = 24
+_KD_NEIGHBOURS = 12
 
 
 def as_points(points: np.ndarray, field: str = "points") -> np.ndarray:
@@ -143,7 +143,7 @@ def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarr
         return np.full(pts.shape[0], np.inf)
     if pts.shape[0] == 0:
         return np.zeros(0)
-    if pts.shape[0] * segs.shape[0] <= _DENSE_LIMIT or segs.shape[0] < 2 * _KD_NEIGHBOURS:
+    if pts.shape[0] * segs.shape[0] <= _DENSE_LIMIT or segs.shape[0] < 64:
         return _dense_distance(pts, segs)
     return _kd_distance(pts, segs)
 

@@ -1,0 +1,177 @@
+"""Tests for swarm_core.assignment (paper Eqs. 10-12) and optimal matching."""
+
+import itertools
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings, strategies as st
+
+from swarm_core import assignment
+from swarm_core.errors import ConfigError
+from swarm_core.packing import triangle_centroids
+
+R_C, N_SUB = 8.5, 49
+
+
+def rect(w, h, c=(0.0, 0.0)):
+    return np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]]) + c
+
+
+def hexagon(r, c=(0.0, 0.0), rot=0.0):
+    a = rot + np.arange(6) * np.pi / 3
+    return np.column_stack([np.cos(a), np.sin(a)]) * r + c
+
+
+def test_segment_index_quadrants_ccw_from_plus_x():
+    c = np.array([1.0, 1.0])
+    pts = c + np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1], [0, 0]], float)
+    assert assignment.segment_index(pts, c).tolist() == [1, 1, 2, 2, 3, 3, 4, 4, 1]
+
+
+def test_table1_rectangle_gives_opposite_segments_farthest_first():
+    c = np.array([20.0, 30.0])
+    a = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), 10)
+    assert a.goals.shape == (10, 2)
+    assert a.chosen_segments == (1, 3)
+    assert a.goal_segments.tolist() == [1] * 5 + [3] * 5
+    assert sum(a.segment_counts) == int(a.in_footprint.sum())
+    # goals are the farthest centroids of their segments, in non-increasing distance
+    for s in (1, 3):
+        rows = np.flatnonzero(a.goal_segments == s)
+        d = np.linalg.norm(a.goals[rows] - c, axis=1)
+        assert np.all(np.diff(d) <= 1e-12)
+        pool = a.centroids[a.in_footprint & (assignment.segment_index(a.centroids, c) == s)]
+        rest = np.linalg.norm(pool - c, axis=1)
+        assert np.sum(rest > d.min() + 1e-9) <= len(rows)
+
+
+def test_two_largest_may_pick_neighbours():
+    # an object mostly in the upper half: S1 and S2 have the most centroids
+    c = np.zeros(2)
+    fp = np.array([[-5.0, -1.0], [5.0, -1.0], [5.0, 5.0], [-5.0, 5.0]])
+    lit = assignment.assign_goals(c, R_C, N_SUB, fp, 10, segment_pair="two_largest")
+    opp = assignment.assign_goals(c, R_C, N_SUB, fp, 10, segment_pair="opposite_max_min")
+    assert set(lit.chosen_segments) == {1, 2}
+    assert set(opp.chosen_segments) in ({1, 3}, {2, 4})
+
+
+def test_choose_segment_pair_rules_and_ties():
+    f = assignment.choose_segment_pair
+    assert f((5, 5, 5, 5)) == (1, 3)
+    assert f((1, 9, 2, 8)) == (2, 4)
+    assert f((9, 0, 3, 0)) == (1, 3)
+    assert f((3, 9, 9, 1), "opposite_max_min") == (3, 1)  # larger Delta first
+    assert f((3, 9, 9, 1), "two_largest") == (2, 3)
+    assert f((4, 4, 4, 4), "two_largest") == (1, 2)
+    with pytest.raises(ConfigError):
+        f((1, 1, 1, 1), "nearest")
+
+
+def test_odd_n_extra_agent_in_first_segment():
+    a = assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 7)
+    first, second = a.chosen_segments
+    assert np.count_nonzero(a.goal_segments == first) == 4
+    assert np.count_nonzero(a.goal_segments == second) == 3
+    one = assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 1)
+    assert one.goals.shape == (1, 2)
+
+
+def test_too_many_agents_is_config_error():
+    small = rect(1.0, 1.0)
+    with pytest.raises(ConfigError) as err:
+        assignment.assign_goals([0, 0], R_C, 10, small, 10)
+    assert err.value.field == "n_agents"
+    assert "only" in err.value.reason and "fewer agents" in err.value.fix
+
+
+def test_matching_requires_starts_and_known_rule():
+    with pytest.raises(ConfigError):
+        assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 10, matching="total")
+    with pytest.raises(ConfigError):
+        assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 10, matching="greedy")
+    with pytest.raises(ConfigError):
+        assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 4, matching="total", start_positions=np.zeros((3, 2)))
+
+
+def test_self_crossing_footprint_rejected():
+    bow = np.array([[0, 0], [2, 2], [2, 0], [0, 2]], float)
+    with pytest.raises(ConfigError):
+        assignment.assign_goals([0, 0], R_C, N_SUB, bow, 4)
+
+
+footprints = st.one_of(
+    st.tuples(st.just("rect"), st.floats(3.0, 11.0), st.floats(3.0, 11.0), st.just(0.0)),
+    st.tuples(st.just("hex"), st.floats(2.5, 6.0), st.just(0.0), st.floats(0.0, np.pi)),
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-500, 500), st.floats(-500, 500), footprints, st.integers(1, 40),
+       st.sampled_from(["opposite_max_min", "two_largest"]))
+def test_assignment_properties(x, y, shape, n_agents, rule):
+    c = np.array([x, y])
+    kind, a1, a2, rot = shape
+    fp = rect(a1, a2, c) if kind == "rect" else hexagon(a1, c, rot)
+    try:
+        a = assignment.assign_goals(c, R_C, 20, fp, n_agents, segment_pair=rule)
+    except ConfigError as err:
+        assert err.field == "n_agents"
+        counts = [int(np.count_nonzero(shapely.contains_xy(shapely.Polygon(fp), *triangle_centroids(c, R_C, 20).T)
+                                       & (assignment.segment_index(triangle_centroids(c, R_C, 20), c) == s)))
+                  for s in range(1, 5)]
+        first, second = assignment.choose_segment_pair(tuple(counts), rule)
+        assert counts[first - 1] < (n_agents + 1) // 2 or counts[second - 1] < n_agents // 2
+        return
+    assert a.goals.shape == (n_agents, 2)
+    assert len({tuple(g) for g in a.goals}) == n_agents  # distinct
+    assert shapely.contains_xy(shapely.Polygon(fp), a.goals[:, 0], a.goals[:, 1]).all()  # under the object
+    assert set(a.goal_segments.tolist()) <= set(a.chosen_segments)
+    assert np.array_equal(assignment.segment_index(a.goals, c), a.goal_segments)
+    first, second = a.chosen_segments
+    assert np.count_nonzero(a.goal_segments == first) == (n_agents + 1) // 2
+    assert np.count_nonzero(a.goal_segments == second) == n_agents // 2
+    again = assignment.assign_goals(c, R_C, 20, fp, n_agents, segment_pair=rule)
+    assert np.array_equal(again.goals, a.goals) and again.chosen_segments == a.chosen_segments
+
+
+def test_order_is_translation_invariant():
+    a = assignment.assign_goals([0, 0], R_C, N_SUB, hexagon(5.0), 10)
+    b = assignment.assign_goals([123.4, -56.7], R_C, N_SUB, hexagon(5.0, (123.4, -56.7)), 10)
+    assert np.allclose(b.goals - [123.4, -56.7], a.goals, atol=1e-9)
+
+
+def _brute_bottleneck(start, goals):
+    best = None
+    for perm in itertools.permutations(range(len(goals))):
+        d = np.linalg.norm(start - goals[list(perm)], axis=1)
+        key = (d.max(), d.sum())
+        best = key if best is None or key < best else best
+    return best
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 1_000_000), st.integers(2, 12))
+def test_optimal_matching_never_worse_than_index(seed, n_agents):
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-50, 50, 2)
+    start = c + rng.uniform(-15, 15, (n_agents, 2))
+    idx = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), n_agents)
+    tot = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), n_agents, matching="total", start_positions=start)
+    bot = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), n_agents, matching="bottleneck",
+                                  start_positions=start)
+    # same goal set, reordered
+    for other in (tot, bot):
+        assert sorted(map(tuple, other.goals)) == sorted(map(tuple, idx.goals))
+        assert np.array_equal(assignment.segment_index(other.goals, c), other.goal_segments)
+    ci, ct, cb = (assignment.matching_cost(start, a.goals) for a in (idx, tot, bot))
+    assert ct[0] <= ci[0] + 1e-9 and ct[0] <= cb[0] + 1e-9
+    assert cb[1] <= ci[1] + 1e-9 and cb[1] <= ct[1] + 1e-9
+    if n_agents <= 7:
+        ref_max, ref_sum = _brute_bottleneck(start, idx.goals)
+        assert cb[1] == pytest.approx(ref_max) and cb[0] == pytest.approx(ref_sum)
+
+
+def test_matching_cost():
+    total, worst = assignment.matching_cost(np.array([[0, 0], [0, 0]], float), np.array([[3, 4], [1, 0]], float))
+    assert total == pytest.approx(6.0) and worst == pytest.approx(5.0)
