@@ -1,0 +1,271 @@
+"""Virtual circle fitting (paper Sec. III-A and IV; the method itself is only cited, see NOTES.md).
+
+A circle of radius r_c centred at c is *free* when every known obstacle point lies at least
+``R = r_c + circle_margin`` from c and, if ``bounds`` are given, the disc of radius R lies inside
+them. A move c0 -> c1 is *safe* when the capsule swept by the disc of radius R along the segment
+holds no point either; a point that is already nearer than R to c0 (seen only now) only has to get
+no nearer during the move.
+
+* :meth:`CircleFitter.initial` (Phase 1): the free circle nearest the swarm's centroid, searched on
+  rings of candidates around it (least travel for the swarm).
+* :meth:`CircleFitter.next` (Phase 2): one step of at most ``phase2_step`` towards the target T.
+  ``direct``: the safe step making the most progress towards T (straight at T when that is safe).
+  ``boundary``: when no safe step gets closer to T, follow the blocking obstacle Bug-style: keep one
+  turning side, hug the obstacle (the first safe heading sweeping from the obstacle side), and
+  leave it (Bug2 / tangent-bug rule) when the straight step towards T is safe and the circle is
+  closer to T than where it met the obstacle. ``arrived``: within ``arrival_tol`` of T (the centre
+  snaps to T when that circle is free). :class:`~swarm_core.errors.NoFreeCircle` when no safe
+  candidate exists at all (Assumption 2 fails).
+
+Obstacle points may be accumulated over time (``params.accumulate_points``); they are de-duplicated
+on a 2 cm grid. Candidate evaluation is vectorised: only points within reach of the candidates are
+considered, found by one distance pass over the stored points.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from swarm_core.errors import NoFreeCircle
+from swarm_core.params import Params
+
+#: Accumulated points are merged on a grid of this cell size, m.
+DEDUP_RES = 0.02
+#: Candidate headings per Phase 2 fit (every 5 degrees).
+N_HEADINGS = 72
+#: Progress (m) a direct step must make towards T to count as progress.
+MIN_PROGRESS_FRAC = 0.05
+
+
+@dataclasses.dataclass(frozen=True)
+class FitResult:
+    """Outcome of one Phase 2 fit: the new centre (m, world) and how it was found."""
+
+    center: np.ndarray
+    mode: str  # "direct" | "boundary" | "arrived"
+
+
+def _segments_of(poly: np.ndarray) -> np.ndarray:
+    v = np.asarray(poly, dtype=np.float64)
+    return np.hstack([v, np.roll(v, -1, axis=0)])
+
+
+def _point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Crossing-number test, ``(P,)`` bool (boundary cases are irrelevant here: a margin applies)."""
+    x, y = pts[:, 0:1], pts[:, 1:2]
+    x0, y0 = poly[:, 0], poly[:, 1]
+    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
+    cond = (y0 > y) != (y1 > y)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xint = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
+    return np.count_nonzero(cond & (x < xint), axis=1) % 2 == 1
+
+
+def _dist_to_segments(pts: np.ndarray, segs: np.ndarray) -> np.ndarray:
+    """Min distance of each point ``(P, 2)`` to the segments ``(S, 4)``."""
+    ax, ay = segs[:, 0], segs[:, 1]
+    ex, ey = segs[:, 2] - ax, segs[:, 3] - ay
+    ee = np.maximum(ex * ex + ey * ey, 1e-300)
+    wx = pts[:, 0:1] - ax
+    wy = pts[:, 1:2] - ay
+    t = np.clip((wx * ex + wy * ey) / ee, 0.0, 1.0)
+    dx, dy = wx - t * ex, wy - t * ey
+    return np.sqrt(np.min(dx * dx + dy * dy, axis=1))
+
+
+class CircleFitter:
+    """Fits free virtual circles of radius ``params.r_c`` (see the module docstring).
+
+    ``bounds``: the outer world polygon ``(K, 2)``, known a priori, or None. The fitter is stateful
+    in Phase 2 (accumulated points, Bug mode, turning side, hit distance).
+    """
+
+    def __init__(self, params: Params, bounds: np.ndarray | None = None) -> None:
+        self.params = params
+        self.radius = float(params.r_c + params.circle_margin)
+        self.bounds = None if bounds is None else np.asarray(bounds, dtype=np.float64)
+        self._bound_segs = None if self.bounds is None else _segments_of(self.bounds)
+        self._points = np.zeros((0, 2))
+        self._keys: set[int] = set()
+        self.following = False
+        self.side = 0  # +1: turn left around the obstacle (obstacle on the right), -1: turn right
+        self.d_hit = math.inf
+        self.heading: np.ndarray | None = None
+        ang = np.arange(N_HEADINGS) * (2 * np.pi / N_HEADINGS)
+        self._unit = np.column_stack([np.cos(ang), np.sin(ang)])
+
+    # ------------------------------------------------------------------ points
+    @property
+    def points(self) -> np.ndarray:
+        """Obstacle points known to the fitter, ``(K, 2)`` m."""
+        return self._points
+
+    def add_points(self, points: np.ndarray) -> np.ndarray:
+        """Merge sensed points into the store (or replace it without accumulation); returns the store."""
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if not self.params.accumulate_points:
+            self._points = pts
+            return pts
+        if pts.shape[0] == 0:
+            return self._points
+        q = np.floor(pts / DEDUP_RES).astype(np.int64)
+        keys = (q[:, 0] << 32) ^ (q[:, 1] & 0xFFFFFFFF)
+        keys, first = np.unique(keys, return_index=True)
+        known = self._keys
+        new = [i for i, k in zip(first.tolist(), keys.tolist()) if k not in known]
+        if new:
+            known.update(keys.tolist())
+            self._points = np.vstack([self._points, pts[new]])
+        return self._points
+
+    def _local(self, center: np.ndarray, reach: float, points: np.ndarray) -> np.ndarray:
+        d = points - center
+        near = np.einsum("ij,ij->i", d, d) <= reach * reach
+        return points[near]
+
+    # -------------------------------------------------------------- predicates
+    def _inside_bounds(self, centers: np.ndarray) -> np.ndarray:
+        if self.bounds is None:
+            return np.ones(centers.shape[0], dtype=bool)
+        return _point_in_polygon(centers, self.bounds) & (_dist_to_segments(centers, self._bound_segs) >= self.radius)
+
+    def disc_free(self, centers: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """``(C,)`` bool: no point nearer than ``r_c + circle_margin`` to each centre, disc inside bounds."""
+        c = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
+        ok = self._inside_bounds(c)
+        if points.shape[0]:
+            from scipy.spatial import cKDTree
+
+            if points.shape[0] * c.shape[0] > 200_000:
+                d, _ = cKDTree(points).query(c, k=1)
+            else:
+                diff = c[:, None, :] - points[None, :, :]
+                d = np.sqrt(np.min(np.einsum("ijk,ijk->ij", diff, diff), axis=1))
+            ok &= d >= self.radius
+        return ok
+
+    def move_safe(self, c0: np.ndarray, c1: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """``(C,)`` bool: the disc sweeping from ``c0`` to each ``c1`` row meets no point (see module doc)."""
+        c1 = np.asarray(c1, dtype=np.float64).reshape(-1, 2)
+        ok = self.disc_free(c1, points)
+        if points.shape[0] == 0:
+            return ok
+        e = c1 - c0  # (C, 2)
+        w = points - c0  # (P, 2)
+        ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
+        t = np.clip((w @ e.T) / ee, 0.0, 1.0)  # (P, C)
+        dx = w[:, 0:1] - t * e[:, 0]
+        dy = w[:, 1:2] - t * e[:, 1]
+        dseg = np.sqrt(dx * dx + dy * dy)
+        d0 = np.sqrt(np.einsum("ij,ij->i", w, w))
+        need = np.minimum(self.radius, d0)[:, None] - 1e-9
+        ok &= np.all(dseg >= need, axis=0)
+        return ok
+
+    # ---------------------------------------------------------------- Phase 1
+    def initial(self, positions: np.ndarray, points: np.ndarray, max_search: float | None = None) -> np.ndarray:
+        """First free circle near the swarm: the free centre closest to the swarm centroid, ``(2,)`` m.
+
+        Candidates lie on rings every 0.25 m around the centroid (about 0.25 m apart along each
+        ring), out to ``max_search`` (default ``4 r_c``). Raises NoFreeCircle when none is free.
+        """
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        pts = self.add_points(points) if self.params.accumulate_points else np.asarray(points, float).reshape(-1, 2)
+        centroid = pos.mean(axis=0)
+        if self.disc_free(centroid[None], pts)[0]:
+            return centroid
+        limit = 4.0 * self.params.r_c if max_search is None else max_search
+        step = 0.25
+        radii = np.arange(step, limit + 1e-9, step)
+        local = self._local(centroid, limit + self.radius, pts)
+        for lo in range(0, radii.size, 8):
+            ring_r = radii[lo:lo + 8]
+            cands = []
+            for r in ring_r:
+                k = max(8, int(math.ceil(2 * math.pi * r / step)))
+                a = np.arange(k) * (2 * math.pi / k)
+                cands.append(centroid + r * np.column_stack([np.cos(a), np.sin(a)]))
+            cand = np.vstack(cands)
+            ok = self.disc_free(cand, local)
+            if np.any(ok):
+                good = cand[ok]
+                d = np.einsum("ij,ij->i", good - centroid, good - centroid)
+                return good[int(np.argmin(d))]
+        raise NoFreeCircle(f"no free circle of radius r_c + margin = {self.radius:.2f} m within {limit:.1f} m of the "
+                           f"swarm centroid {np.round(centroid, 2).tolist()}")
+
+    # ---------------------------------------------------------------- Phase 2
+    def next(self, center: np.ndarray, target: np.ndarray, points: np.ndarray) -> FitResult:
+        """Next free circle towards ``target``, at most ``phase2_step`` from ``center`` (module doc)."""
+        p = self.params
+        c0 = np.asarray(center, dtype=np.float64).reshape(2)
+        tgt = np.asarray(target, dtype=np.float64).reshape(2)
+        pts = self.add_points(points)
+        step = p.phase2_step
+        local = self._local(c0, step + self.radius + 1e-6, pts)
+        to_t = tgt - c0
+        dist = float(math.hypot(to_t[0], to_t[1]))
+        if dist <= step and self.move_safe(c0, tgt[None], local)[0]:
+            self.following = False
+            return FitResult(tgt.copy(), "arrived")
+        if dist <= p.arrival_tol and self.disc_free(c0[None], local)[0]:
+            return FitResult(c0.copy(), "arrived")
+        u_t = to_t / dist
+        direct = c0 + step * u_t
+        direct_ok = bool(self.move_safe(c0, direct[None], local)[0])
+        cands = c0 + step * self._unit
+        ok = self.move_safe(c0, cands, local)
+        if not np.any(ok) and not direct_ok:
+            raise NoFreeCircle(f"no safe circle within {step} m of {np.round(c0, 2).tolist()} (all "
+                               f"{N_HEADINGS} headings blocked)")
+        if self.following:
+            if direct_ok and dist < self.d_hit - 1e-6:
+                self.following = False
+            else:
+                return self._follow(c0, cands, ok, u_t)
+        if direct_ok:
+            self.heading = u_t
+            return FitResult(direct, "direct")
+        d_new = np.hypot(tgt[0] - cands[:, 0], tgt[1] - cands[:, 1])
+        progress = dist - d_new
+        good = ok & (progress >= MIN_PROGRESS_FRAC * step)
+        if np.any(good):
+            k = int(np.argmax(np.where(good, progress, -np.inf)))
+            self.heading = self._unit[k]
+            return FitResult(cands[k], "direct")
+        # blocked: start following the boundary; the turning side is the one whose nearest free
+        # heading deviates least from the direction of T
+        self.following = True
+        self.d_hit = dist
+        ang_t = math.atan2(u_t[1], u_t[0])
+        ang = np.arange(N_HEADINGS) * (2 * np.pi / N_HEADINGS)
+        dev = (ang - ang_t + np.pi) % (2 * np.pi) - np.pi
+        dev = np.where(ok, dev, np.nan)
+        k = int(np.nanargmin(np.abs(dev)))
+        self.side = 1 if dev[k] >= 0 else -1
+        self.heading = self._unit[k]
+        return FitResult(cands[k], "boundary")
+
+    def _follow(self, c0: np.ndarray, cands: np.ndarray, ok: np.ndarray, u_t: np.ndarray) -> FitResult:
+        """Bug-style hugging: sweep headings from the obstacle side towards the turning side."""
+        h = self.heading if self.heading is not None else u_t
+        ang_h = math.atan2(h[1], h[0])
+        ang = np.arange(N_HEADINGS) * (2 * np.pi / N_HEADINGS)
+        # offset from (heading - side * 135 deg), measured in the turning direction
+        start = ang_h - self.side * (3 * np.pi / 4)
+        off = ((ang - start) * self.side) % (2 * np.pi)
+        order = np.argsort(np.where(ok, off, np.inf), kind="stable")
+        k = int(order[0])
+        self.heading = self._unit[k]
+        return FitResult(cands[k], "boundary")
+
+    def reset_mode(self) -> None:
+        """Forget the Bug state (not the points)."""
+        self.following = False
+        self.side = 0
+        self.d_hit = math.inf
+        self.heading = None

@@ -1,0 +1,308 @@
+"""Headless mission: the four roles of :mod:`swarm_core.roles` driven in one process, in lockstep.
+
+Step k (time ``t_k = k dt``), exactly as docs/ARCHITECTURE.md "Timing model":
+
+1. the plans decided at step k-1 take effect (goals, region, loading, master designation);
+2. every agent senses at ``p(t_k)`` (Eqs. 2-5);
+3. every agent commands Eq. 1 with the goals in force at step k;
+4. the planner in charge (central in Phase 1, the master in Phase 2) decides from the step-k data;
+   its output is queued for step k+1;
+5. the world integrates to ``t_{k+1}`` and updates the object and the metrics.
+
+State machine: PLANNING -> FORMING -> LOADING (hold ``load_duration``) -> TRANSPORTING -> ARRIVED,
+or FAILED with a reason ("no free circle: ...", "object broken: ...", "collision: ...", "timeout").
+ARRIVED: the master's circle is centred on T and the object's centre is within ``arrival_tol`` of T.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.metrics import convergence_time, goal_error
+from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, MissionPhase, Phase1Plan, RegionResult,
+                              WorldModel, batch_commands)
+from swarm_core.scenario import Scenario, scenario_to_dict
+
+
+@dataclasses.dataclass
+class MissionResult:
+    """Outcome of a headless run: ``summary`` (JSON-ready) and per-step ``trajectories`` arrays."""
+
+    summary: dict[str, Any]
+    trajectories: dict[str, np.ndarray]
+
+    @property
+    def arrived(self) -> bool:
+        return bool(self.summary["reached_target"])
+
+    def save(self, out_dir: str) -> tuple[str, str]:
+        """Write ``summary.json`` and ``trajectories.npz`` into ``out_dir``; returns both paths.
+
+        Files are written to a temporary name and renamed, so a crash never leaves a half file.
+        """
+        os.makedirs(out_dir, exist_ok=True)
+        spath = os.path.join(out_dir, "summary.json")
+        tpath = os.path.join(out_dir, "trajectories.npz")
+        tmp = spath + ".tmp"
+        with open(tmp, "w", encoding="utf-8") as fh:
+            json.dump(_jsonable(self.summary), fh, indent=2, sort_keys=False)
+            fh.write("\n")
+        os.replace(tmp, spath)
+        tmp = tpath + ".tmp.npz"
+        np.savez_compressed(tmp, **self.trajectories)
+        os.replace(tmp, tpath)
+        return spath, tpath
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    return x
+
+
+class HeadlessMission:
+    """Runs one mission of ``scenario`` with the roles in lockstep (see the module docstring)."""
+
+    def __init__(self, scenario: Scenario, seed: int | None = None, record_every: int = 1) -> None:
+        self.scenario = scenario
+        self.params = scenario.params
+        self.seed = int(scenario.seed if seed is None else seed)
+        if record_every < 1:
+            raise ConfigError("record_every", f"must be >= 1, got {record_every}", "record every step (1) or every k-th")
+        self.record_every = int(record_every)
+
+    def run(self, progress: Any = None, on_step: Callable[[int, MissionPhase], None] | None = None) -> MissionResult:
+        """Fly the mission; ``progress`` is a :class:`~swarm_core.progress.Progress`-like object or None."""
+        wall0 = time.perf_counter()
+        s, p = self.scenario, self.params
+        n = s.n_agents
+        world = WorldModel(s, self.seed)
+        central = CentralPlanner(s, self.seed)
+        brains = [AgentBrain(i, p) for i in range(n)]
+        master: MasterPlanner | None = None
+        master_id = -1
+        phase = MissionPhase.PLANNING
+        failure = ""
+        plan: Phase1Plan | None = None
+        region: RegionResult | None = None
+        pending: list[tuple[str, Any]] = []
+        t_formed = t_loaded = t_arrived = None
+        load_start_step = transport_start_step = -1
+        regions_log: list[tuple[int, float, float, int, int]] = []
+        mode_counts: dict[str, int] = {}
+        max_steps = int(math.ceil(p.max_time / p.dt))
+        rec_t, rec_pos, rec_goal, rec_phase, rec_region = [], [], [], [], []
+        nan_goals = np.full((n, 2), np.nan)
+        replan = p.replan_every
+        target = s.target
+
+        k = 0
+        while True:
+            # 1. plans from step k-1 take effect now
+            for kind, value in pending:
+                if kind == "goals":
+                    for b in brains:
+                        b.set_goal(value.goals[b.agent_id], center=value.center)
+                    world.goals = value.goals.copy()
+                elif kind == "region":
+                    for b in brains:
+                        b.on_region(value)
+                    region = value
+                    world.goals = np.array([b.goal for b in brains])
+                elif kind == "phase":
+                    phase = value
+                    if phase == MissionPhase.LOADING:
+                        load_start_step = k
+                    elif phase == MissionPhase.TRANSPORTING:
+                        transport_start_step = k
+                elif kind == "load":
+                    world.load_object(value)
+                elif kind == "master":
+                    master_id = value
+            pending = []
+            world.phase = phase
+            if phase in (MissionPhase.ARRIVED, MissionPhase.FAILED):
+                break
+            if k >= max_steps:
+                phase, failure = MissionPhase.FAILED, f"timeout: not arrived after {p.max_time} s"
+                break
+            # 2. sense at p(t_k) (every step, as the agents do in the ROS system)
+            _, points = world.sense()
+            positions = world.positions
+            # 3. Eq. 1 commands with the goals in force at step k
+            v = batch_commands(brains, positions)
+            # 4. the planner in charge decides from step-k data
+            if phase == MissionPhase.PLANNING:
+                try:
+                    plan = central.plan(positions, points)
+                except NoFreeCircle as exc:
+                    phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                    break
+                region = None
+                pending += [("goals", plan), ("region", central.first_region()), ("phase", MissionPhase.FORMING)]
+                regions_log.append((1, plan.center[0], plan.center[1], 0, k))
+            elif phase == MissionPhase.FORMING:
+                if central.formation_converged(positions):
+                    t_formed = world.t
+                    pending.append(("phase", MissionPhase.LOADING))
+            elif phase == MissionPhase.LOADING:
+                if (k + 1 - load_start_step) * p.dt >= p.load_duration - 1e-9:
+                    master_id_new = central.choose_master()
+                    pending += [("load", plan.center.copy()), ("master", master_id_new),
+                                ("phase", MissionPhase.TRANSPORTING)]
+                    master = MasterPlanner(p, central.first_region(), bounds=s.bounds, agent_id=master_id_new)
+                    master.fitter.add_points(central.fitter.points)
+            elif phase == MissionPhase.TRANSPORTING:
+                st = world.object_status()
+                if region is not None and region.mode == "arrived" and \
+                        float(np.hypot(*(st.center - target))) <= p.arrival_tol:
+                    t_arrived = world.t
+                    pending.append(("phase", MissionPhase.ARRIVED))
+                elif (k - transport_start_step) % replan == 0:
+                    new_region = master.plan(points)
+                    mode_counts[new_region.mode] = mode_counts.get(new_region.mode, 0) + 1
+                    regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
+                                        _MODE_CODE[new_region.mode], k))
+                    if new_region.mode == "blocked":
+                        phase, failure = MissionPhase.FAILED, f"no free circle: {master.blocked_reason}"
+                        break
+                    pending.append(("region", new_region))
+            if k % self.record_every == 0:
+                rec_t.append(world.t)
+                rec_pos.append(positions.copy())
+                rec_goal.append(world.goals.copy() if world.goals is not None else nan_goals)
+                rec_phase.append(int(phase))
+                rec_region.append(region.seq if region is not None else 0)
+            # 5. integrate to t_{k+1}
+            world.step(v)
+            k += 1
+            st = world.object_status()
+            if st.broken:
+                phase, failure = MissionPhase.FAILED, f"object broken: {st.reason}"
+            elif world.collisions:
+                phase, failure = MissionPhase.FAILED, self._collision_reason(world)
+            if progress is not None and (k % 20 == 0 or phase == MissionPhase.FAILED):
+                c = st.center if st.loaded else (plan.center if plan is not None else positions.mean(axis=0))
+                dist = float(np.hypot(*(c - target)))
+                progress.update(world.t, phase.name.lower(), dist, self._eta(phase, dist))
+            if on_step is not None:
+                on_step(k, phase)
+            if phase == MissionPhase.FAILED:
+                break
+        # final sample
+        rec_t.append(world.t)
+        rec_pos.append(world.positions.copy())
+        rec_goal.append(world.goals.copy() if world.goals is not None else nan_goals)
+        rec_phase.append(int(phase))
+        rec_region.append(region.seq if region is not None else 0)
+        wall = time.perf_counter() - wall0
+        if progress is not None:
+            progress.close()
+        trajectories = {
+            "t": np.asarray(rec_t),
+            "positions": np.asarray(rec_pos),
+            "goals": np.asarray(rec_goal),
+            "phase": np.asarray(rec_phase, dtype=np.int8),
+            "region_seq": np.asarray(rec_region, dtype=np.int32),
+            "regions": np.asarray(regions_log, dtype=np.float64).reshape(-1, 5),  # seq, x, y, mode code, step
+            "obstacles_flat": np.vstack(s.obstacles) if s.obstacles else np.zeros((0, 2)),
+            "obstacle_sizes": np.asarray([len(o) for o in s.obstacles], dtype=np.int32),
+            "bounds": s.bounds,
+            "footprint": s.footprint_local,
+            "target": s.target,
+        }
+        summary = self._summary(world, phase, failure, plan, master_id, t_formed, transport_start_step,
+                                t_arrived, mode_counts, wall, trajectories)
+        return MissionResult(summary=summary, trajectories=trajectories)
+
+    def _eta(self, phase: MissionPhase, dist: float) -> float | None:
+        if phase != MissionPhase.TRANSPORTING:
+            return None
+        speed = min(self.params.v_max, self.params.phase2_step / self.params.replan_period)
+        return dist / speed
+
+    @staticmethod
+    def _collision_reason(world: WorldModel) -> str:
+        m = world.metrics
+        if m.obstacle_collision_agents:
+            return f"collision: agent(s) {sorted(m.obstacle_collision_agents)} hit an obstacle at t = {world.t:.2f} s"
+        pairs = sorted(m.agent_collision_pairs)
+        return f"collision: agents {list(pairs[0])} touched at t = {world.t:.2f} s"
+
+    def _summary(self, world: WorldModel, phase: MissionPhase, failure: str, plan: Phase1Plan | None, master_id: int,
+                 t_formed: float | None, transport_start_step: int, t_arrived: float | None,
+                 mode_counts: dict[str, int], wall: float, traj: dict[str, np.ndarray]) -> dict[str, Any]:
+        p, s = self.params, self.scenario
+        ws = world.summary()
+        t_transport = transport_start_step * p.dt if transport_start_step >= 0 else None
+        arrived = phase == MissionPhase.ARRIVED
+        arr = world.metrics.arrays()
+        ph = arr["phase"]
+        in_p2 = ph == int(MissionPhase.TRANSPORTING)
+        e_p2 = arr["goal_error"][in_p2]
+        es_p2 = arr["shape_error"][in_p2]
+        e_p1 = arr["goal_error"][ph == int(MissionPhase.FORMING)]
+        t_p1 = arr["t"][ph == int(MissionPhase.FORMING)]
+        conv = convergence_time(t_p1, e_p1, p.convergence_tol) if e_p1.size else None
+        sim_time = world.t
+        out = {
+            "scenario": s.name,
+            "agents": s.n_agents,
+            "seed": self.seed,
+            "reached_target": arrived,
+            "final_phase": phase.name.lower(),
+            "object_broken": ws["object_broken"],
+            "object_broken_reason": ws["object_broken_reason"],
+            "failure_reason": failure,
+            "phase1_time_s": t_transport,
+            "phase1_forming_time_s": t_formed,
+            "phase1_goal_error_convergence_s": conv,
+            "phase2_time_s": (t_arrived - t_transport) if (arrived and t_transport is not None) else None,
+            "total_time_s": t_arrived if arrived else None,
+            "sim_time_s": sim_time,
+            "steps": ws["steps"],
+            "max_strain": ws["max_strain"],
+            "max_speed_spread": ws["max_speed_spread"],
+            "collisions": ws["collisions"],
+            "agents_hit_obstacle": ws["agents_hit_obstacle"],
+            "agent_pairs_in_contact": ws["agent_pairs_in_contact"],
+            "min_clearance": ws["min_clearance"],
+            "object_min_clearance": ws["object_min_clearance"],
+            "mean_formation_error_phase2": float(np.mean(e_p2)) if e_p2.size else None,
+            "max_formation_error_phase2": float(np.max(e_p2)) if e_p2.size else None,
+            "mean_shape_error_phase2": float(np.mean(es_p2)) if es_p2.size else None,
+            "max_shape_error_phase2": float(np.max(es_p2)) if es_p2.size else None,
+            "distance_per_agent": ws["distance_per_agent"],
+            "master_id": master_id,
+            "matching": p.matching,
+            "phase1_center": plan.center.tolist() if plan is not None else None,
+            "chosen_segments": list(plan.chosen_segments) if plan is not None else None,
+            "segment_counts": list(plan.segment_counts) if plan is not None else None,
+            "regions": int(traj["regions"].shape[0]),
+            "region_modes": mode_counts,
+            "wall_time_s": wall,
+            "real_time_factor": (sim_time / wall) if wall > 0 else None,
+            "params": p.to_dict(),
+            "scenario_def": scenario_to_dict(s),
+        }
+        return out
+
+
+_MODE_CODE = {"initial": 0, "direct": 1, "boundary": 2, "arrived": 3, "blocked": 4}

@@ -1,0 +1,308 @@
+"""The four roles of the system (one class per kind of node), shared by the headless runner and ROS.
+
+* :class:`CentralPlanner` (``central_node``): Phase 1, the first free circle, the square and its
+  triangle packing (Eqs. 7-9), the goal assignment (Eqs. 10-12), the formation check and the
+  seeded choice of the master agent.
+* :class:`AgentBrain` (``agent_node``, one per robot): holds its goal Omega_i, shifts it by the
+  change of circle centre in Phase 2 (Eqs. 15-16 as a pure translation) and commands Eq. 1.
+* :class:`MasterPlanner` (inside the master agent's node): Phase 2, fits the next free circle
+  towards T from the fused scans of all agents (Sec. IV).
+* :class:`WorldModel` (``world_sim``): the simulated world: positions, range sensors (Eqs. 2-5),
+  integration, the fragile object and the metrics.
+
+Arrays are numpy float64, positions ``(N, 2)`` in metres, frame ``world``, agent id = row index.
+Timing (docs/ARCHITECTURE.md, lockstep): a plan computed from step-k data takes effect at step k+1;
+the roles hold no timing policy beyond that, the caller (mission or node) applies it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+from typing import Sequence
+
+import numpy as np
+
+from swarm_core.assignment import assign_goals
+from swarm_core.circle_fit import CircleFitter
+from swarm_core.dynamics import eq1_velocity, integrate, saturate
+from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.geometry import polygon_segments
+from swarm_core.metrics import MetricsAccumulator
+from swarm_core.object_model import ObjectModel, ObjectStatus
+from swarm_core.params import Params
+from swarm_core.phase2 import translate_goals
+from swarm_core.scenario import Scenario
+from swarm_core.sensing import RangeSensor, scan_points
+
+__all__ = ["MissionPhase", "Phase1Plan", "RegionResult", "CentralPlanner", "AgentBrain", "MasterPlanner",
+           "WorldModel", "REGION_MODES", "batch_commands", "NoFreeCircle"]
+
+#: Region modes in the order of the swarm_msgs/VirtualRegion MODE_* constants.
+REGION_MODES = ("initial", "direct", "boundary", "arrived", "blocked")
+
+
+class MissionPhase(enum.IntEnum):
+    """Mission state; values equal the swarm_msgs/MissionStatus constants."""
+
+    PLANNING = 0
+    FORMING = 1
+    LOADING = 2
+    TRANSPORTING = 3
+    ARRIVED = 4
+    FAILED = 5
+
+
+@dataclasses.dataclass(frozen=True)
+class Phase1Plan:
+    """The Phase 1 plan (what swarm_msgs/GoalAssignment carries), world frame, m."""
+
+    center: np.ndarray  # (2,) O_c
+    radius: float  # r_c
+    n: int
+    centroid_spacing: float
+    chosen_segments: tuple[int, int]  # 1..4
+    segment_counts: tuple[int, int, int, int]
+    matching: str
+    goals: np.ndarray  # (N, 2), row = agent id
+    goal_segments: np.ndarray  # (N,) int
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionResult:
+    """A virtual circle (what swarm_msgs/VirtualRegion carries): centre (2,) m, radius m, seq, mode."""
+
+    center: np.ndarray
+    radius: float
+    seq: int  # 1 = Phase 1 circle, then 2, 3, ...
+    mode: str  # "initial" | "direct" | "boundary" | "arrived" | "blocked"
+
+    def __post_init__(self) -> None:
+        if self.mode not in REGION_MODES:
+            raise ConfigError("region.mode", f"unknown mode '{self.mode}'", f"use one of: {', '.join(REGION_MODES)}")
+
+
+# ----------------------------------------------------------------------------------- central node
+class CentralPlanner:
+    """Phase 1 decisions of the central controller (paper Sec. III)."""
+
+    def __init__(self, scenario: Scenario, seed: int) -> None:
+        self.scenario = scenario
+        self.params = scenario.params
+        self.seed = int(seed)
+        self.fitter = CircleFitter(self.params, bounds=scenario.bounds)
+        self.last_plan: Phase1Plan | None = None
+
+    def plan(self, positions: np.ndarray, scan_points: np.ndarray) -> Phase1Plan:
+        """Fit the first free circle near the swarm, pack it and assign goals (Eqs. 7-12).
+
+        ``positions`` ``(N, 2)``, ``scan_points`` ``(K, 2)`` the fused obstacle points (Eq. 5).
+        The object footprint is centred at O_c. Raises NoFreeCircle or ConfigError.
+        """
+        p = self.params
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        center = self.fitter.initial(pos, scan_points)
+        footprint_world = self.scenario.footprint_local + center
+        a = assign_goals(center, p.r_c, p.n, footprint_world, pos.shape[0], segment_pair=p.segment_pair,
+                         matching=p.matching, start_positions=pos)
+        self.last_plan = Phase1Plan(center=np.asarray(center, dtype=np.float64).copy(), radius=float(p.r_c), n=int(p.n),
+                                    centroid_spacing=float(p.centroid_spacing), chosen_segments=tuple(a.chosen_segments),
+                                    segment_counts=tuple(a.segment_counts), matching=a.matching,
+                                    goals=np.asarray(a.goals, dtype=np.float64), goal_segments=np.asarray(a.goal_segments))
+        return self.last_plan
+
+    def first_region(self) -> RegionResult:
+        """The Phase 1 circle as region seq 1 (mode "initial")."""
+        if self.last_plan is None:
+            raise RuntimeError("plan() has not run yet")
+        return RegionResult(center=self.last_plan.center.copy(), radius=self.last_plan.radius, seq=1, mode="initial")
+
+    def formation_converged(self, positions: np.ndarray) -> bool:
+        """True when every agent is within ``convergence_tol`` (m) of its Phase 1 goal."""
+        if self.last_plan is None:
+            return False
+        d = np.asarray(positions, dtype=np.float64) - self.last_plan.goals
+        return bool(np.all(np.einsum("ij,ij->i", d, d) <= self.params.convergence_tol ** 2))
+
+    def choose_master(self) -> int:
+        """The master agent id, drawn uniformly at random from a generator seeded with the mission seed."""
+        rng = np.random.default_rng([self.seed, 0x6D617374])  # "mast": own stream, same id on every call
+        return int(rng.integers(self.params.n_agents))
+
+
+# ------------------------------------------------------------------------------------ agent node
+class AgentBrain:
+    """One robot's decisions: its goal Omega_i and its Eq. 1 command."""
+
+    def __init__(self, agent_id: int, params: Params) -> None:
+        self.agent_id = int(agent_id)
+        self.params = params
+        self.goal: np.ndarray | None = None
+        self.ref_center: np.ndarray | None = None
+        self.region_seq = 0
+
+    def set_goal(self, goal: np.ndarray, center: np.ndarray | None = None) -> None:
+        """Set the Phase 1 goal Omega_i (m). ``center`` (optional) is the circle it belongs to."""
+        g = np.asarray(goal, dtype=np.float64).reshape(2)
+        if not np.all(np.isfinite(g)):
+            raise ConfigError("goal", f"must be finite, got {g.tolist()}", "send a finite [x, y] goal")
+        self.goal = g.copy()
+        if center is not None:
+            self.ref_center = np.asarray(center, dtype=np.float64).reshape(2).copy()
+
+    def on_region(self, region: RegionResult) -> None:
+        """Eqs. 15-16 (corrected): ``Omega_i += O_c(new) - O_c(previous)``.
+
+        The first region seen (seq 1, the Phase 1 circle) only sets the reference centre; regions
+        with a seq not above the last one are ignored (duplicates, late deliveries).
+        """
+        if region.seq <= self.region_seq:
+            return
+        center = np.asarray(region.center, dtype=np.float64).reshape(2)
+        self.region_seq = int(region.seq)
+        if self.ref_center is None or self.goal is None:
+            self.ref_center = center.copy()
+            return
+        self.goal = translate_goals(self.goal, self.ref_center, center)
+        self.ref_center = center.copy()
+
+    def command(self, positions: np.ndarray) -> np.ndarray:
+        """Eq. 1 velocity (m/s, world) for this agent's row of ``positions``; zero without a goal."""
+        if self.goal is None:
+            return np.zeros(2)
+        return eq1_velocity(positions, self.goal[None, :], self.params, rows=[self.agent_id])[0]
+
+
+def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.ndarray:
+    """The commands of all ``brains`` at once, ``(N, 2)`` m/s: the same maths as ``AgentBrain.command``.
+
+    Used by the headless runner (one vectorised Eq. 1 instead of N calls); agents without a goal
+    command zero. Row i is ``brains[i]`` whose agent id must be i.
+    """
+    pos = np.asarray(positions, dtype=np.float64)
+    have = [b.goal is not None for b in brains]
+    if not any(have):
+        return np.zeros_like(pos)
+    if all(have):
+        goals = np.array([b.goal for b in brains])
+        return eq1_velocity(pos, goals, brains[0].params)
+    rows = np.flatnonzero(have)
+    goals = np.array([brains[i].goal for i in rows])
+    out = np.zeros_like(pos)
+    out[rows] = eq1_velocity(pos, goals, brains[0].params, rows=rows)
+    return out
+
+
+# --------------------------------------------------------------------------------- master agent
+class MasterPlanner:
+    """Phase 2 planner of the master agent: the next free circle towards T from all agents' scans."""
+
+    def __init__(self, params: Params, first_region: RegionResult, bounds: np.ndarray | None = None,
+                 agent_id: int = -1) -> None:
+        self.params = params
+        self.agent_id = int(agent_id)
+        self.fitter = CircleFitter(params, bounds=bounds)
+        self.target = np.asarray(params.target, dtype=np.float64)
+        self.region = first_region
+        self.blocked_reason = ""
+
+    def plan(self, scan_points: np.ndarray) -> RegionResult:
+        """Fit the next circle from the fused scan points ``(K, 2)`` (accumulated if configured).
+
+        Returns the new region (seq + 1). When no free circle exists the region keeps the last
+        centre with mode "blocked" and ``blocked_reason`` says why (Assumption 2 failed).
+        """
+        try:
+            fit = self.fitter.next(self.region.center, self.target, scan_points)
+            center, mode = fit.center, fit.mode
+        except NoFreeCircle as exc:
+            center, mode = self.region.center.copy(), "blocked"
+            self.blocked_reason = str(exc)
+        self.region = RegionResult(center=np.asarray(center, dtype=np.float64).copy(), radius=float(self.params.r_c),
+                                   seq=self.region.seq + 1, mode=mode)
+        return self.region
+
+
+# ------------------------------------------------------------------------------------ world sim
+class WorldModel:
+    """The simulated world: agents, sensors, integration, the fragile object and the metrics.
+
+    Velocities are saturated at the agents' top speed by the agents (Eq. 1); the world applies the
+    same clamp again as the robots' physical limit, so a faulty command cannot exceed ``v_max``.
+    """
+
+    def __init__(self, scenario: Scenario, seed: int) -> None:
+        self.scenario = scenario
+        self.params = p = scenario.params
+        self.seed = int(seed)
+        self.positions = np.asarray(scenario.starts, dtype=np.float64).copy()
+        self.t = 0.0
+        self.step_index = 0
+        n = self.positions.shape[0]
+        self.beta = np.full(n, p.beta)
+        self.sensor = RangeSensor(scenario.obstacles, scenario.bounds, p.sensor_range, p.m, p.sensor_noise_std,
+                                  seed=np.random.SeedSequence([self.seed, 0x73656E73]))
+        self.object = ObjectModel(scenario.footprint_local, p.strain_tol, p.speed_spread_tol, scenario.obstacles,
+                                  scenario.bounds)
+        segments = polygon_segments(list(scenario.obstacles) + [scenario.bounds])
+        self.metrics = MetricsAccumulator(p.agent_radius, segments, scenario.obstacles)
+        self.velocities = np.zeros_like(self.positions)
+        self.start_positions = self.positions.copy()
+        self.distance = np.zeros(n)
+        self.phase = MissionPhase.PLANNING
+        self.goals: np.ndarray | None = None
+        self._record_every = 1
+
+    def sense(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every agent's ranges ``(N, m)`` (Eq. 2) at the current positions and the fused points ``(K, 2)`` (Eq. 5)."""
+        ranges = self.sensor.scan(self.positions, self.beta)
+        return ranges, scan_points(self.positions, ranges, self.beta, self.params.sensor_range)
+
+    def load_object(self, center: np.ndarray) -> None:
+        """Place the object centred at ``center`` (m) on the agents now under its footprint."""
+        self.object.load(self.positions, center)
+
+    def step(self, velocities: np.ndarray) -> None:
+        """Integrate ``velocities`` ``(N, 2)`` m/s over dt, then update the object and the metrics."""
+        v = saturate(np.asarray(velocities, dtype=np.float64).reshape(self.positions.shape), self.params.v_max)
+        new = integrate(self.positions, v, self.params.dt)
+        d = new - self.positions
+        self.distance += np.sqrt(np.einsum("ij,ij->i", d, d))
+        self.positions = new
+        self.velocities = v
+        self.t = (self.step_index + 1) * self.params.dt
+        self.step_index += 1
+        self.object.update(self.positions, v)
+        self.metrics.record(self.t, self.positions, self.goals, v, int(self.phase))
+
+    def object_status(self) -> ObjectStatus:
+        return self.object.status()
+
+    @property
+    def collisions(self) -> int:
+        """Agents that touched an obstacle plus agent pairs that touched, so far."""
+        return len(self.metrics.obstacle_collision_agents) + len(self.metrics.agent_collision_pairs)
+
+    def min_clearance(self) -> float:
+        arr = self.metrics.arrays()["min_clearance"]
+        return float(np.min(arr)) if arr.size else float("inf")
+
+    def summary(self) -> dict:
+        """World-side figures: time, collisions, clearance, strain, distance travelled per agent."""
+        st = self.object.status()
+        return {
+            "t": self.t,
+            "steps": self.step_index,
+            "collisions": self.collisions,
+            "agents_hit_obstacle": sorted(self.metrics.obstacle_collision_agents),
+            "agent_pairs_in_contact": sorted([list(p) for p in self.metrics.agent_collision_pairs]),
+            "min_clearance": self.min_clearance(),
+            "object_loaded": bool(st.loaded),
+            "object_broken": bool(st.broken),
+            "object_broken_reason": st.reason,
+            "max_strain": float(self.object.max_strain),
+            "max_speed_spread": float(self.object.max_speed_spread),
+            "object_min_clearance": float(self.object.min_clearance),
+            "distance_per_agent": self.distance.tolist(),
+        }
+

@@ -1,0 +1,50 @@
+# Occluded environment with narrow corners, in the spirit of the paper's Fig. 7.
+# A walled staircase corridor from a start area near the origin to T = [100, 100]; it turns five
+# times and is just wide enough for the virtual circle: width 18.8 m = 2 (r_c + circle_margin)
+# + 2 x 0.6 m, i.e. the circle centre has 0.6 m of play on each side. The walls are everything
+# inside the bounds that is not corridor, so every corner is hidden until the swarm reaches it.
+name: narrow_corners
+description: >-
+  Staircase corridor, 18.8 m wide (circle diameter 17 m plus 2 x 0.3 m margin plus 2 x 0.6 m play),
+  five 90-degree corners, from the origin to T = [100, 100]. Rectangular 10 m x 6 m object.
+seed: 1
+
+bounds: {min: [-15.0, -15.0], max: [115.0, 115.0]}   # m, world frame
+corridors:
+  width: 18.8                       # m: 2 * (8.5 + 0.3) + 2 * 0.6
+  paths:
+    - [[-20.0, 0.0], [30.0, 0.0], [30.0, 35.0], [65.0, 35.0], [65.0, 70.0], [100.0, 70.0], [100.0, 101.0]]
+obstacles: []
+
+starts:                             # agents scattered near the origin (seeded)
+  region: {min: [-6.0, -6.0], max: [6.0, 6.0]}   # m
+  min_spacing: 0.5                  # m between any two starts
+target: [100.0, 100.0]              # T, Table I
+
+footprint:                          # the carried object, centred on O_c (Assumption 1: fits in 2 r_c)
+  rectangle: {width: 10.0, height: 6.0}   # m
+
+params:
+  # --- Table I ---
+  k_c: 5.0            # 1/s
+  k_r: 2.5            # 1/s
+  r_s: 0.0575         # m
+  m: 8                # beams per agent
+  r_c: 8.5            # m
+  n: 49               # Theorem 1: n <= r_c / (3 r_s) = 49.3
+  n_agents: 10        # N
+  # --- left out by the paper (plausible choices, see README "Parameters") ---
+  sensor_range: 25.0        # m, >= 2 r_c: a small outdoor 2-D lidar
+  agent_radius: 0.025       # m, body radius; closest goals are 2 r_c / (3 n) = 0.116 m apart
+  v_max: 1.5                # m/s, top speed of a small mobile robot
+  dt: 0.05                  # s, control and integration period (20 Hz)
+  phase2_step: 0.6          # m, longest move of the circle per Phase 2 plan
+  replan_period: 0.5        # s, master re-plans at 2 Hz (0.6 m / 0.5 s = 1.2 m/s < v_max)
+  circle_margin: 0.3        # m, clearance of the circle from every sensed obstacle point
+  accumulate_points: true   # the fitter remembers obstacle points seen earlier
+  convergence_tol: 0.01     # m, Phase 1 converged when every agent is this close to its goal
+  load_duration: 1.0        # s, the formation holds still while the object is placed
+  arrival_tol: 0.5          # m, target reached within this distance
+  strain_tol: 0.02          # 1, object breaks above 2 % change of a support distance
+  speed_spread_tol: 0.25    # m/s, object breaks above this max - min agent speed
+  max_time: 900.0           # s, mission fails past this sim time
