@@ -21,10 +21,11 @@ What the MCAP file holds, and why it matches what rosbag2's MCAP storage plugin 
 * Statistics, chunk indexes, message indexes and summary offsets (written by the mcap library).
 
 Crash safety: ``metadata.yaml`` is written when the bag is opened (zero counts), rewritten at every
-periodic flush (every ``flush_interval_s`` of wall time the open chunk is written out and the
-counts updated) and at :meth:`BagWriter.close`. Close is idempotent and also runs at interpreter
-exit; nodes wire SIGINT/SIGTERM to it. A process killed hard (SIGKILL, power loss) leaves a file
-without summary: :func:`read_bag` then raises :class:`BagError` naming :func:`recover_bag`
+periodic flush (a background thread writes the open chunk out and updates the counts every
+``flush_interval_s`` of wall time while messages arrive) and at :meth:`BagWriter.close`. Close is
+idempotent and also runs at interpreter exit; nodes wire SIGINT/SIGTERM to it. A process killed
+hard (SIGKILL, power loss) leaves a file without summary, holding everything up to the last
+flush: :func:`read_bag` then raises :class:`BagError` naming :func:`recover_bag`
 (``python -m swarm_core.bagio recover <bag>``), which keeps every complete chunk.
 """
 
@@ -36,7 +37,6 @@ import os
 import re
 import sys
 import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping, NamedTuple, Sequence
@@ -344,7 +344,6 @@ class BagWriter:
         self._end_ns: int | None = None
         self._count = 0
         self._closed = False
-        self._last_flush = time.monotonic()
         self._stream = open(self.mcap_path, "wb")
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[self.compression]
@@ -352,6 +351,12 @@ class BagWriter:
         self._writer.start(profile="ros2", library=LIBRARY)
         self._stream.flush()
         self._write_metadata_yaml()
+        self._dirty = False
+        self._stop = threading.Event()
+        self._flusher: threading.Thread | None = None
+        if self.flush_interval_s > 0:
+            self._flusher = threading.Thread(target=self._flush_loop, name="bag-flush", daemon=True)
+            self._flusher.start()
         atexit.register(self.close)
 
     # -- topics and messages ------------------------------------------------------------------
@@ -413,8 +418,7 @@ class BagWriter:
             self._count += 1
             self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
             self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
-            if self.flush_interval_s >= 0 and time.monotonic() - self._last_flush >= self.flush_interval_s:
-                self._flush_locked()
+            self._dirty = True
 
     @property
     def message_count(self) -> int:
@@ -443,6 +447,7 @@ class BagWriter:
             if self._closed:
                 return
             self._closed = True
+            self._stop.set()
             try:
                 self._writer.add_metadata("rosbag2", {
                     "serialized_metadata": _dump_yaml(self._metadata_dict()),
@@ -471,7 +476,16 @@ class BagWriter:
     def _flush_locked(self) -> None:
         self._writer.flush()
         self._write_metadata_yaml()
-        self._last_flush = time.monotonic()
+        self._dirty = False
+
+    def _flush_loop(self) -> None:
+        """Background flush every ``flush_interval_s`` while new messages arrive (bounded loss on a hard kill)."""
+        while not self._stop.wait(self.flush_interval_s):
+            with self._lock:
+                if self._closed:
+                    return
+                if self._dirty:
+                    self._flush_locked()
 
     def _metadata_dict(self) -> dict[str, Any]:
         start = self._start_ns or 0
