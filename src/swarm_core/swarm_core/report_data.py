@@ -1,0 +1,582 @@
+"""A recorded run as arrays: read a rosbag2/MCAP bag and turn its messages into numpy series.
+
+ROS-free (numpy, ``mcap`` through :mod:`swarm_core.bagio`, ``rosbags`` for decoding): the report and the replay work on any machine,
+with or without a ROS build. Messages are decoded with a ``rosbags`` typestore built from the
+``ros2msg`` schemas embedded in the bag, so the bag is self-describing.
+
+* :func:`open_bag` finds the bag (a run directory holding ``bag/``, a bag directory with
+  ``metadata.yaml``, or one ``.mcap`` file) and gives a :class:`BagSource` built on
+  :mod:`swarm_core.bagio`: its topics, types and recorded QoS, raw CDR messages
+  (:meth:`BagSource.iter_raw`, for replay) and decoded messages (:meth:`BagSource.iter_decoded`).
+* :func:`load_run` reads the topics the report needs into a :class:`RunData`: per-agent
+  trajectories from ``/swarm/poses``, Phase 1 plans (``/swarm/goals``), regions, master
+  designations, mission statuses and object states, plus derived series (goals in force, formation
+  errors E and E_s, distance travelled, speeds, phase times, outcome).
+
+Every read problem (missing path, empty bag, truncated or corrupt file, undecodable message) raises
+:class:`swarm_core.bagio.BagError`, whose ``str()`` is one line saying what is wrong and how to fix it.
+
+Units: metres, seconds (sim time), frame ``world``; agent id = pose index.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable, Iterator, Sequence
+
+import numpy as np
+
+from swarm_core.bagio import BagError, BagInfo, BagMessage, TopicInfo, bag_info, read_bag
+
+#: MissionStatus phase constants (swarm_msgs/MissionStatus) and their names.
+PHASE_NAMES = ("planning", "forming", "loading", "transporting", "arrived", "failed")
+PLANNING, FORMING, LOADING, TRANSPORTING, ARRIVED, FAILED = range(6)
+
+#: Topics the report reads (scans, commands, odometry and markers are not needed).
+REPORT_TOPICS = (
+    "/world/obstacles",
+    "/swarm/poses",
+    "/swarm/goals",
+    "/swarm/region",
+    "/swarm/master",
+    "/swarm/status",
+    "/swarm/object",
+    "/swarm/load",
+)
+
+REGION_MODES = ("initial", "direct", "boundary", "arrived", "blocked")
+
+
+BagReadError = BagError  # the report's read errors are bagio's: one line "<path>: <reason>. Fix: <fix>"
+
+_FIX_RECORD = "record a run first (./scripts/run or scripts/launch_swarm.py) and pass its output directory"
+
+
+# --------------------------------------------------------------------------------------------
+# Reading the bag (on top of swarm_core.bagio)
+# --------------------------------------------------------------------------------------------
+
+
+def _time_s(stamp: Any) -> float:
+    """``builtin_interfaces/Time`` -> seconds."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def resolve_bag_path(path: str | Path) -> Path:
+    """The bag directory or .mcap file for ``path``: a run directory holding ``bag/`` resolves to it."""
+    p = Path(path)
+    if p.is_dir() and not (p / "metadata.yaml").exists() and not list(p.glob("*.mcap")) and (p / "bag").is_dir():
+        return p / "bag"
+    return p
+
+
+class BagSource:
+    """An opened, complete bag: ``info`` (:class:`swarm_core.bagio.BagInfo`), ``topics``, raw and
+    decoded messages. ``summary_json`` is the run's ``summary.json`` when it lies beside the bag.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = resolve_bag_path(path)
+        self.info: BagInfo = bag_info(self.path)  # BagError: missing, empty file, truncated, not MCAP
+        if self.info.message_count == 0:
+            raise BagError(str(self.path), "holds no messages (the recorder stopped before the first step)",
+                           _FIX_RECORD)
+        self.topics: dict[str, TopicInfo] = self.info.topics
+        self.summary_json = self._find_summary()
+        self._typestore: Any = None
+
+    def _find_summary(self) -> Path | None:
+        base = self.path if self.path.is_dir() else self.path.parent
+        for cand in (base / "summary.json", base.parent / "summary.json"):
+            if cand.is_file():
+                return cand
+        return None
+
+    def iter_raw(self, topics: Iterable[str] | None = None, start_ns: int | None = None) -> Iterator[BagMessage]:
+        """Recorded messages as CDR bytes in log-time order (``start_ns``: drop earlier ones)."""
+        for msg in read_bag(self.path, topics=topics):
+            if start_ns is None or msg.log_time_ns >= start_ns:
+                yield msg
+
+    def typestore(self) -> Any:
+        """A ``rosbags`` typestore of every type whose full ros2msg schema the bag embeds."""
+        if self._typestore is None:
+            from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+            store = get_typestore(Stores.EMPTY)
+            for info in self.topics.values():
+                if not info.definition or info.msgtype in store.fielddefs:
+                    continue
+                try:
+                    types = get_types_from_msg(info.definition, info.msgtype)
+                    store.register({k: v for k, v in types.items() if k not in store.fielddefs})
+                except Exception as exc:  # noqa: BLE001 - rosbags raises several parser errors
+                    raise BagError(str(self.path), f"the embedded schema of {info.msgtype} does not parse ({exc})",
+                                   "record with swarm_core.bagio, which embeds full ros2msg schemas") from None
+            if any(t.msgtype not in store.fielddefs for t in self.topics.values()):
+                fallback = get_typestore(Stores.ROS2_JAZZY)  # schema-less topics of standard types
+                store.register({k: v for k, v in fallback.fielddefs.items() if k not in store.fielddefs})
+            self._typestore = store
+        return self._typestore
+
+    def decode(self, raw: BagMessage) -> Any:
+        """Decode one message; the result has the ROS field names (``msg.header.stamp.sec`` ...)."""
+        try:
+            return self.typestore().deserialize_cdr(raw.data, raw.msgtype)
+        except BagError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise BagError(str(self.path), f"a {raw.msgtype} message on {raw.topic} at t = "
+                           f"{raw.log_time_ns * 1e-9:.3f} s does not decode ({type(exc).__name__}: {exc})",
+                           "the bag is corrupt or its schema does not match its data; record the run again") from None
+
+    def iter_decoded(self, topics: Iterable[str] | None = None) -> Iterator[tuple[BagMessage, Any]]:
+        """``(raw, decoded)`` pairs in log-time order."""
+        for raw in self.iter_raw(topics):
+            yield raw, self.decode(raw)
+
+
+def open_bag(path: str | Path) -> BagSource:
+    """Open a run directory (holding ``bag/``), a rosbag2 bag directory or one ``.mcap`` file.
+
+    Raises :class:`BagError` (one line) when it is missing, empty, truncated or not a bag.
+    """
+    return BagSource(path)
+
+
+# --------------------------------------------------------------------------------------------
+# The run as arrays
+# --------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class GoalPlan:
+    """One ``swarm_msgs/GoalAssignment``: the Phase 1 plan (Eqs. 7-12); ``goals`` row = agent id."""
+
+    t: float
+    seq: int
+    center: np.ndarray
+    radius: float
+    n: int
+    centroid_spacing: float
+    chosen_segments: tuple[int, ...]
+    segment_counts: tuple[int, ...]
+    matching: str
+    goals: np.ndarray
+    goal_segments: np.ndarray
+
+
+@dataclasses.dataclass
+class Region:
+    """One ``swarm_msgs/VirtualRegion``: a virtual circle (seq 1 = Phase 1, then one per Phase 2 plan)."""
+
+    t: float
+    seq: int
+    center: np.ndarray
+    radius: float
+    phase: int
+    mode: str
+    planner_id: int
+
+
+@dataclasses.dataclass
+class Designation:
+    """One ``swarm_msgs/MasterDesignation``."""
+
+    t: float
+    master_id: int
+    term: int
+    seed: int
+    reason: str
+
+
+@dataclasses.dataclass
+class RunData:
+    """Everything the report plots, in numpy arrays (metres, seconds, frame ``world``)."""
+
+    source: str
+    scenario: str = ""
+    seed: int | None = None
+    bounds: np.ndarray | None = None
+    obstacles: list[np.ndarray] = dataclasses.field(default_factory=list)
+    target: np.ndarray | None = None
+    # /swarm/poses
+    pose_t: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    positions: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0, 2)))
+    # plans
+    goal_plans: list[GoalPlan] = dataclasses.field(default_factory=list)
+    regions: list[Region] = dataclasses.field(default_factory=list)
+    masters: list[Designation] = dataclasses.field(default_factory=list)
+    load_t: list[float] = dataclasses.field(default_factory=list)
+    # /swarm/status
+    status_t: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    phase: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
+    goals_seq: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
+    region_seq: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
+    distance_to_target: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    collisions: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
+    min_clearance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    failure_reason: str = ""
+    # /swarm/object
+    object_t: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    loaded: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
+    broken: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=bool))
+    broken_reason: str = ""
+    object_center: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 2)))
+    footprints: list[np.ndarray] = dataclasses.field(default_factory=list)
+    strain: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    strain_tolerance: float = math.nan
+    speed_spread: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    speed_spread_tolerance: float = math.nan
+    clearance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    summary: dict = dataclasses.field(default_factory=dict)
+
+    # -- basic facts -------------------------------------------------------------------------
+    @property
+    def n_agents(self) -> int:
+        return int(self.positions.shape[1]) if self.positions.ndim == 3 else 0
+
+    @property
+    def end_time(self) -> float:
+        ends = [a[-1] for a in (self.pose_t, self.status_t, self.object_t) if len(a)]
+        return float(max(ends)) if ends else 0.0
+
+    @property
+    def plan(self) -> GoalPlan | None:
+        """The first Phase 1 plan (the one the paper's Figs. 3-5 show)."""
+        return self.goal_plans[0] if self.goal_plans else None
+
+    @property
+    def master_id(self) -> int:
+        return self.masters[-1].master_id if self.masters else -1
+
+    def title(self) -> str:
+        """``"narrow_corners, N = 10, seed 1"``: names the run in figure titles."""
+        parts = [self.scenario or "unknown scenario", f"N = {self.n_agents}"]
+        if self.seed is not None:
+            parts.append(f"seed {self.seed}")
+        return ", ".join(parts)
+
+    # -- phases ------------------------------------------------------------------------------
+    def phase_at(self, t: np.ndarray) -> np.ndarray:
+        """Mission phase in force at times ``t`` (from the latest status at or before t; -1 before any)."""
+        t = np.asarray(t, dtype=float)
+        if not len(self.status_t):
+            return np.full(t.shape, -1, dtype=int)
+        idx = np.searchsorted(self.status_t, t + 1e-9, side="right") - 1
+        out = np.where(idx >= 0, self.phase[np.clip(idx, 0, None)], -1)
+        return out.astype(int)
+
+    def phase_start(self, phase: int) -> float | None:
+        """First sim time (s) with status ``phase``, ``None`` if never reached."""
+        hit = np.flatnonzero(self.phase == phase)
+        return float(self.status_t[hit[0]]) if hit.size else None
+
+    def phase_intervals(self) -> list[tuple[str, float, float]]:
+        """Consecutive runs of one phase: ``(name, t_start, t_end)``."""
+        out: list[tuple[str, float, float]] = []
+        if not len(self.status_t):
+            return out
+        change = np.flatnonzero(np.diff(self.phase) != 0) + 1
+        starts = np.concatenate([[0], change])
+        ends = np.concatenate([change, [len(self.phase)]])
+        for s, e in zip(starts, ends):
+            t_end = float(self.status_t[e]) if e < len(self.status_t) else float(self.status_t[-1])
+            out.append((PHASE_NAMES[int(self.phase[s])] if 0 <= self.phase[s] < 6 else str(self.phase[s]),
+                        float(self.status_t[s]), t_end))
+        return out
+
+    @property
+    def final_phase(self) -> int:
+        return int(self.phase[-1]) if len(self.phase) else -1
+
+    def outcome(self) -> tuple[bool, str]:
+        """``(success, one-sentence statement)`` of how the mission ended, and why if it failed."""
+        end = self.end_time
+        if self.final_phase == ARRIVED:
+            return True, f"Mission succeeded: the object reached the target intact at t = {end:.1f} s."
+        if self.final_phase == FAILED:
+            why = self.failure_reason or self.broken_reason or "no reason was recorded"
+            return False, f"Mission FAILED at t = {end:.1f} s: {why}."
+        if self.broken.any():
+            return False, f"Mission FAILED: the object broke ({self.broken_reason or 'no reason recorded'})."
+        name = PHASE_NAMES[self.final_phase] if 0 <= self.final_phase < 6 else "unknown"
+        return False, (f"Mission did not finish: the recording ends at t = {end:.1f} s in phase '{name}' "
+                       "with no ARRIVED or FAILED status (the run was interrupted or timed out).")
+
+    # -- derived series ----------------------------------------------------------------------
+    def region_by_seq(self) -> dict[int, Region]:
+        return {r.seq: r for r in self.regions}
+
+    def goals_in_force(self) -> np.ndarray:
+        """Omega_i at each pose sample, ``(S, N, 2)``; NaN before the first plan is in force.
+
+        Goals are the Phase 1 plan named by the status's ``goals_seq`` shifted by the change of
+        region centre since that plan (Eqs. 15-16: a pure translation), using the status's
+        ``region_seq``. Without statuses the latest plan/region published before each sample is used.
+        """
+        s, n = self.pose_t.size, self.n_agents
+        out = np.full((s, n, 2), np.nan)
+        if not self.goal_plans or s == 0:
+            return out
+        plans = {p.seq: p for p in self.goal_plans}
+        regions = self.region_by_seq()
+        if len(self.status_t):
+            idx = np.searchsorted(self.status_t, self.pose_t + 1e-9, side="right") - 1
+            gseq = np.where(idx >= 0, self.goals_seq[np.clip(idx, 0, None)], 0)
+            rseq = np.where(idx >= 0, self.region_seq[np.clip(idx, 0, None)], 0)
+        else:
+            pt = np.array([p.t for p in self.goal_plans])
+            rt = np.array([r.t for r in self.regions]) if self.regions else np.zeros(0)
+            gi = np.searchsorted(pt, self.pose_t, side="left") - 1
+            gseq = np.array([self.goal_plans[i].seq if i >= 0 else 0 for i in gi])
+            ri = np.searchsorted(rt, self.pose_t, side="left") - 1 if len(rt) else np.full(s, -1)
+            rseq = np.array([self.regions[i].seq if i >= 0 else 0 for i in ri])
+        for k in np.unique(np.stack([gseq, rseq], axis=1), axis=0):
+            g, r = int(k[0]), int(k[1])
+            plan = plans.get(g)
+            if plan is None or plan.goals.shape[0] != n:
+                continue
+            shift = np.zeros(2)
+            if r in regions and r > 0:
+                shift = regions[r].center - plan.center
+            rows = (gseq == g) & (rseq == r)
+            out[rows] = plan.goals + shift
+        return out
+
+    def goal_error(self) -> np.ndarray:
+        """E(t) = mean_i ||p_i - Omega_i(t)||, m, per pose sample (NaN before goals exist)."""
+        om = self.goals_in_force()
+        return np.linalg.norm(self.positions - om, axis=2).mean(axis=1) if self.n_agents else np.zeros(0)
+
+    def shape_error(self, max_samples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+        """E_s(t) = mean_{i<j} | ||p_i - p_j|| - ||Omega_i - Omega_j|| |, m: ``(t, E_s)``.
+
+        Translation invariant, so it measures the formation's shape against the Phase 1 goals
+        whatever the region. At most ``max_samples`` evenly spaced pose samples (pairs grow as N^2).
+        """
+        om = self.goals_in_force()
+        valid = np.flatnonzero(np.isfinite(om[:, 0, 0])) if self.n_agents else np.zeros(0, dtype=int)
+        if valid.size == 0 or self.n_agents < 2:
+            return np.zeros(0), np.zeros(0)
+        pick = valid[np.unique(np.linspace(0, valid.size - 1, min(max_samples, valid.size)).round().astype(int))]
+        iu = np.triu_indices(self.n_agents, 1)
+        vals = np.empty(pick.size)
+        for k, row in enumerate(pick):
+            p, g = self.positions[row], om[row]
+            dp = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)[iu]
+            dg = np.linalg.norm(g[:, None, :] - g[None, :, :], axis=2)[iu]
+            vals[k] = np.abs(dp - dg).mean()
+        return self.pose_t[pick], vals
+
+    def distance_travelled(self) -> np.ndarray:
+        """Cumulative path length of each agent, ``(S, N)`` m (0 at the first sample)."""
+        if self.pose_t.size == 0:
+            return np.zeros((0, self.n_agents))
+        steps = np.linalg.norm(np.diff(self.positions, axis=0), axis=2)
+        return np.vstack([np.zeros((1, self.n_agents)), np.cumsum(steps, axis=0)])
+
+    def speeds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-agent speed from successive poses: ``(t_mid (S-1,), speeds (S-1, N))``, m/s."""
+        if self.pose_t.size < 2:
+            return np.zeros(0), np.zeros((0, self.n_agents))
+        dt = np.diff(self.pose_t)
+        dt = np.where(dt > 0, dt, np.nan)
+        v = np.linalg.norm(np.diff(self.positions, axis=0), axis=2) / dt[:, None]
+        return 0.5 * (self.pose_t[1:] + self.pose_t[:-1]), v
+
+    def segment_of_time(self, t0: float | None, t1: float | None) -> np.ndarray:
+        """Boolean mask of pose samples with ``t0 <= t <= t1`` (``None`` = open end)."""
+        m = np.ones(self.pose_t.shape, dtype=bool)
+        if t0 is not None:
+            m &= self.pose_t >= t0 - 1e-9
+        if t1 is not None:
+            m &= self.pose_t <= t1 + 1e-9
+        return m
+
+    def computed_summary(self) -> dict:
+        """The run's summary figures computed from the bag (same keys as summary.json where possible)."""
+        ok, _ = self.outcome()
+        t_form = self.phase_start(FORMING)
+        t_tr = self.phase_start(TRANSPORTING)
+        end = self.end_time
+        e_t = self.pose_t
+        e = self.goal_error() if self.n_agents else np.zeros(0)
+        in_p2 = (self.phase_at(e_t) == TRANSPORTING) if e.size else np.zeros(0, dtype=bool)
+        ts, es = self.shape_error()
+        in_p2_s = self.phase_at(ts) == TRANSPORTING if ts.size else np.zeros(0, dtype=bool)
+        dist = self.distance_travelled()
+        out = {
+            "scenario": self.scenario,
+            "agents": self.n_agents,
+            "seed": self.seed,
+            "reached_target": bool(ok),
+            "object_broken": bool(self.broken.any()) if self.broken.size else False,
+            "failure_reason": "" if ok else (self.failure_reason or self.broken_reason),
+            "phase1_time_s": (t_tr - (t_form if t_form is not None else 0.0)) if t_tr is not None else None,
+            "phase2_time_s": (end - t_tr) if (t_tr is not None and ok) else None,
+            "total_time_s": end,
+            "max_strain": float(np.nanmax(self.strain)) if self.strain.size else None,
+            "max_speed_spread": float(np.nanmax(self.speed_spread)) if self.speed_spread.size else None,
+            "collisions": int(self.collisions[-1]) if self.collisions.size else None,
+            "min_clearance": float(self.min_clearance[-1]) if self.min_clearance.size else None,
+            "mean_goal_error_phase2": float(np.nanmean(e[in_p2])) if in_p2.any() else None,
+            "mean_shape_error_phase2": float(np.nanmean(es[in_p2_s])) if in_p2_s.any() else None,
+            "planning_steps": len(self.regions),
+            "master_id": self.master_id,
+            "path_length_max": float(dist[-1].max()) if dist.size else None,
+            "path_length_min": float(dist[-1].min()) if dist.size else None,
+        }
+        return out
+
+
+def _xy(point: Any) -> np.ndarray:
+    return np.array([float(point.x), float(point.y)])
+
+
+def _polygon(poly: Any) -> np.ndarray:
+    return np.array([[float(p.x), float(p.y)] for p in poly.points], dtype=float).reshape(-1, 2)
+
+
+def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: str = "") -> RunData:
+    """Build :class:`RunData` from ``(topic, log_time_s, decoded_message)`` in log-time order.
+
+    Works with any decoded objects with ROS field names (rosbags or rclpy messages). Times are the
+    messages' header stamps (sim time), falling back to log time.
+    """
+    run = RunData(source=source)
+    pose_t: list[float] = []
+    poses: list[np.ndarray] = []
+    st: dict[str, list] = {k: [] for k in ("t", "phase", "goals_seq", "region_seq", "dist", "coll", "clear")}
+    ob: dict[str, list] = {k: [] for k in ("t", "loaded", "broken", "center", "strain", "spread", "clear")}
+    seen_regions: set[int] = set()
+
+    def stamp_of(msg: Any, log_t: float) -> float:
+        header = getattr(msg, "header", None)
+        if header is None:
+            return log_t
+        t = _time_s(header.stamp)
+        return t if (t > 0.0 or log_t == 0.0) else log_t
+
+    for topic, log_t, msg in messages:
+        if topic == "/world/obstacles":
+            if run.bounds is None:
+                run.scenario = str(msg.scenario)
+                run.bounds = _polygon(msg.bounds)
+                run.obstacles = [_polygon(p) for p in msg.obstacles]
+                run.target = _xy(msg.target)
+        elif topic == "/swarm/poses":
+            arr = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+            if poses and arr.shape != poses[-1].shape:
+                raise BagError(source or "/swarm/poses", f"/swarm/poses changes from {poses[-1].shape[0]} to "
+                               f"{arr.shape[0]} agents mid-run", "record one mission with a fixed swarm size per bag")
+            pose_t.append(stamp_of(msg, log_t))
+            poses.append(arr)
+        elif topic == "/swarm/goals":
+            ids = np.asarray(list(msg.agent_ids), dtype=int)
+            goals = np.array([[g.x, g.y] for g in msg.goals], dtype=float).reshape(-1, 2)
+            segs = np.asarray(list(msg.goal_segments), dtype=int)
+            if ids.size == goals.shape[0] and ids.size and ids.min() >= 0:
+                order = np.full((ids.max() + 1, 2), np.nan)
+                order[ids] = goals
+                so = np.zeros(ids.max() + 1, dtype=int)
+                so[ids] = segs if segs.size == ids.size else 0
+                goals, segs = order, so
+            run.goal_plans.append(GoalPlan(
+                t=stamp_of(msg, log_t), seq=int(msg.seq), center=_xy(msg.center), radius=float(msg.radius),
+                n=int(msg.n), centroid_spacing=float(msg.centroid_spacing),
+                chosen_segments=tuple(int(s) for s in msg.chosen_segments),
+                segment_counts=tuple(int(s) for s in msg.segment_counts), matching=str(msg.matching),
+                goals=goals, goal_segments=segs))
+        elif topic == "/swarm/region":
+            seq = int(msg.seq)
+            if seq in seen_regions:
+                continue
+            seen_regions.add(seq)
+            mode = int(msg.mode)
+            run.regions.append(Region(
+                t=stamp_of(msg, log_t), seq=seq, center=_xy(msg.center), radius=float(msg.radius),
+                phase=int(msg.phase), mode=REGION_MODES[mode] if 0 <= mode < len(REGION_MODES) else str(mode),
+                planner_id=int(msg.planner_id)))
+        elif topic == "/swarm/master":
+            run.masters.append(Designation(stamp_of(msg, log_t), int(msg.master_id), int(msg.term),
+                                           int(msg.seed), str(msg.reason)))
+        elif topic == "/swarm/load":
+            run.load_t.append(stamp_of(msg, log_t))
+        elif topic == "/swarm/status":
+            st["t"].append(stamp_of(msg, log_t))
+            st["phase"].append(int(msg.phase))
+            st["goals_seq"].append(int(msg.goals_seq))
+            st["region_seq"].append(int(msg.region_seq))
+            st["dist"].append(float(msg.distance_to_target))
+            st["coll"].append(int(msg.collisions))
+            st["clear"].append(float(msg.min_clearance))
+            if msg.failure_reason:
+                run.failure_reason = str(msg.failure_reason)
+        elif topic == "/swarm/object":
+            ob["t"].append(stamp_of(msg, log_t))
+            ob["loaded"].append(bool(msg.loaded))
+            ob["broken"].append(bool(msg.broken))
+            ob["center"].append([msg.pose.position.x, msg.pose.position.y])
+            ob["strain"].append(float(msg.strain))
+            ob["spread"].append(float(msg.speed_spread))
+            ob["clear"].append(float(msg.clearance))
+            run.footprints.append(_polygon(msg.footprint))
+            run.strain_tolerance = float(msg.strain_tolerance)
+            run.speed_spread_tolerance = float(msg.speed_spread_tolerance)
+            if msg.broken and msg.broken_reason and not run.broken_reason:
+                run.broken_reason = str(msg.broken_reason)
+
+    if poses:
+        order = np.argsort(np.asarray(pose_t), kind="stable")
+        run.pose_t = np.asarray(pose_t)[order]
+        run.positions = np.stack(poses)[order]
+    run.status_t = np.asarray(st["t"], dtype=float)
+    run.phase = np.asarray(st["phase"], dtype=int)
+    run.goals_seq = np.asarray(st["goals_seq"], dtype=int)
+    run.region_seq = np.asarray(st["region_seq"], dtype=int)
+    run.distance_to_target = np.asarray(st["dist"], dtype=float)
+    run.collisions = np.asarray(st["coll"], dtype=int)
+    run.min_clearance = np.asarray(st["clear"], dtype=float)
+    run.object_t = np.asarray(ob["t"], dtype=float)
+    run.loaded = np.asarray(ob["loaded"], dtype=bool)
+    run.broken = np.asarray(ob["broken"], dtype=bool)
+    run.object_center = np.asarray(ob["center"], dtype=float).reshape(-1, 2)
+    run.strain = np.asarray(ob["strain"], dtype=float)
+    run.speed_spread = np.asarray(ob["spread"], dtype=float)
+    run.clearance = np.asarray(ob["clear"], dtype=float)
+    run.regions.sort(key=lambda r: r.seq)
+    return run
+
+
+def load_run(path: str | Path, topics: Sequence[str] = REPORT_TOPICS) -> RunData:
+    """Read the bag at ``path`` (run dir, bag dir or .mcap) into :class:`RunData`.
+
+    ``summary.json`` beside the bag, when present, supplies the seed, scenario and summary figures.
+    Raises :class:`BagError` when the bag is missing, empty, truncated, or has no poses.
+    """
+    source = open_bag(path)
+    present = [t for t in topics if t in source.topics]
+    msgs = ((raw.topic, raw.log_time_ns * 1e-9, dec) for raw, dec in source.iter_decoded(present))
+    run = run_data_from_messages(msgs, source=str(source.path))
+    if source.summary_json is not None:
+        try:
+            run.summary = json.loads(source.summary_json.read_text())
+        except (OSError, ValueError):
+            run.summary = {}
+    if isinstance(run.summary, dict):
+        if run.summary.get("seed") is not None:
+            try:
+                run.seed = int(run.summary["seed"])
+            except (TypeError, ValueError):
+                run.seed = None
+        if not run.scenario and run.summary.get("scenario"):
+            run.scenario = str(run.summary["scenario"])
+    if run.pose_t.size == 0:
+        raise BagError(str(source.path), "has no /swarm/poses messages, so there are no trajectories to plot "
+                       f"(topics: {', '.join(sorted(source.topics)) or 'none'})",
+                       "record with world_sim, which publishes /swarm/poses every step")
+    return run
