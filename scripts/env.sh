@@ -5,6 +5,9 @@
 #  - stock mode (bootstrap --stock): expects /opt/ros/jazzy to be sourced already.
 # Either way src/swarm_core is put first on PYTHONPATH so the ROS-free core runs from source.
 
+# colcon's and venv's setup scripts are not written for `set -u`: relax it while sourcing them.
+case $- in *u*) _swarm_nounset=1; set +u ;; *) _swarm_nounset=0 ;; esac
+
 _swarm_root="$(cd "$(dirname "${BASH_SOURCE[0]:-$0}")/.." && pwd)"
 _swarm_mode="venv"
 if [ -f "$_swarm_root/install/.swarm_mode" ]; then
@@ -14,6 +17,7 @@ fi
 if [ "$_swarm_mode" = "venv" ]; then
   if [ ! -f "$_swarm_root/.venv/bin/activate" ]; then
     echo "env.sh: $_swarm_root/.venv is missing. Fix: run $_swarm_root/scripts/bootstrap.sh" >&2
+    [ "$_swarm_nounset" = 1 ] && set -u
     return 1 2>/dev/null || exit 1
   fi
   # shellcheck disable=SC1091
@@ -27,9 +31,11 @@ if [ -f "$_swarm_root/install/setup.bash" ]; then
   . "$_swarm_root/install/setup.bash"
 else
   echo "env.sh: $_swarm_root/install/setup.bash is missing. Fix: run $_swarm_root/scripts/bootstrap.sh" >&2
+  [ "$_swarm_nounset" = 1 ] && set -u
   return 1 2>/dev/null || exit 1
 fi
 
 export PYTHONPATH="$_swarm_root/src/swarm_core${PYTHONPATH:+:$PYTHONPATH}"
 export SWARM_ROOT="$_swarm_root"
-unset _swarm_root _swarm_mode
+if [ "$_swarm_nounset" = 1 ]; then set -u; fi
+unset _swarm_root _swarm_mode _swarm_nounset
