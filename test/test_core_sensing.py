@@ -139,3 +139,25 @@ def test_chunking_gives_same_result(monkeypatch):
     whole = sensor.scan(pos)
     monkeypatch.setattr(sensing, "_CHUNK", 64)
     assert np.array_equal(sensor.scan(pos), whole)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 100_000), st.integers(1, 120), st.integers(3, 12), st.floats(-np.pi, np.pi),
+       st.integers(1, 40))
+def test_shared_heading_paths_match_reference(seed, n_agents, m, beta, n_obstacles):
+    """Scalar beta uses the shared-beam kernels (dense or culled); both must match the reference."""
+    rng = np.random.default_rng(seed)
+    obstacles = []
+    for _ in range(n_obstacles):
+        c = rng.uniform(-40, 40, 2)
+        k = rng.integers(3, 7)
+        ang = np.sort(rng.uniform(0, 2 * np.pi, k))
+        obstacles.append(c + rng.uniform(0.5, 4, (k, 1)) * np.column_stack([np.cos(ang), np.sin(ang)]))
+    bounds = np.array([[-50.0, -50.0], [50.0, -50.0], [50.0, 50.0], [-50.0, 50.0]])
+    pos = rng.uniform(-45, 45, (n_agents, 2))
+    sensor = sensing.RangeSensor(obstacles, bounds, max_range=15.0, m=m)
+    got = sensor.scan(pos, beta)
+    assert np.array_equal(sensor.scan(pos, np.full(n_agents, beta)), got)
+    ref = _reference_scan(pos, polygon_segments(obstacles + [bounds]), np.tile(sensing.beam_angles(m, beta),
+                                                                           (n_agents, 1)), 15.0)
+    assert np.allclose(got, ref, atol=1e-9)

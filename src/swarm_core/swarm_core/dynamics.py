@@ -7,7 +7,7 @@ whose repulsion region is about ``2 r_s`` as Theorem 1 assumes. Real robots have
 paper does not state, so each agent's velocity is saturated at ``params.v_max`` (direction kept).
 
 Neighbours farther than the cutoff, where ``w(d) d`` has fallen below 1e-12 of its peak, are
-skipped (a k-d tree finds the rest for large N); the result equals the dense sum to that relative
+skipped (a k-d tree finds the rest above 40 agents); the result equals the dense sum to that relative
 accuracy.
 """
 
@@ -26,7 +26,7 @@ from swarm_core.params import Params
 #: Relative size of the neglected repulsion terms.
 CUTOFF_REL = 1e-12
 #: Below this many agents the O(N^2) dense sum is cheaper than a k-d tree.
-_DENSE_MAX = 160
+_DENSE_MAX = 40
 
 
 def repulsion_weight(d: np.ndarray, r_s: float, form: str) -> np.ndarray:
@@ -74,14 +74,18 @@ def saturate(velocities: np.ndarray, v_max: float) -> np.ndarray:
     return v
 
 
-def _repulsion_dense(pos: np.ndarray, rows: np.ndarray, r_s: float, form: str, cutoff: float) -> np.ndarray:
-    """Sum of Eq. 1 repulsion terms for ``rows`` against all agents, ``(R, 2)`` (without k_r)."""
-    diff = pos[rows, None, :] - pos[None, :, :]
-    d2 = np.einsum("ijk,ijk->ij", diff, diff)
-    d = np.sqrt(d2) if form == "literal" else None
-    w = np.exp(-d2 / (r_s * r_s)) if form == "squared" else np.exp(-d / (r_s * r_s))
+def _repulsion_dense(pos: np.ndarray, rows: np.ndarray | None, r_s: float, form: str, cutoff: float) -> np.ndarray:
+    """Sum of Eq. 1 repulsion terms for ``rows`` (all if None) against all agents, ``(R, 2)`` (without k_r)."""
+    p = pos if rows is None else pos[rows]
+    dx = p[:, 0:1] - pos[:, 0]
+    dy = p[:, 1:2] - pos[:, 1]
+    d2 = dx * dx + dy * dy
+    if form == "squared":
+        w = np.exp(d2 * (-1.0 / (r_s * r_s)))
+    else:
+        w = np.exp(np.sqrt(d2) * (-1.0 / (r_s * r_s)))
     w[d2 > cutoff * cutoff] = 0.0
-    return np.einsum("ij,ijk->ik", w, diff)
+    return np.column_stack([(w * dx).sum(axis=1), (w * dy).sum(axis=1)])
 
 
 def _repulsion_tree(pos: np.ndarray, r_s: float, form: str, cutoff: float) -> np.ndarray:
@@ -94,9 +98,10 @@ def _repulsion_tree(pos: np.ndarray, r_s: float, form: str, cutoff: float) -> np
     diff = pos[i] - pos[j]
     d2 = np.einsum("ij,ij->i", diff, diff)
     w = np.exp(-d2 / (r_s * r_s)) if form == "squared" else np.exp(-np.sqrt(d2) / (r_s * r_s))
-    term = w[:, None] * diff
-    np.add.at(out, i, term)
-    np.subtract.at(out, j, term)
+    n = pos.shape[0]
+    tx, ty = w * diff[:, 0], w * diff[:, 1]
+    out[:, 0] = np.bincount(i, tx, n) - np.bincount(j, tx, n)
+    out[:, 1] = np.bincount(i, ty, n) - np.bincount(j, ty, n)
     return out
 
 
@@ -132,7 +137,7 @@ def eq1_velocity(positions: np.ndarray, goals: np.ndarray, params: Params, rows:
         cutoff = repulsion_cutoff(params.r_s, params.repulsion)
         if sel is None:
             if n <= _DENSE_MAX:
-                rep = _repulsion_dense(pos, np.arange(n), params.r_s, params.repulsion, cutoff)
+                rep = _repulsion_dense(pos, None, params.r_s, params.repulsion, cutoff)
             else:
                 rep = _repulsion_tree(pos, params.r_s, params.repulsion, cutoff)
         elif sel.size * n <= 64 * _DENSE_MAX or sel.size <= 8:

@@ -148,6 +148,40 @@ def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarr
     return _kd_distance(pts, segs)
 
 
+class SegmentSet:
+    """Segments ``(S, 4)`` with their point-distance terms precomputed, for repeated queries.
+
+    ``SegmentSet(segs).distance(points)`` equals :func:`point_segment_distance` (same arithmetic)
+    without re-deriving the edge vectors on every call; use it where it runs every step.
+    """
+
+    def __init__(self, segments: np.ndarray) -> None:
+        self.segments = np.ascontiguousarray(np.asarray(segments, dtype=np.float64).reshape(-1, 4))
+        s = self.segments
+        self._ax, self._ay = s[:, 0].copy(), s[:, 1].copy()
+        self._ex, self._ey = s[:, 2] - s[:, 0], s[:, 3] - s[:, 1]
+        ee = self._ex * self._ex + self._ey * self._ey
+        self._inv_ee = np.divide(1.0, ee, out=np.zeros_like(ee), where=ee > 0)
+
+    def __len__(self) -> int:
+        return self.segments.shape[0]
+
+    def distance(self, points: np.ndarray) -> np.ndarray:
+        """Minimum distance from each point ``(P, 2)`` to any segment, ``(P,)`` m (``inf`` if none)."""
+        pts = np.asarray(points, dtype=np.float64)
+        n_seg = self.segments.shape[0]
+        if n_seg == 0:
+            return np.full(pts.shape[0], np.inf)
+        if pts.shape[0] * n_seg > _CHUNK_PAIRS:
+            return point_segment_distance(pts, self.segments)
+        wx = pts[:, 0:1] - self._ax
+        wy = pts[:, 1:2] - self._ay
+        t = np.clip((wx * self._ex + wy * self._ey) * self._inv_ee, 0.0, 1.0)
+        dx = wx - t * self._ex
+        dy = wy - t * self._ey
+        return np.sqrt(np.min(dx * dx + dy * dy, axis=1))
+
+
 def to_shapely(polygons: Sequence[np.ndarray]) -> list[shapely.Polygon]:
     """Shapely polygons (prepared for fast repeated predicates) from vertex arrays."""
     out = []

@@ -8,15 +8,34 @@ which an error stays below a tolerance.
 
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import numpy as np
+import shapely
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
-from swarm_core.geometry import as_points, point_segment_distance, points_in_polygons, to_shapely
+from swarm_core.geometry import SegmentSet, as_points, point_segment_distance, points_in_polygons, to_shapely
 
 _DENSE_PAIRS_MAX = 200
+
+
+@functools.lru_cache(maxsize=16)
+def _triu(n: int) -> tuple[np.ndarray, np.ndarray]:
+    i, j = np.triu_indices(n, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
+def _pair_distances(p: np.ndarray) -> np.ndarray:
+    """Condensed pairwise distances (``pdist`` order) of ``(N, 2)`` points."""
+    if p.shape[0] > _DENSE_PAIRS_MAX:
+        return pdist(p)
+    i, j = _triu(p.shape[0])
+    d = p[i] - p[j]
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
 
 
 def goal_error(positions: np.ndarray, goals: np.ndarray) -> float:
@@ -30,7 +49,7 @@ def shape_error(positions: np.ndarray, goals: np.ndarray) -> float:
     p = as_points(positions)
     if p.shape[0] < 2:
         return 0.0
-    return float(np.mean(np.abs(pdist(p) - pdist(as_points(goals)))))
+    return float(np.mean(np.abs(_pair_distances(p) - _pair_distances(as_points(goals)))))
 
 
 def convergence_time(times: np.ndarray, errors: np.ndarray, tol: float) -> float | None:
@@ -78,8 +97,8 @@ def agent_agent_collisions(positions: np.ndarray, agent_radius: float) -> np.nda
     if n < 2:
         return np.zeros((0, 2), dtype=np.int64)
     if n <= _DENSE_PAIRS_MAX:
-        i, j = np.triu_indices(n, 1)
-        close = pdist(p) < lim
+        i, j = _triu(n)
+        close = _pair_distances(p) < lim
         pairs = np.column_stack([i[close], j[close]])
     else:
         pairs = cKDTree(p).query_pairs(lim, output_type="ndarray")
@@ -105,8 +124,16 @@ class MetricsAccumulator:
     def __init__(self, agent_radius: float, segments: np.ndarray, obstacles: Sequence[np.ndarray]) -> None:
         self.agent_radius = float(agent_radius)
         self.segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
-        self._obstacles = to_shapely(list(obstacles)) if len(obstacles) else []
-        self._rows: list[tuple[float, ...]] = []
+        self._segset = SegmentSet(self.segments)
+        if len(obstacles):
+            merged = shapely.union_all(to_shapely(list(obstacles)))
+            shapely.prepare(merged)
+            self._obstacles = [merged]
+        else:
+            self._obstacles = []
+        self._buf = np.zeros((1024, len(self.FIELDS)))
+        self._len = 0
+        self.min_clearance = float("inf")  # running minimum over all records, m
         self.obstacle_collision_agents: set[int] = set()
         self.agent_collision_pairs: set[tuple[int, int]] = set()
 
@@ -114,15 +141,25 @@ class MetricsAccumulator:
                phase: int = -1) -> None:
         """Append one step: positions ``(N, 2)`` m, goals ``(N, 2)`` m or None, velocities ``(N, 2)`` m/s or None."""
         p = as_points(positions)
+        n = p.shape[0]
         if goals is None:
             e = es = float("nan")
         else:
-            e, es = goal_error(p, goals), shape_error(p, goals)
-        clear = point_segment_distance(p, self.segments) if self.segments.size else np.full(p.shape[0], np.inf)
+            g = as_points(goals, "goals")
+            dg = p - g
+            e = float(np.mean(np.sqrt(dg[:, 0] * dg[:, 0] + dg[:, 1] * dg[:, 1]))) if n else 0.0
+        pd = _pair_distances(p) if n > 1 else np.zeros(0)
+        if goals is not None:
+            es = float(np.mean(np.abs(pd - _pair_distances(g)))) if n > 1 else 0.0
+        clear = self._segset.distance(p)
         hit = clear < self.agent_radius
         if self._obstacles:
             hit |= points_in_polygons(p, self._obstacles)
-        pairs = agent_agent_collisions(p, self.agent_radius)
+        if n <= _DENSE_PAIRS_MAX:
+            close = pd < 2.0 * self.agent_radius
+            pairs = np.column_stack([_triu(n)[0][close], _triu(n)[1][close]]) if np.any(close) else np.zeros((0, 2))
+        else:
+            pairs = agent_agent_collisions(p, self.agent_radius)
         if np.any(hit):
             self.obstacle_collision_agents.update(int(i) for i in np.flatnonzero(hit))
         if pairs.size:
@@ -133,15 +170,20 @@ class MetricsAccumulator:
             v = np.asarray(velocities, dtype=np.float64)
             s = np.hypot(v[:, 0], v[:, 1])
             spread = float(s.max() - s.min()) if s.size else 0.0
-        self._rows.append((float(t), e, es, float(clear.min()) if clear.size else float("inf"),
-                           float(np.count_nonzero(hit)), float(pairs.shape[0]), spread, float(phase)))
+        min_clear = float(clear.min()) if clear.size else float("inf")
+        self.min_clearance = min(self.min_clearance, min_clear)
+        if self._len == self._buf.shape[0]:
+            self._buf = np.vstack([self._buf, np.zeros_like(self._buf)])
+        self._buf[self._len] = (float(t), e, es, min_clear, float(np.count_nonzero(hit)), float(pairs.shape[0]),
+                                spread, float(phase))
+        self._len += 1
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._len
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Each field as a ``(T,)`` float array (collision counts and phase as floats)."""
-        data = np.array(self._rows, dtype=np.float64).reshape(-1, len(self.FIELDS))
+        data = self._buf[:self._len]
         return {name: data[:, k].copy() for k, name in enumerate(self.FIELDS)}
 
     def as_dict(self) -> dict[str, object]:
@@ -154,7 +196,7 @@ class MetricsAccumulator:
         out: dict[str, object] = {name: clean(values) for name, values in arr.items()}
         finite_clear = arr["min_clearance"][np.isfinite(arr["min_clearance"])]
         out["totals"] = {
-            "steps": len(self._rows),
+            "steps": self._len,
             "min_clearance": float(finite_clear.min()) if finite_clear.size else None,
             "agents_hit_obstacle": sorted(self.obstacle_collision_agents),
             "agent_pairs_in_contact": sorted([list(p) for p in self.agent_collision_pairs]),

@@ -21,6 +21,8 @@ from swarm_core.geometry import as_points, polygon_segments
 _PARALLEL_EPS = 1e-12
 #: Beam x segment pairs per chunk of the intersection kernel.
 _CHUNK = 1 << 18
+#: Agent x segment pairs below which every beam is tested against every segment (no culling).
+_DENSE_PAIRS = 512
 
 
 def beam_angles(m: int, beta: float | np.ndarray = 0.0) -> np.ndarray:
@@ -62,6 +64,7 @@ class RangeSensor:
         self.noise_std = float(noise_std)
         self.rng = np.random.default_rng(seed)
         self._base = beam_angles(self.m, 0.0)
+        self._beam_cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
         s = self.segments
         self._ax, self._ay = s[:, 0].copy(), s[:, 1].copy()
         self._ex, self._ey = s[:, 2] - s[:, 0], s[:, 3] - s[:, 1]
@@ -70,26 +73,70 @@ class RangeSensor:
         self._ymin = np.minimum(s[:, 1], s[:, 3])
         self._ymax = np.maximum(s[:, 1], s[:, 3])
 
-    def scan(self, positions: np.ndarray, beta: float | np.ndarray = 0.0) -> np.ndarray:
-        """Ranges ``(N, m)`` in m of every agent's beams (Eq. 2); ``max_range`` where no return."""
-        pos = as_points(positions, "positions")
-        n_agents = pos.shape[0]
-        ranges = np.full((n_agents, self.m), self.max_range)
-        if n_agents == 0 or self.segments.shape[0] == 0:
-            return ranges
-        angles = beam_angles(self.m, beta)
-        if angles.ndim == 1:
-            angles = np.broadcast_to(angles, (n_agents, self.m))
-        elif angles.shape[0] != n_agents:
-            raise ConfigError("beta", f"expected one heading per agent ({n_agents}), got {angles.shape[0]}",
-                              "pass a scalar beta or an (N,) array")
+    def _beam_terms(self, beta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Per-beam, per-segment terms for a heading shared by all agents (cached per beta).
+
+        Returns ``cos (m, 1)``, ``sin (m, 1)``, ``1/denom (m, S)`` and a penalty ``(m, S)`` that is
+        ``inf`` for beams parallel to a segment (no return) and 0 otherwise.
+        """
+        cached = self._beam_cache.get(beta)
+        if cached is None:
+            ang = self._base + beta
+            dx, dy = np.cos(ang)[:, None], np.sin(ang)[:, None]
+            denom = dx * self._ey - dy * self._ex
+            ok = np.abs(denom) > _PARALLEL_EPS * np.hypot(self._ex, self._ey)
+            inv = np.divide(1.0, denom, out=np.zeros_like(denom), where=ok)
+            pen = np.where(ok, 0.0, np.inf)
+            cached = (dx, dy, inv, pen)
+            if len(self._beam_cache) > 64:
+                self._beam_cache.clear()
+            self._beam_cache[beta] = cached
+        return cached
+
+    def _scan_shared(self, pos: np.ndarray, beta: float) -> np.ndarray:
+        """Nearest hit per beam ``(N, m)`` when every agent has heading ``beta`` (the usual case).
+
+        With shared beam directions the ray/segment denominators are per (beam, segment) only and
+        the ray-parameter numerators per (agent, segment), which saves most of the arithmetic.
+        """
+        dx, dy, inv, pen = self._beam_terms(beta)
+        n_agents, n_seg = pos.shape[0], self.segments.shape[0]
+        if n_agents * n_seg <= _DENSE_PAIRS:
+            wx = self._ax - pos[:, 0:1]
+            wy = self._ay - pos[:, 1:2]
+            num_t = wx * self._ey - wy * self._ex  # (N, S)
+            t = num_t[:, None, :] * inv + pen  # (N, m, S)
+            u = (wx[:, None, :] * dy - wy[:, None, :] * dx) * inv
+            valid = (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
+            return np.where(valid, t, np.inf).min(axis=2)
         r = self.max_range
         px, py = pos[:, 0:1], pos[:, 1:2]
         near = ((self._xmax >= px - r) & (self._xmin <= px + r) & (self._ymax >= py - r) & (self._ymin <= py + r))
         agent_idx, seg_idx = np.nonzero(near)
-        if agent_idx.size == 0:
-            return ranges
-        cos_a, sin_a = np.cos(angles), np.sin(angles)
+        best = np.full((n_agents, self.m), np.inf)
+        step = max(1, _CHUNK // self.m)
+        inv_t, pen_t, dx_r, dy_r = inv.T, pen.T, dx.reshape(1, -1), dy.reshape(1, -1)
+        for lo in range(0, agent_idx.size, step):
+            ai, si = agent_idx[lo:lo + step], seg_idx[lo:lo + step]
+            wx = (self._ax[si] - pos[ai, 0])[:, None]
+            wy = (self._ay[si] - pos[ai, 1])[:, None]
+            ivs = inv_t[si]  # (P, m)
+            t = (wx * self._ey[si, None] - wy * self._ex[si, None]) * ivs + pen_t[si]
+            u = (wx * dy_r - wy * dx_r) * ivs
+            t = np.where((t >= 0.0) & (u >= 0.0) & (u <= 1.0), t, np.inf)
+            starts = np.flatnonzero(np.r_[True, ai[1:] != ai[:-1]])
+            block_min = np.minimum.reduceat(t, starts, axis=0)
+            rows = ai[starts]
+            best[rows] = np.minimum(best[rows], block_min)
+        return best
+
+    def _scan_culled(self, pos: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np.ndarray:
+        """Nearest hit per beam, ``(N, m)``, intersecting only segments near each agent."""
+        n_agents = pos.shape[0]
+        r = self.max_range
+        px, py = pos[:, 0:1], pos[:, 1:2]
+        near = ((self._xmax >= px - r) & (self._xmin <= px + r) & (self._ymax >= py - r) & (self._ymin <= py + r))
+        agent_idx, seg_idx = np.nonzero(near)
         best = np.full((n_agents, self.m), np.inf)
         step = max(1, _CHUNK // self.m)
         for lo in range(0, agent_idx.size, step):
@@ -101,12 +148,39 @@ class RangeSensor:
             block_min = np.minimum.reduceat(t, starts, axis=0)
             rows = ai[starts]
             best[rows] = np.minimum(best[rows], block_min)
+        return best
+
+    def scan(self, positions: np.ndarray, beta: float | np.ndarray = 0.0) -> np.ndarray:
+        """Ranges ``(N, m)`` in m of every agent's beams (Eq. 2); ``max_range`` where no return."""
+        pos = as_points(positions, "positions")
+        n_agents = pos.shape[0]
+        if n_agents == 0 or self.segments.shape[0] == 0:
+            return np.full((n_agents, self.m), self.max_range)
+        r = self.max_range
+        b = np.asarray(beta, dtype=np.float64)
+        if b.ndim == 0:
+            best = self._scan_shared(pos, float(b))
+        else:
+            b = b.reshape(-1)
+            if b.shape[0] != n_agents:
+                raise ConfigError("beta", f"expected one heading per agent ({n_agents}), got {b.shape[0]}",
+                                  "pass a scalar beta or an (N,) array")
+            if np.all(b == b[0]):
+                best = self._scan_shared(pos, float(b[0]))
+            else:
+                angles = beam_angles(self.m, b)
+                cos_a, sin_a = np.cos(angles), np.sin(angles)
+                if n_agents * self.segments.shape[0] <= _DENSE_PAIRS:
+                    t = _ray_segment_t(pos[:, 0:1, None], pos[:, 1:2, None], cos_a[:, :, None], sin_a[:, :, None],
+                                       self._ax, self._ay, self._ex, self._ey)
+                    best = t.min(axis=2)
+                else:
+                    best = self._scan_culled(pos, cos_a, sin_a)
         hit = best <= r
         if self.noise_std > 0:
             noisy = best[hit] + self.rng.normal(0.0, self.noise_std, size=int(hit.sum()))
             best[hit] = np.clip(noisy, 0.0, r)
-        ranges[hit] = best[hit]
-        return ranges
+        return np.where(hit, best, r)
 
 
 def _ray_segment_t(px, py, dx, dy, ax, ay, ex, ey) -> np.ndarray:
