@@ -1,0 +1,393 @@
+"""``agent_node``: one robot of the swarm (``lib/swarm_agent/agent_node``).
+
+Per sim step k (lockstep, docs/ARCHITECTURE.md "Lockstep protocol") the node waits until it holds
+the step-k poses (``/swarm/poses``, stamp t_k) and status (``/swarm/status``) and every plan the
+status names (goals, region, master designation), then
+
+1. applies the plans in force: its Phase 1 goal Omega_i (``/swarm/goals``) and, in Phase 2, every
+   new region centre (Eqs. 15-16: Omega_i += O_c(new) - O_c(old), :meth:`AgentBrain.on_region`);
+2. senses: simulated (Eqs. 2-5, :class:`swarm_core.sensing.RangeSensor` on ``/world/obstacles``) or
+   a real lidar's topic; publishes ``/robot_<i>/scan`` stamped t_k;
+3. publishes ``/robot_<i>/cmd_vel`` (Eq. 1 against all neighbours, stamped t_k) exactly once;
+4. if it is the master (highest-term ``/swarm/master`` naming it, in force), hands the step to its
+   :class:`~swarm_agent.master_role.MasterRole`, which fuses all scans, plans and acks.
+
+Outside lockstep (real robots, ``lockstep:=false``) a control timer at 1/dt on the node clock acts
+on the latest data instead, and the master plans every ``replan_period`` on that clock.
+
+Frames: positions and velocities in ``world`` (m, m/s); scans in ``robot_<i>/base_link`` whose
+axes stay parallel to ``world`` (heading beta constant).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan, PointCloud2
+from swarm_core.errors import ConfigError
+from swarm_core.roles import AgentBrain, Phase1Plan, RegionResult
+from swarm_core.scenario import Scenario
+from swarm_core.sensing import RangeSensor
+from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, StepAck, VirtualRegion
+
+from swarm_agent import convert
+from swarm_agent.master_role import MasterRole
+from swarm_agent.node_common import check_positive, declare_mission, default_sim_time, run_node_main
+from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
+
+SENSING_SOURCES = ("simulated", "topic")
+#: Cached step data kept per topic (lockstep needs one or two; more only after a hiccup).
+_KEEP = 16
+
+
+class AgentNode(Node):
+    """One agent: sensing, Eq. 1 control, Phase 2 goal update, optional master role.
+
+    Parameters (besides the mission ones of :func:`swarm_agent.node_common.declare_mission`):
+    ``agent_id`` (int, 0..N-1), ``sensing_source`` ("simulated" | "topic"), ``scan_input_topic``
+    (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
+    ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls
+    and no ack for it was seen, because scans are best effort). ``use_sim_time`` defaults to true.
+    """
+
+    def __init__(self, agent_id: int | None = None, **kwargs) -> None:
+        namespace = kwargs.pop("namespace", None)
+        if namespace is None and agent_id is not None:
+            namespace = "/" + convert.robot_ns(agent_id)
+        super().__init__("agent", namespace=namespace or "", **kwargs)
+        self.exit_code = 0
+        default_sim_time(self)
+        declared_id = self.declare_parameter("agent_id", -1 if agent_id is None else int(agent_id)).value
+        self.scenario: Scenario = declare_mission(self)
+        self.params = self.scenario.params
+        self.n_agents = self.scenario.n_agents
+        if not 0 <= declared_id < self.n_agents:
+            raise ConfigError("agent_id", f"must be in 0..{self.n_agents - 1} for N = {self.n_agents}, got {declared_id}",
+                              "pass agent_id:=<0-based robot index>")
+        self.agent_id = int(declared_id)
+        self.sensing_source = self.declare_parameter("sensing_source", "simulated").value
+        if self.sensing_source not in SENSING_SOURCES:
+            raise ConfigError("sensing_source", f"unknown source '{self.sensing_source}'",
+                              f"use one of: {', '.join(SENSING_SOURCES)}")
+        self.scan_input_topic = self.declare_parameter("scan_input_topic", "").value
+        if self.sensing_source == "topic" and not self.scan_input_topic:
+            raise ConfigError("scan_input_topic", "is empty but sensing_source is 'topic'",
+                              "pass scan_input_topic:=/your_robot/scan (a sensor_msgs/LaserScan topic)")
+        self.lockstep = bool(self.declare_parameter("lockstep", True).value)
+        self.resend_period = check_positive("resend_period", self.declare_parameter("resend_period", 1.0).value,
+                                            "pass resend_period:=1.0 (wall seconds)")
+
+        self.brain = AgentBrain(self.agent_id, self.params)
+        self.own_scan_topic = convert.scan_topic(self.agent_id)
+        ns = convert.robot_ns(self.agent_id)
+
+        # step data, keyed by stamp (ns) or step number
+        self._poses: dict[int, np.ndarray] = {}
+        self._statuses: dict[int, MissionStatus] = {}
+        self._input_scans: dict[int, LaserScan] = {}
+        self._goal_plans: dict[int, Phase1Plan] = {}  # GoalAssignment.seq -> plan
+        self._map_points: np.ndarray | None = None  # central node's obstacle points (/swarm/map_points)
+        self._regions: dict[int, RegionResult] = {}
+        self._designations: dict[int, MasterDesignation] = {}
+        self._acked_steps: set[int] = set()
+        self._own_odom: np.ndarray | None = None
+        self._sensor: RangeSensor | None = None
+        self._applied_goals_seq = 0
+        self._applied_region_seq = 0
+        self._applied_term = 0
+        self._region_in_force: RegionResult | None = None
+        self.last_step = -1
+        self.steps_done = 0
+        self.master: MasterRole | None = None
+        self._last_scan: LaserScan | None = None
+        self._last_progress = time.monotonic()
+        self._ended_logged = False
+
+        self._scan_pub = None
+        if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
+            self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
+        self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
+        self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
+        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS)
+        self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
+        self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS)
+        self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS)
+        self.create_subscription(MasterDesignation, "/swarm/master", self._on_master, LATCHED_SUB_QOS)
+        self.create_subscription(PointCloud2, "/swarm/map_points", self._on_map_points, LATCHED_SUB_QOS)
+        if self.sensing_source == "simulated":
+            self.create_subscription(ObstacleMap, "/world/obstacles", self._on_obstacles, LATCHED_SUB_QOS)
+        else:
+            self.create_subscription(LaserScan, self.scan_input_topic, self._on_input_scan, SENSOR_QOS)
+        if self.lockstep:
+            self.create_subscription(StepAck, "/swarm/step_ack", self._on_ack, ACK_QOS)
+            self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self.create_timer(self.params.dt, self._control_tick)
+        self.get_logger().info(
+            f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
+            f"{self.sensing_source}{' ' + self.scan_input_topic if self.sensing_source == 'topic' else ''}, "
+            f"{'lockstep' if self.lockstep else 'real time'}")
+
+    # --- inputs ------------------------------------------------------------------------------
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose.position
+        self._own_odom = np.array([p.x, p.y])
+
+    def _on_poses(self, msg: PoseArray) -> None:
+        try:
+            pos = convert.poses_to_array(msg, self.n_agents)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
+            return
+        self._poses[convert.stamp_to_ns(msg.header.stamp)] = pos
+        _trim(self._poses)
+        self._try_step()
+
+    def _on_status(self, msg: MissionStatus) -> None:
+        self._statuses[int(msg.step)] = msg
+        _trim(self._statuses)
+        self._try_step()
+
+    def _on_goals(self, msg: GoalAssignment) -> None:
+        try:
+            plan = convert.goal_msg_to_plan(msg, self.n_agents)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring /swarm/goals seq {msg.seq}: {exc}")
+            return
+        self._goal_plans[int(msg.seq)] = plan
+        self._try_step()
+
+    def _on_region(self, msg: VirtualRegion) -> None:
+        try:
+            self._regions[int(msg.seq)] = convert.msg_to_region(msg)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring /swarm/region: {exc}")
+            return
+        self._try_step()
+
+    def _on_master(self, msg: MasterDesignation) -> None:
+        self._designations[int(msg.term)] = msg
+        newest = max(self._designations)
+        if msg.term == newest:
+            self._update_master_role(msg)
+        self._try_step()
+
+    def _on_map_points(self, msg: PointCloud2) -> None:
+        try:
+            self._map_points = convert.cloud_to_points(msg)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring /swarm/map_points: {exc}")
+            return
+        self._try_step()
+
+    def _on_obstacles(self, msg: ObstacleMap) -> None:
+        obstacles, bounds = convert.obstacle_map_to_arrays(msg)
+        obstacles, bounds = self._prefer_scenario_geometry(obstacles, bounds)
+        self._sensor = RangeSensor(obstacles, bounds, self.params.sensor_range, self.params.m,
+                                   self.params.sensor_noise_std, self._sensor_seed())
+        self._try_step()
+
+    def _on_input_scan(self, msg: LaserScan) -> None:
+        self._input_scans[convert.stamp_to_ns(msg.header.stamp)] = msg
+        _trim(self._input_scans)
+        self._try_step()
+
+    def _on_ack(self, msg: StepAck) -> None:
+        self._acked_steps.add(int(msg.step))
+        if len(self._acked_steps) > _KEEP:
+            self._acked_steps.discard(min(self._acked_steps))
+
+    # --- helpers ------------------------------------------------------------------------------
+
+    def _sensor_seed(self) -> int:
+        """Per-agent noise seed (only matters with sensor_noise_std > 0)."""
+        return int(self.scenario.seed) * 100_003 + self.agent_id
+
+    def _prefer_scenario_geometry(self, obstacles: list[np.ndarray], bounds: np.ndarray | None):
+        """Use the scenario's float64 polygons when the map equals them up to float32 rounding.
+
+        The map's Point32 vertices are float32; the sim's own sensor uses the float64 scenario, so
+        the exact polygons keep simulated ranges bit-identical to the headless run.
+        """
+        mine = list(self.scenario.obstacles)
+        if len(mine) != len(obstacles) or any(a.shape != b.shape or not np.allclose(a, b, rtol=1e-6, atol=1e-4)
+                                              for a, b in zip(mine, obstacles)):
+            return obstacles, bounds
+        if bounds is not None and (bounds.shape != self.scenario.bounds.shape
+                                   or not np.allclose(bounds, self.scenario.bounds, rtol=1e-6, atol=1e-4)):
+            return obstacles, bounds
+        return mine, (self.scenario.bounds if bounds is not None else None)
+
+    def _update_master_role(self, msg: MasterDesignation) -> None:
+        """Create or destroy the master component when the newest designation changes."""
+        mine = int(msg.master_id) == self.agent_id
+        if self.master is not None and (not mine or self.master.term != msg.term):
+            self.get_logger().info(f"master role ends (designation term {msg.term} names {msg.master_id})")
+            self.master.destroy()
+            self.master = None
+        if mine and self.master is None:
+            self.get_logger().info(f"designated master, term {msg.term}: {msg.reason}")
+            self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, int(msg.term),
+                                     bounds=self.scenario.bounds)
+
+    def _apply_plans(self, goals_seq: int, region_seq: int, master_term: int, step: int) -> None:
+        """Bring the brain up to the plans in force (seqs from the status, or the latest held)."""
+        if goals_seq and goals_seq != self._applied_goals_seq:
+            plan = self._goal_plans[goals_seq]
+            self.brain.set_goal(plan.goals[self.agent_id], center=plan.center)
+            self._applied_goals_seq = goals_seq
+        for seq in sorted(s for s in self._regions if self._applied_region_seq < s <= region_seq):
+            region = self._regions[seq]
+            self.brain.on_region(region)
+            self._region_in_force = region
+            self._applied_region_seq = seq
+        if master_term and master_term != self._applied_term:
+            self._applied_term = master_term
+        if self.master is not None and not self.master.active and self._applied_term >= self.master.term:
+            if self._region_in_force is None:
+                raise ConfigError("/swarm/region", "the master was designated before any region was published",
+                                  "the central node must publish the Phase 1 region (seq 1) first")
+            self.master.activate(self._region_in_force, step, self._map_points)
+
+    def _sense(self, positions: np.ndarray, stamp_ns: int) -> LaserScan | None:
+        """This step's scan: simulated (Eqs. 2-5) or the lidar's; published on /robot_<i>/scan."""
+        stamp = convert.ns_to_stamp(stamp_ns)
+        if self.sensing_source == "simulated":
+            ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
+            msg = convert.ranges_to_scan(ranges, stamp, self.agent_id, self.params.beta, self.params.sensor_range,
+                                         scan_time=self.params.dt)
+        else:
+            src = self._input_scans.get(stamp_ns) if self.lockstep else (
+                self._input_scans[max(self._input_scans)] if self._input_scans else None)
+            if src is None:
+                return None
+            msg = src
+        if self._scan_pub is not None:
+            self._scan_pub.publish(msg)
+        return msg
+
+    def _command(self, positions: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """Eq. 1 for this agent (zero without a goal), published as TwistStamped in ``world``."""
+        v = self.brain.command(positions)
+        cmd = TwistStamped(header=convert.header(convert.ns_to_stamp(stamp_ns)))
+        cmd.twist.linear.x = float(v[0])
+        cmd.twist.linear.y = float(v[1])
+        self._cmd_pub.publish(cmd)
+        return v
+
+    # --- lockstep -------------------------------------------------------------------------------
+
+    def _ready(self, status: MissionStatus) -> bool:
+        stamp = convert.stamp_to_ns(status.header.stamp)
+        if stamp not in self._poses:
+            return False
+        if status.goals_seq and status.goals_seq not in self._goal_plans:
+            return False
+        if status.region_seq and status.region_seq not in self._regions:
+            return False
+        if status.master_term and status.master_term not in self._designations:
+            return False
+        if (self.master is not None and not self.master.active and status.master_term >= self.master.term
+                and self._map_points is None):
+            return False
+        if self.sensing_source == "simulated":
+            return self._sensor is not None
+        return stamp in self._input_scans
+
+    def _try_step(self) -> None:
+        if not self.lockstep:
+            return
+        while True:
+            pending = [k for k in self._statuses if k > self.last_step]
+            if not pending:
+                return
+            step = min(pending)
+            status = self._statuses[step]
+            if not self._ready(status):
+                return
+            self._do_step(step, status)
+
+    def _do_step(self, step: int, status: MissionStatus) -> None:
+        stamp_ns = convert.stamp_to_ns(status.header.stamp)
+        positions = self._poses[stamp_ns]
+        self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
+        scan = self._sense(positions, stamp_ns)
+        self._command(positions, stamp_ns)
+        self.last_step = step
+        self.steps_done += 1
+        self._last_scan = scan
+        self._last_progress = time.monotonic()
+        if self.master is not None and self.master.active:
+            arrived = (self._region_in_force is not None and self._region_in_force.mode == "arrived"
+                       and status.distance_to_target <= self.params.arrival_tol)
+            self.master.on_step(step, stamp_ns, positions, scan, plan=not arrived)
+        if status.phase in (MissionStatus.ARRIVED, MissionStatus.FAILED) and not self._ended_logged:
+            self._ended_logged = True
+            self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _resend(self) -> None:
+        """Re-send the current step's scan while the step stalls un-acked (scans are best effort)."""
+        if self._last_scan is None or self._scan_pub is None or self.last_step in self._acked_steps:
+            return
+        if time.monotonic() - self._last_progress >= self.resend_period:
+            self._scan_pub.publish(self._last_scan)
+            self._last_progress = time.monotonic()
+
+    # --- real time --------------------------------------------------------------------------------
+
+    def _control_tick(self) -> None:
+        """Real-time mode: act on the latest poses, plans and scan at 1/dt (node clock)."""
+        if not self._poses:
+            return
+        stamp_ns = max(self._poses)
+        positions = self._poses[stamp_ns].copy()
+        if self._own_odom is not None:
+            positions[self.agent_id] = self._own_odom
+        status = self._statuses[max(self._statuses)] if self._statuses else None
+        goals_seq = max(self._goal_plans, default=0)
+        region_seq = max(self._regions, default=0)
+        term = max(self._designations, default=0)
+        self._apply_plans(goals_seq, region_seq, term, int(status.step) if status else 0)
+        now_ns = self.get_clock().now().nanoseconds
+        scan = None
+        if self.sensing_source == "topic" or self._sensor is not None:
+            scan = self._sense(positions, now_ns)
+        self._command(positions, now_ns)
+        self.steps_done += 1
+        if self.master is not None and self.master.active:
+            if scan is not None:
+                self.master.add_own_scan(scan)
+            self.master.plan_latest(positions, now_ns, int(status.step) if status else self.steps_done)
+
+
+def _trim(cache: dict) -> None:
+    """Keep the newest ``_KEEP`` entries of a step-keyed cache."""
+    while len(cache) > _KEEP:
+        del cache[min(cache)]
+
+
+def probe_agent_id() -> int | None:
+    """Read the ``agent_id`` parameter from the command line before the node is built (for naming)."""
+    probe = rclpy.create_node("agent_probe", start_parameter_services=False, enable_rosout=False)
+    try:
+        value = probe.declare_parameter("agent_id", -1).value
+    finally:
+        probe.destroy_node()
+    return int(value) if isinstance(value, int) and value >= 0 else None
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``lib/swarm_agent/agent_node``."""
+    sys.exit(run_node_main("agent_node", lambda: [AgentNode(probe_agent_id())], args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,177 @@
+"""The Phase 2 master role, a component an agent node creates and destroys as designations change.
+
+The paper's master agent receives every agent's range readings (star topology), fits the next
+virtual circle towards the target T and tells the swarm its centre (Sec. III end, Sec. IV). Here
+that is :class:`MasterRole`: it subscribes to every other agent's ``/robot_<j>/scan`` (the node hands
+it its own scan directly), fuses the scans of one step into world points (Eqs. 3-5, each scan with
+that agent's pose at the scan's stamp), runs :class:`swarm_core.roles.MasterPlanner` on the
+schedule of the headless mission, publishes ``/swarm/region`` (seq increasing) and then
+``/swarm/step_ack`` for every step it is in charge.
+
+Because the role owns its subscriptions and publishers, a later designation (higher term) naming
+another agent simply destroys it here and creates it there: master failover needs no other change.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan
+from swarm_core.params import Params
+from swarm_core.roles import MasterPlanner, RegionResult
+from swarm_msgs.msg import StepAck, VirtualRegion
+
+from swarm_agent import convert
+from swarm_agent.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS
+
+
+def is_replan_step(step: int, first_step: int, every: int) -> bool:
+    """Phase 2 planning schedule: the master plans at ``first_step, first_step + every, ...``.
+
+    ``first_step`` is the first sim step in which the designation is in force (the step after the
+    one in which the central node designated the master), ``every = params.replan_every``.
+    """
+    return step >= first_step and (step - first_step) % every == 0
+
+
+class MasterRole:
+    """Master duties of agent ``agent_id`` for designation ``term`` (see module docstring)."""
+
+    def __init__(self, node: Node, agent_id: int, n_agents: int, params: Params, term: int,
+                 bounds: np.ndarray | None = None) -> None:
+        self.node = node
+        self.agent_id = int(agent_id)
+        self.n_agents = int(n_agents)
+        self.params = params
+        self.term = int(term)
+        self.bounds = bounds
+        self.planner: MasterPlanner | None = None
+        self.first_step: int | None = None
+        self.region_seq = 0  # latest VirtualRegion.seq published by this role (0 = none)
+        self.last_region: RegionResult | None = None
+        self._scans: dict[int, dict[int, LaserScan]] = {}  # stamp ns -> agent id -> scan
+        self._pending: tuple[int, int, np.ndarray, bool] | None = None  # (step, stamp ns, positions, may plan)
+        self._acked_step = -1
+        self._last_plan_ns: int | None = None
+        self._subs = [node.create_subscription(LaserScan, convert.scan_topic(j),
+                                               lambda msg, j=j: self.add_scan(j, msg), SENSOR_QOS)
+                      for j in range(self.n_agents) if j != self.agent_id]
+        self._region_pub = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
+        self._ack_pub = node.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
+
+    # --- life cycle ---------------------------------------------------------------------------
+
+    @property
+    def active(self) -> bool:
+        """True once the designation is in force (a region to start from has been handed over)."""
+        return self.planner is not None
+
+    def activate(self, first_region: RegionResult, first_step: int, map_points: np.ndarray | None) -> None:
+        """Start planning from ``first_region`` (the region in force) at sim step ``first_step``.
+
+        ``map_points`` ``(K, 2)``: the central node's obstacle points (``/swarm/map_points``), which the
+        planner starts from, as in the headless mission.
+        """
+        self.planner = MasterPlanner(self.params, first_region, bounds=self.bounds, agent_id=self.agent_id)
+        if map_points is not None:
+            self.planner.fitter.add_points(map_points)
+        self.first_step = int(first_step)
+        self.last_region = first_region
+        self.node.get_logger().info(
+            f"master (term {self.term}) active from step {first_step}, first region seq {first_region.seq} "
+            f"at ({first_region.center[0]:.2f}, {first_region.center[1]:.2f})")
+
+    def destroy(self) -> None:
+        """Drop every subscription and publisher of the role (designation moved elsewhere)."""
+        for sub in self._subs:
+            self.node.destroy_subscription(sub)
+        self.node.destroy_publisher(self._region_pub)
+        self.node.destroy_publisher(self._ack_pub)
+        self._subs = []
+        self._scans.clear()
+
+    # --- data -------------------------------------------------------------------------------
+
+    def add_scan(self, agent_id: int, msg: LaserScan) -> None:
+        """Store agent ``agent_id``'s scan under its stamp; finish the pending step when complete."""
+        stamp = convert.stamp_to_ns(msg.header.stamp)
+        if self._pending is not None and stamp < self._pending[1]:
+            return
+        self._scans.setdefault(stamp, {})[agent_id] = msg
+        while len(self._scans) > 16:
+            del self._scans[min(self._scans)]
+        self.try_finish()
+
+    # --- lockstep -------------------------------------------------------------------------------
+
+    def on_step(self, step: int, stamp_ns: int, positions: np.ndarray, own_scan: LaserScan, plan: bool = True) -> None:
+        """The node has acted in step ``step`` (poses ``positions`` at ``stamp_ns``); plan and ack it.
+
+        ``plan`` false skips planning this step even on schedule (the swarm has arrived).
+        """
+        self._pending = (int(step), int(stamp_ns), positions, bool(plan))
+        self._scans.setdefault(stamp_ns, {})[self.agent_id] = own_scan
+        for old in [s for s in self._scans if s < stamp_ns]:
+            del self._scans[old]
+        self.try_finish()
+
+    def try_finish(self) -> None:
+        """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
+        if self._pending is None or not self.active:
+            return
+        step, stamp_ns, positions, may_plan = self._pending
+        held = self._scans.get(stamp_ns, {})
+        if len(held) < self.n_agents:
+            return
+        if may_plan and is_replan_step(step, self.first_step, self.params.replan_every):
+            points = convert.scans_to_world_points([held[j] for j in range(self.n_agents)], positions)
+            self._plan(points, convert.ns_to_stamp(stamp_ns))
+        self._ack(step, convert.ns_to_stamp(stamp_ns))
+        self._pending = None
+        del self._scans[stamp_ns]
+
+    # --- real time -----------------------------------------------------------------------------
+
+    def add_own_scan(self, msg: LaserScan) -> None:
+        """Real-time mode: keep the master's own latest scan beside the others'."""
+        self._scans.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[self.agent_id] = msg
+
+    def plan_latest(self, positions: np.ndarray, now_ns: int, step: int) -> None:
+        """Real-time mode: every ``replan_period`` (node clock) fuse each agent's latest scan and plan.
+
+        Scans are placed with the latest poses (the scan stamps may lag them by one control period).
+        """
+        if not self.active:
+            return
+        if self._last_plan_ns is not None and now_ns - self._last_plan_ns < int(self.params.replan_period * 1e9):
+            return
+        latest: dict[int, LaserScan] = {}
+        for stamp in sorted(self._scans):
+            latest.update(self._scans[stamp])
+        if not latest:
+            return
+        ids = sorted(latest)
+        points = convert.scans_to_world_points([latest[j] for j in ids], positions[ids]) if ids else np.zeros((0, 2))
+        self._last_plan_ns = now_ns
+        stamp = convert.ns_to_stamp(now_ns)
+        self._plan(points, stamp)
+        self._ack(step, stamp)
+        newest = max(self._scans)
+        for old in [s for s in self._scans if s < newest]:
+            del self._scans[old]
+
+    # --- output ---------------------------------------------------------------------------------
+
+    def _plan(self, points: np.ndarray, stamp) -> None:
+        region = self.planner.plan(points)
+        if region.seq <= self.region_seq:
+            raise RuntimeError(f"MasterPlanner returned seq {region.seq} after {self.region_seq}")
+        self._region_pub.publish(convert.region_to_msg(region, stamp, self.agent_id))
+        self.region_seq = region.seq
+        self.last_region = region
+
+    def _ack(self, step: int, stamp) -> None:
+        self._ack_pub.publish(StepAck(header=convert.header(stamp), node=convert.robot_ns(self.agent_id),
+                                      step=int(step), goals_seq=0, region_seq=self.region_seq, load_seq=0,
+                                      master_term=0))
+        self._acked_step = step

@@ -1,0 +1,127 @@
+"""Shared glue of the swarm's nodes: mission parameters, sim-time default, Jazzy-style ``main``.
+
+Every node of the system (agents, central) loads the same scenario from the same four ROS
+parameters, so they agree on Params, N and the seed without any extra topic:
+
+* ``scenario`` (string): built-in name (``swarm_core/scenarios/<name>.yaml``) or a YAML path;
+* ``n_agents`` (int): number of agents N, 0 = the scenario file's;
+* ``seed`` (int): mission seed, -1 = the scenario file's;
+* ``overrides`` (string): a YAML mapping of Params fields, e.g. ``"{v_max: 1.0, dt: 0.05}"``.
+
+Bad values raise :class:`~swarm_core.errors.ConfigError`; :func:`run_node_main` prints it as one
+line and exits with code 2 (no traceback).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable, Sequence
+
+import rclpy
+import yaml
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from swarm_core.errors import ConfigError
+from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
+
+#: Exit code for bad parameters / scenario (command-line usage error).
+EXIT_CONFIG = 2
+#: Exit code for a mission failure detected by the node (e.g. no free circle in Phase 1).
+EXIT_FAILURE = 1
+
+DEFAULT_SCENARIO = "narrow_corners"
+
+
+def default_sim_time(node: Node) -> None:
+    """Make ``use_sim_time`` default to true unless the user set it (command line or params file).
+
+    rclpy declares ``use_sim_time`` false by default; the swarm runs on the sim's ``/clock``.
+    """
+    if "use_sim_time" not in node._parameter_overrides:  # noqa: SLF001 (only place rclpy keeps them)
+        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+
+
+def parse_overrides(text: str, field: str = "overrides") -> dict[str, Any]:
+    """Parse the ``overrides`` parameter: empty, or a YAML mapping of Params fields."""
+    if not text.strip():
+        return {}
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(field, f"not valid YAML ({str(exc).splitlines()[0]})",
+                          "pass a mapping such as overrides:=\"{v_max: 1.0, dt: 0.05}\"") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(field, f"expected a YAML mapping of parameter names to values, got {type(data).__name__}",
+                          "pass a mapping such as overrides:=\"{v_max: 1.0}\"")
+    return data
+
+
+def declare_mission(node: Node) -> Scenario:
+    """Declare and validate ``scenario``, ``n_agents``, ``seed``, ``overrides``; load the scenario."""
+    name = node.declare_parameter("scenario", DEFAULT_SCENARIO).value
+    n_agents = node.declare_parameter("n_agents", 0).value
+    seed = node.declare_parameter("seed", -1).value
+    overrides = parse_overrides(node.declare_parameter("overrides", "").value)
+    if not isinstance(name, str) or not name:
+        raise ConfigError("scenario", "is empty", f"use one of: {', '.join(builtin_scenarios())} or a YAML path")
+    if n_agents < 0:
+        raise ConfigError("n_agents", f"must be >= 0, got {n_agents}", "pass n_agents:=10 (0 = the scenario's N)")
+    if seed < -1:
+        raise ConfigError("seed", f"must be >= 0 or -1, got {seed}", "pass seed:=0 (-1 = the scenario's seed)")
+    return load_scenario(name, n_agents=n_agents or None, seed=None if seed == -1 else seed,
+                         overrides=overrides, check_path=False)
+
+
+def check_positive(field: str, value: float, fix: str) -> float:
+    """Return ``value`` or raise ConfigError when it is not a positive finite number."""
+    if not (value == value and 0.0 < value < float("inf")):
+        raise ConfigError(field, f"must be a positive number, got {value}", fix)
+    return float(value)
+
+
+def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str] | None = None) -> int:
+    """Jazzy-style main: init, build the node(s), spin until shutdown, always ``try_shutdown``.
+
+    ``build`` returns the nodes to spin (one, or several for agent groups). A ConfigError or a
+    parameter type error prints ``<prog>: <message>`` and returns 2; a node may request a different
+    exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``.
+    """
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:
+        print(f"{prog}: bad ROS arguments: {_one_line(exc)}. Fix: check the --ros-args syntax; quote YAML strings, "
+              f"e.g. -p overrides:='\"{{v_max: 1.0}}\"'", file=sys.stderr)
+        return EXIT_CONFIG
+    nodes: list[Node] = []
+    code = 0
+    try:
+        nodes = list(build())
+        executor = rclpy.executors.SingleThreadedExecutor()
+        for n in nodes:
+            executor.add_node(n)
+        executor.spin()
+    except (ConfigError, ParameterException) as exc:
+        print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
+        code = EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        for n in nodes:
+            code = code or int(getattr(n, "exit_code", 0))
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    if isinstance(exc, RCLError):
+        return text.split(", at /")[0]
+    if isinstance(exc, ParameterException) and "Fix:" not in text:
+        text += ". Fix: pass a value of the declared type (see README, 'ROS interface')"
+    return text

@@ -1,0 +1,292 @@
+"""``central_node``: the Phase 1 central controller (``lib/swarm_central/central_node``).
+
+Paper Sec. III. In lockstep (docs/ARCHITECTURE.md) it is the planner in charge from step 0 until
+the master designation is in force, and acks every such step on ``/swarm/step_ack``:
+
+* step 0 (``PLANNING``): waits for all N step-0 scans, fuses them (Eqs. 3-5), fits the first free
+  circle, packs and assigns goals (Eqs. 7-12, :meth:`CentralPlanner.plan`), publishes
+  ``/swarm/region`` seq 1 (the Phase 1 circle) and ``/swarm/goals`` seq 1 (both latched);
+* later steps: checks :meth:`CentralPlanner.formation_converged` on the step's ``/swarm/poses``;
+  on convergence publishes ``/swarm/load`` (latched, object centred at O_c, yaw 0);
+* ``load_duration`` (sim s) later publishes ``/swarm/master`` (term 1, seeded random agent,
+  :meth:`CentralPlanner.choose_master`, latched) and steps back: from the first step whose status
+  shows ``master_term >= 1`` the master acks instead.
+
+The decision steps follow :class:`swarm_core.mission.HeadlessMission` exactly (docs/ARCHITECTURE.md
+"Decision steps"), so a ROS run reproduces the headless one. At step 0 it also hands its fitter's
+obstacle points to the future master on ``/swarm/map_points`` (latched PointCloud2).
+
+Failure: when no free circle or not enough goals exist, the node logs one clear error and exits
+with code 1; its publishers leave the graph and the world sim fails the mission (the rule is in
+docs/ARCHITECTURE.md, "Lockstep protocol").
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseArray
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from sensor_msgs.msg import LaserScan, PointCloud2
+from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.roles import CentralPlanner, Phase1Plan
+from swarm_core.scenario import Scenario
+from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
+
+from swarm_agent import convert
+from swarm_agent.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
+from swarm_agent.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
+
+_KEEP = 16
+
+
+class CentralNode(Node):
+    """Phase 1 central controller: first circle, goals, loading, master designation.
+
+    Parameters: the mission ones (``scenario``, ``n_agents``, ``seed``, ``overrides``, see
+    :mod:`swarm_agent.node_common`), ``lockstep`` (bool, default true); ``use_sim_time`` defaults
+    to true.
+    """
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__("central", **kwargs)
+        self.exit_code = 0
+        default_sim_time(self)
+        self.scenario: Scenario = declare_mission(self)
+        self.params = self.scenario.params
+        self.n_agents = self.scenario.n_agents
+        self.lockstep = bool(self.declare_parameter("lockstep", True).value)
+        self.planner = CentralPlanner(self.scenario, self.scenario.seed)
+
+        self.plan: Phase1Plan | None = None
+        self.goals_seq = 0
+        self.region_seq = 0
+        self.load_seq = 0
+        self.master_term = 0
+        self.load_time_ns: int | None = None  # stamp of the step in which the load was decided
+        self.load_step: int | None = None
+        self.designation_step: int | None = None
+        self.last_step = -1
+        self.stepped_back = False
+
+        self._scans: dict[int, dict[int, LaserScan]] = {}  # stamp ns -> agent id -> scan
+        self._poses: dict[int, np.ndarray] = {}
+        self._statuses: dict[int, MissionStatus] = {}
+        self._status_sub = None
+        self._poses_sub = None
+
+        self._goals_pub = self.create_publisher(GoalAssignment, "/swarm/goals", LATCHED_QOS)
+        self._region_pub = self.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
+        self._load_pub = self.create_publisher(ObjectLoad, "/swarm/load", LATCHED_QOS)
+        self._master_pub = self.create_publisher(MasterDesignation, "/swarm/master", LATCHED_QOS)
+        self._ack_pub = self.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
+        self._points_pub = self.create_publisher(PointCloud2, "/swarm/map_points", LATCHED_QOS)
+        self._scan_subs = [self.create_subscription(LaserScan, convert.scan_topic(i),
+                                                    lambda msg, i=i: self._on_scan(i, msg), SENSOR_QOS)
+                           for i in range(self.n_agents)]
+        self._started = time.monotonic()
+        self._last_wait_log = 0.0
+        if self.lockstep:
+            # Subscribe to the sim's step only once every scan publisher is matched, so the sim (which
+            # waits for this node's status subscription) cannot start before the step-0 scans can arrive.
+            self._match_timer = self.create_timer(0.05, self._wait_for_scans,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
+            self._subscribe_world()
+            self.create_timer(self.params.dt, self._control_tick)
+        self.get_logger().info(f"central up: scenario '{self.scenario.name}', N = {self.n_agents}, "
+                               f"seed {self.scenario.seed}, {'lockstep' if self.lockstep else 'real time'}")
+
+    # --- start-up -----------------------------------------------------------------------------
+
+    def _wait_for_scans(self) -> None:
+        missing = [i for i, s in enumerate(self._scan_subs) if s.get_publisher_count() == 0]
+        if missing:
+            now = time.monotonic()
+            if now - self._last_wait_log > 5.0:
+                self._last_wait_log = now
+                self.get_logger().info(f"waiting for scan publishers of {len(missing)} agents "
+                                       f"(e.g. {convert.scan_topic(missing[0])})")
+            return
+        self.destroy_timer(self._match_timer)
+        self.get_logger().info(f"all {self.n_agents} scan publishers matched after "
+                               f"{time.monotonic() - self._started:.1f} s")
+        self._subscribe_world()
+
+    def _subscribe_world(self) -> None:
+        self._poses_sub = self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS)
+        self._status_sub = self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
+
+    # --- inputs -------------------------------------------------------------------------------------
+
+    def _on_scan(self, agent_id: int, msg: LaserScan) -> None:
+        self._scans.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[agent_id] = msg
+        while len(self._scans) > _KEEP:
+            del self._scans[min(self._scans)]
+        self._try_step()
+
+    def _on_poses(self, msg: PoseArray) -> None:
+        try:
+            self._poses[convert.stamp_to_ns(msg.header.stamp)] = convert.poses_to_array(msg, self.n_agents)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
+            return
+        while len(self._poses) > _KEEP:
+            del self._poses[min(self._poses)]
+        self._try_step()
+
+    def _on_status(self, msg: MissionStatus) -> None:
+        self._statuses[int(msg.step)] = msg
+        while len(self._statuses) > _KEEP:
+            del self._statuses[min(self._statuses)]
+        self._try_step()
+
+    # --- lockstep ------------------------------------------------------------------------------------
+
+    def _try_step(self) -> None:
+        if not self.lockstep or self.stepped_back:
+            return
+        while not self.stepped_back:
+            pending = [k for k in self._statuses if k > self.last_step]
+            if not pending:
+                return
+            step = min(pending)
+            status = self._statuses[step]
+            stamp_ns = convert.stamp_to_ns(status.header.stamp)
+            if status.master_term >= 1:
+                self._step_back(step)
+                return
+            if status.phase in (MissionStatus.ARRIVED, MissionStatus.FAILED):
+                self.last_step = step
+                continue
+            if stamp_ns not in self._poses:
+                return
+            if self.plan is None and len(self._scans.get(stamp_ns, {})) < self.n_agents:
+                return
+            self._decide(step, stamp_ns, self._poses[stamp_ns])
+            if self.exit_code:
+                return
+            self._ack(step, stamp_ns)
+            self.last_step = step
+
+    def _decide(self, step: int, stamp_ns: int, positions: np.ndarray) -> None:
+        """All Phase 1 decisions from step-k data (they take effect at step k+1)."""
+        stamp = convert.ns_to_stamp(stamp_ns)
+        if self.plan is None:
+            held = self._scans[stamp_ns]
+            points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
+            self._plan(positions, points, stamp, step)
+            return
+        if self.load_seq == 0:
+            if self.planner.formation_converged(positions):
+                self._load(stamp, stamp_ns, step)
+            return
+        if self.master_term == 0 and self._designation_due(step, stamp_ns):
+            self._designate(stamp, step)
+
+    def _designation_due(self, step: int, stamp_ns: int) -> bool:
+        """True once the formation has held for ``load_duration`` (sim s).
+
+        Same rule as :class:`swarm_core.mission.HeadlessMission`: converged at step k_c (LOADING
+        from k_c + 1), the master is designated in the first step k > k_c with
+        ``(k - k_c) dt >= load_duration``.
+        """
+        return step > self.load_step and (step - self.load_step) * self.params.dt >= self.params.load_duration - 1e-9
+
+    # --- decisions -----------------------------------------------------------------------------------
+
+    def _plan(self, positions: np.ndarray, points: np.ndarray, stamp, step: int) -> None:
+        try:
+            self.plan = self.planner.plan(positions, points)
+        except (NoFreeCircle, ConfigError) as exc:
+            self._fail(f"Phase 1 planning failed at step {step}: {exc}")
+            return
+        region = self.planner.first_region()
+        self._points_pub.publish(convert.points_to_cloud(self.planner.fitter.points, stamp))
+        self._region_pub.publish(convert.region_to_msg(region, stamp, -1))
+        self.region_seq = region.seq
+        self._goals_pub.publish(convert.plan_to_goal_msg(self.plan, 1, stamp))
+        self.goals_seq = 1
+        for sub in self._scan_subs:
+            self.destroy_subscription(sub)
+        self._scan_subs = []
+        self._scans.clear()
+        c = self.plan.center
+        self.get_logger().info(f"step {step}: first circle at ({c[0]:.2f}, {c[1]:.2f}), r_c {self.plan.radius}, "
+                               f"n {self.plan.n}, segments {self.plan.chosen_segments}, {len(self.plan.goals)} goals")
+
+    def _load(self, stamp, stamp_ns: int, step: int) -> None:
+        self._load_pub.publish(convert.load_msg(1, self.plan.center, 0.0, stamp))
+        self.load_seq = 1
+        self.load_step = step
+        self.load_time_ns = stamp_ns
+        self.get_logger().info(f"step {step}: formation converged, loading the object")
+
+    def _designate(self, stamp, step: int) -> None:
+        master = self.planner.choose_master()
+        self._master_pub.publish(convert.master_msg(master, 1, self.scenario.seed, "initial random choice", stamp))
+        self.master_term = 1
+        self.designation_step = step
+        self.get_logger().info(f"step {step}: designated robot_{master} as master (term 1, seed {self.scenario.seed})")
+
+    def _fail(self, reason: str) -> None:
+        """Planning failure: one clear log line, exit code 1 (the sim fails the mission)."""
+        self.get_logger().error(reason)
+        print(f"central_node: {reason}", file=sys.stderr)
+        self.exit_code = EXIT_FAILURE
+        rclpy.try_shutdown()
+
+    def _ack(self, step: int, stamp_ns: int) -> None:
+        self._ack_pub.publish(StepAck(header=convert.header(convert.ns_to_stamp(stamp_ns)), node="central",
+                                      step=int(step), goals_seq=self.goals_seq, region_seq=self.region_seq,
+                                      load_seq=self.load_seq, master_term=self.master_term))
+
+    def _step_back(self, step: int) -> None:
+        """The designation is in force: the master is in charge from ``step`` on; stop acking."""
+        self.stepped_back = True
+        self.last_step = step
+        if self._status_sub is not None:
+            self.destroy_subscription(self._status_sub)
+            self.destroy_subscription(self._poses_sub)
+            self._status_sub = self._poses_sub = None
+        self._poses.clear()
+        self._statuses.clear()
+        self.get_logger().info(f"step {step}: master designation in force, central controller steps back")
+
+    # --- real time -------------------------------------------------------------------------------------
+
+    def _control_tick(self) -> None:
+        """Real-time mode: decide on the latest scans and poses at 1/dt (node clock)."""
+        if self.stepped_back or not self._poses:
+            return
+        stamp_ns = max(self._poses)
+        positions = self._poses[stamp_ns]
+        now = self.get_clock().now()
+        if self.plan is None:
+            latest: dict[int, LaserScan] = {}
+            for s in sorted(self._scans):
+                latest.update(self._scans[s])
+            if len(latest) < self.n_agents:
+                return
+            points = convert.scans_to_world_points([latest[i] for i in range(self.n_agents)], positions)
+            self._plan(positions, points, now.to_msg(), 0)
+        elif self.load_seq == 0:
+            if self.planner.formation_converged(positions):
+                self._load(now.to_msg(), now.nanoseconds, 0)
+        elif self.master_term == 0:
+            if (now.nanoseconds - self.load_time_ns) * 1e-9 >= self.params.load_duration:
+                self._designate(now.to_msg(), 0)
+                self.stepped_back = True
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``lib/swarm_central/central_node``."""
+    sys.exit(run_node_main("central_node", lambda: [CentralNode()], args))
+
+
+if __name__ == "__main__":
+    main()
