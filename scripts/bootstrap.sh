@@ -106,6 +106,8 @@ EOF
   fi
 fi
 
+command -v colcon >/dev/null 2>&1 || die "'colcon' not found. Fix: $( [ "$mode" = stock ] && echo 'apt-get install python3-colcon-common-extensions' || echo 'rerun with --force to reinstall the venv requirements')"
+
 # Build only when the sources (content and file list), the toolchain mode or the interpreter changed.
 src_hash="$( (echo "$mode $python_exe"; cd "$ROOT" && find src -type f \
   -not -path '*/__pycache__/*' -not -name '*.pyc' -not -path '*.egg-info/*' -print0 \
