@@ -47,7 +47,8 @@ class AgentGroupNode(Node):
         self.agent_ids: list[int] = [int(i) for i in ids]
         self.members: list[AgentNode] = []
         for i in self.agent_ids:
-            self.members.append(AgentNode(i, parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
+            self.members.append(AgentNode(i, context=self.context,
+                                          parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
         self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}")
 
     @property

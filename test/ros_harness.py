@@ -1,0 +1,61 @@
+"""In-process ROS test harness for the swarm nodes: own context and domain, one executor, a fake peer node.
+
+Used by test_ros_agent.py and test_ros_central.py. Every wait polls a condition while spinning (no
+blind sleeps); discovery between nodes of one process is fast but still asynchronous.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from typing import Callable
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+
+def domain_id(offset: int) -> int:
+    """A ROS domain id (1..100) for this test process and test."""
+    base = int(os.environ.get("SWARM_TEST_DOMAIN_BASE", "0"))
+    return 1 + (base * 7 + os.getpid() * 3 + offset) % 100
+
+
+class Harness:
+    """A private rclpy context with an executor; ``fake`` is a plain node for fake peers."""
+
+    def __init__(self, offset: int) -> None:
+        os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id(offset))
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.fake = Node("fake_peer", context=self.ctx)
+        self.executor.add_node(self.fake)
+        self.nodes: list[Node] = [self.fake]
+
+    def add(self, node: Node) -> Node:
+        self.executor.add_node(node)
+        self.nodes.append(node)
+        return node
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float = 10.0, what: str = "condition") -> None:
+        """Spin until ``cond()`` holds; fail with ``what`` after ``timeout`` wall seconds."""
+        end = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > end:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for ``seconds`` wall seconds (used only to check that something does NOT happen)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        for n in self.nodes:
+            self.executor.remove_node(n)
+            n.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.ctx)

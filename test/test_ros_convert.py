@@ -1,0 +1,152 @@
+"""swarm_agent.convert: numpy <-> ROS message round trips through real CDR serialisation."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
+convert = pytest.importorskip("swarm_agent.convert", reason="build the workspace (colcon) and source install/")
+
+from geometry_msgs.msg import PoseArray  # noqa: E402
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.roles import CentralPlanner, RegionResult  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
+from swarm_msgs.msg import GoalAssignment, ObstacleMap, VirtualRegion  # noqa: E402
+
+
+def _wire(msg):
+    """Serialise and deserialise ``msg`` (CDR), as a subscriber receives it."""
+    return deserialize_message(serialize_message(msg), type(msg))
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("narrow_corners", check_path=False)
+
+
+def _scans(scenario, beta=0.0):
+    p = scenario.params
+    sensor = RangeSensor(scenario.obstacles, scenario.bounds, p.sensor_range, p.m)
+    pos = scenario.starts
+    return pos, sensor.scan(pos, beta)
+
+
+def test_scan_layout_and_world_points_equal_scan_points(scenario):
+    p = scenario.params
+    pos, ranges = _scans(scenario)
+    assert np.any(ranges >= p.sensor_range) and np.any(ranges < p.sensor_range)  # both kinds of beams
+    stamp = convert.ns_to_stamp(1_250_000_000)
+    msgs = [_wire(convert.ranges_to_scan(ranges[i], stamp, i, p.beta, p.sensor_range)) for i in range(len(pos))]
+    m0 = msgs[0]
+    assert len(m0.ranges) == p.m
+    assert m0.angle_min == pytest.approx(p.beta)
+    assert m0.angle_increment == pytest.approx(2 * math.pi / p.m, rel=1e-6)
+    assert m0.range_max == pytest.approx(p.sensor_range)
+    assert m0.header.frame_id == "robot_0/base_link"
+    assert convert.stamp_to_ns(m0.header.stamp) == 1_250_000_000
+    no_return = ranges[0] >= p.sensor_range
+    assert np.all(np.isinf(np.asarray(m0.ranges)[no_return]))  # REP 117: +inf for no return
+    fused = convert.scans_to_world_points(msgs, pos)
+    # identical to the core's Eq. 3-5 on the float32 ranges that travel on the wire
+    expected = scan_points(pos, ranges.astype(np.float32).astype(np.float64), p.beta, p.sensor_range)
+    np.testing.assert_array_equal(fused, expected)
+    np.testing.assert_allclose(fused, scan_points(pos, ranges, p.beta, p.sensor_range), atol=1e-5)
+
+
+def test_scan_with_heading_and_generic_lidar_layout(scenario):
+    p = scenario.params
+    pos, ranges = _scans(scenario, beta=0.3)
+    msg = _wire(convert.ranges_to_scan(ranges[2], convert.ns_to_stamp(0), 2, 0.3, p.sensor_range))
+    np.testing.assert_allclose(convert.scan_to_world_points(msg, pos[2]),
+                               scan_points(pos[2:3], ranges[2:3], 0.3, p.sensor_range), atol=1e-5)
+    # a 4-beam lidar covering a half turn: angles come from the message, not from 2 pi / m
+    lidar = LaserScan(angle_min=-math.pi / 2, angle_increment=math.pi / 3, range_min=0.1, range_max=10.0)
+    lidar.ranges = [1.0, float("inf"), 0.05, 2.0]  # one no-return, one below range_min
+    pts = convert.scan_to_world_points(_wire(lidar), np.array([1.0, 1.0]))
+    np.testing.assert_allclose(pts, [[1.0, 0.0], [1.0 + 2.0 * math.cos(math.pi / 2), 1.0 + 2.0]], atol=1e-6)
+
+
+def test_bad_scan_is_a_config_error():
+    with pytest.raises(ConfigError, match="no beams"):
+        convert.scan_to_world_points(LaserScan(range_max=5.0), np.zeros(2))
+    bad = LaserScan(range_max=float("nan"))
+    bad.ranges = [1.0]
+    with pytest.raises(ConfigError, match="range_max"):
+        convert.scan_ranges(bad)
+
+
+def test_phase1_plan_round_trip(scenario):
+    p = scenario.params
+    pos, ranges = _scans(scenario)
+    planner = CentralPlanner(scenario, scenario.seed)
+    plan = planner.plan(pos, scan_points(pos, ranges, p.beta, p.sensor_range))
+    msg = _wire(convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0)))
+    assert msg.seq == 1 and len(msg.goals) == scenario.n_agents and msg.header.frame_id == "world"
+    back = convert.goal_msg_to_plan(msg, scenario.n_agents)
+    np.testing.assert_array_equal(back.goals, plan.goals)
+    np.testing.assert_array_equal(back.center, plan.center)
+    np.testing.assert_array_equal(back.goal_segments, plan.goal_segments)
+    assert back.radius == plan.radius and back.n == plan.n and back.matching == plan.matching
+    assert back.chosen_segments == tuple(plan.chosen_segments)
+    assert back.segment_counts == tuple(plan.segment_counts)
+    assert back.centroid_spacing == plan.centroid_spacing
+    # agent ids in any order map back by id
+    shuffled = GoalAssignment(agent_ids=list(reversed(msg.agent_ids)), goals=list(reversed(msg.goals)),
+                              goal_segments=list(reversed(msg.goal_segments)), center=msg.center,
+                              segment_counts=msg.segment_counts)
+    np.testing.assert_array_equal(convert.goal_msg_to_plan(shuffled, scenario.n_agents).goals, plan.goals)
+
+
+def test_bad_goal_assignment_is_a_config_error(scenario):
+    pos, ranges = _scans(scenario)
+    plan = CentralPlanner(scenario, 0).plan(pos, scan_points(pos, ranges, 0.0, scenario.params.sensor_range))
+    msg = convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0))
+    msg.agent_ids = list(msg.agent_ids[:-1]) + [0]
+    with pytest.raises(ConfigError, match="exactly once"):
+        convert.goal_msg_to_plan(msg, scenario.n_agents)
+    msg = convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0))
+    msg.goals[3].x = float("nan")
+    with pytest.raises(ConfigError, match="finite"):
+        convert.goal_msg_to_plan(msg, scenario.n_agents)
+
+
+@pytest.mark.parametrize("mode", ["initial", "direct", "boundary", "arrived", "blocked"])
+def test_region_round_trip(mode):
+    region = RegionResult(center=np.array([12.345678901234, -3.25]), radius=8.5, seq=7, mode=mode)
+    msg = _wire(convert.region_to_msg(region, convert.ns_to_stamp(3), planner_id=4))
+    assert msg.phase == VirtualRegion.PHASE_2 and msg.planner_id == 4 and msg.seq == 7
+    back = convert.msg_to_region(msg)
+    np.testing.assert_array_equal(back.center, region.center)
+    assert (back.radius, back.seq, back.mode) == (8.5, 7, mode)
+    first = convert.region_to_msg(RegionResult(center=np.zeros(2), radius=8.5, seq=1, mode="initial"),
+                                  convert.ns_to_stamp(0), -1)
+    assert first.phase == VirtualRegion.PHASE_1
+
+
+def test_poses_points_and_obstacles_round_trip(scenario):
+    rng = np.random.default_rng(3)
+    pos = rng.normal(size=(13, 2)) * 40.0
+    msg = _wire(convert.array_to_pose_array(pos, convert.ns_to_stamp(10)))
+    np.testing.assert_array_equal(convert.poses_to_array(msg, 13), pos)
+    with pytest.raises(ConfigError, match="expected 12 poses"):
+        convert.poses_to_array(msg, 12)
+    bad = PoseArray()
+    bad.header.frame_id = "map"
+    with pytest.raises(ConfigError, match="world"):
+        convert.poses_to_array(bad)
+    cloud = _wire(convert.points_to_cloud(pos, convert.ns_to_stamp(0)))
+    assert isinstance(cloud, PointCloud2)
+    np.testing.assert_array_equal(convert.cloud_to_points(cloud), pos)
+    omap = ObstacleMap(bounds=convert.array_to_polygon(scenario.bounds),
+                       obstacles=[convert.array_to_polygon(o) for o in scenario.obstacles])
+    obstacles, bounds = convert.obstacle_map_to_arrays(_wire(omap))
+    assert len(obstacles) == len(scenario.obstacles)
+    for a, b in zip(obstacles, scenario.obstacles):
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-4)  # Point32 is float32
+    np.testing.assert_allclose(bounds, scenario.bounds, rtol=1e-6)
