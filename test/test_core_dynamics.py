@@ -100,3 +100,20 @@ def test_controller_converges_from_random_starts_and_respects_v_max(seed, n):
     assert max_speed <= P.v_max
     # the repulsion equilibrium sits within a few mm of the goals
     assert np.max(np.linalg.norm(pos - goals, axis=1)) < P.convergence_tol
+
+
+def test_rows_with_full_goal_table():
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(0, 0.5, (12, 2))
+    goals = rng.uniform(0, 0.5, (12, 2))
+    full = dynamics.eq1_velocity(pos, goals, P)
+    assert np.allclose(dynamics.eq1_velocity(pos, goals, P, rows=np.array([4, 9])), full[[4, 9]], atol=1e-13)
+
+
+def test_dense_and_tree_agree_across_the_switch():
+    rng = np.random.default_rng(3)
+    pos = rng.uniform(0, 0.8, (dynamics._DENSE_MAX + 1, 2))
+    goals = pos + 0.01
+    tree = dynamics.eq1_velocity(pos, goals, P)
+    dense = dynamics.eq1_velocity_dense(pos, goals, P)
+    assert np.allclose(tree, dense, atol=1e-11)

@@ -91,3 +91,21 @@ def test_points_in_polygons_nonconvex():
     u_shape = np.array([[0, 0], [3, 0], [3, 3], [2, 3], [2, 1], [1, 1], [1, 3], [0, 3]], float)
     pts = np.array([[1.5, 2.0], [0.5, 2.0], [1.5, 0.5]])
     assert geometry.points_in_polygons(pts, [u_shape]).tolist() == [False, True, True]
+
+
+@pytest.mark.parametrize("n", [0, 1, 2, 10, 64, 65, 300])
+def test_pair_distances_match_pdist(n):
+    from scipy.spatial.distance import pdist
+
+    pts = np.random.default_rng(n).uniform(-10, 10, (n, 2))
+    assert np.allclose(geometry.pair_distances(pts), pdist(pts), rtol=0, atol=1e-12)
+
+
+def test_segment_set_matches_function():
+    rng = np.random.default_rng(9)
+    segs = rng.uniform(-5, 5, (40, 4))
+    pts = rng.uniform(-8, 8, (100, 2))
+    ss = geometry.SegmentSet(segs)
+    assert len(ss) == 40
+    assert np.array_equal(ss.distance(pts), geometry.point_segment_distance(pts, segs))
+    assert np.isinf(geometry.SegmentSet(np.zeros((0, 4))).distance(pts)).all()

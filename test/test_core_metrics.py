@@ -87,3 +87,40 @@ def test_accumulator_records_and_serialises():
     assert d["totals"]["agents_hit_obstacle"] == [0, 1]
     assert d["totals"]["agent_pairs_in_contact"] == [[0, 1]]
     assert d["goal_error"][2] is None
+
+
+def test_accumulator_shape_error_exact_then_sampled():
+    rng = np.random.default_rng(4)
+    small = rng.uniform(0, 10, (20, 2))
+    acc = metrics.MetricsAccumulator(0.01, SEGS, [])
+    goals = small + rng.normal(0, 0.3, small.shape)
+    acc.record(0.0, small, goals, None)
+    assert acc.arrays()["shape_error"][0] == pytest.approx(metrics.shape_error(small, goals), rel=1e-12)
+    big = rng.uniform(0, 30, (400, 2))  # 79800 pairs > shape_pairs_max: sampled estimate
+    goals = big + rng.normal(0, 0.3, big.shape)
+    acc.record(0.05, big, goals, None)
+    exact = metrics.shape_error(big, goals)
+    assert acc.arrays()["shape_error"][1] == pytest.approx(exact, rel=0.05)
+    assert acc.arrays()["shape_error"][1] != exact
+    # the sample is fixed: same inputs, same estimate
+    acc.record(0.1, big, goals, None)
+    assert acc.arrays()["shape_error"][2] == acc.arrays()["shape_error"][1]
+
+
+def test_accumulator_grows_past_its_buffer_and_tracks_min_clearance():
+    acc = metrics.MetricsAccumulator(0.01, SEGS, [BOX])
+    for k in range(2500):
+        acc.record(k * 0.01, np.array([[5.0 + k * 0.001, 1.0]]), None, None)
+    arr = acc.arrays()
+    assert len(acc) == 2500 and arr["t"].shape == (2500,)
+    assert arr["t"][-1] == pytest.approx(24.99)
+    assert acc.min_clearance == pytest.approx(3.0)
+    assert arr["min_clearance"][-1] == pytest.approx(3.0 + 2.499)
+
+
+def test_accumulator_collisions_for_large_swarms_use_the_tree():
+    pos = np.column_stack([np.arange(300) * 1.0, np.zeros(300)])
+    pos[7] = pos[6] + [0.01, 0.0]
+    acc = metrics.MetricsAccumulator(0.025, np.zeros((0, 4)), [])
+    acc.record(0.0, pos, None, None)
+    assert acc.agent_collision_pairs == {(6, 7)}

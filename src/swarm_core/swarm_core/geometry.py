@@ -7,11 +7,13 @@ the accelerated paths only prune work, they never approximate.
 
 from __future__ import annotations
 
+import functools
 from typing import Sequence
 
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
+from scipy.spatial.distance import pdist
 
 from swarm_core.errors import ConfigError
 
@@ -20,6 +22,8 @@ _CHUNK_PAIRS = 1 << 20
 #: Above this many point x segment pairs the k-d tree pruning path is used.
 _DENSE_LIMIT = 1 << 21
 _KD_NEIGHBOURS = 12
+#: Up to this many points :func:`pair_distances` gathers with cached indices (faster than pdist).
+_PAIR_GATHER_MAX = 64
 
 
 def as_points(points: np.ndarray, field: str = "points") -> np.ndarray:
@@ -61,6 +65,28 @@ def polygon_segments(polygons: Sequence[np.ndarray]) -> np.ndarray:
     if not parts:
         return np.zeros((0, 4))
     return np.ascontiguousarray(np.vstack(parts))
+
+
+@functools.lru_cache(maxsize=32)
+def triu_pairs(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only index arrays ``(i, j)``, i < j, of all pairs of ``n`` items in ``pdist`` order."""
+    i, j = np.triu_indices(n, 1)
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j
+
+
+def pair_distances(points: np.ndarray) -> np.ndarray:
+    """Condensed pairwise distances of ``(N, 2)`` points, ``(N (N-1) / 2,)`` m, in ``scipy.pdist`` order."""
+    p = np.asarray(points, dtype=np.float64)
+    n = p.shape[0]
+    if n > _PAIR_GATHER_MAX:
+        return pdist(p)
+    i, j = triu_pairs(n)
+    x, y = p[:, 0], p[:, 1]
+    dx = x[i] - x[j]
+    dy = y[i] - y[j]
+    return np.sqrt(dx * dx + dy * dy)
 
 
 def _dense_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:

@@ -8,34 +8,16 @@ which an error stays below a tolerance.
 
 from __future__ import annotations
 
-import functools
 from typing import Sequence
 
 import numpy as np
 import shapely
 from scipy.spatial import cKDTree
-from scipy.spatial.distance import pdist
 
-from swarm_core.geometry import SegmentSet, as_points, point_segment_distance, points_in_polygons, to_shapely
+from swarm_core.geometry import (SegmentSet, as_points, pair_distances, point_segment_distance, points_in_polygons,
+                                 to_shapely, triu_pairs)
 
 _DENSE_PAIRS_MAX = 200
-
-
-@functools.lru_cache(maxsize=16)
-def _triu(n: int) -> tuple[np.ndarray, np.ndarray]:
-    i, j = np.triu_indices(n, 1)
-    i.setflags(write=False)
-    j.setflags(write=False)
-    return i, j
-
-
-def _pair_distances(p: np.ndarray) -> np.ndarray:
-    """Condensed pairwise distances (``pdist`` order) of ``(N, 2)`` points."""
-    if p.shape[0] > _DENSE_PAIRS_MAX:
-        return pdist(p)
-    i, j = _triu(p.shape[0])
-    d = p[i] - p[j]
-    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
 
 
 def goal_error(positions: np.ndarray, goals: np.ndarray) -> float:
@@ -49,7 +31,7 @@ def shape_error(positions: np.ndarray, goals: np.ndarray) -> float:
     p = as_points(positions)
     if p.shape[0] < 2:
         return 0.0
-    return float(np.mean(np.abs(_pair_distances(p) - _pair_distances(as_points(goals)))))
+    return float(np.mean(np.abs(pair_distances(p) - pair_distances(as_points(goals)))))
 
 
 def convergence_time(times: np.ndarray, errors: np.ndarray, tol: float) -> float | None:
@@ -97,8 +79,8 @@ def agent_agent_collisions(positions: np.ndarray, agent_radius: float) -> np.nda
     if n < 2:
         return np.zeros((0, 2), dtype=np.int64)
     if n <= _DENSE_PAIRS_MAX:
-        i, j = _triu(n)
-        close = _pair_distances(p) < lim
+        i, j = triu_pairs(n)
+        close = pair_distances(p) < lim
         pairs = np.column_stack([i[close], j[close]])
     else:
         pairs = cKDTree(p).query_pairs(lim, output_type="ndarray")
@@ -115,49 +97,76 @@ class MetricsAccumulator:
     Each :meth:`record` stores t, E, E_s, the minimum agent clearance, the number of agents touching an
     obstacle, the number of agent pairs in contact, the speed spread (max - min speed over all
     agents) and the mission phase. ``segments``/``obstacles`` are the world's edges ((S, 4), m) and
-    polygons; ``agent_radius`` in m.
+    polygons; ``agent_radius`` in m. ``min_clearance`` keeps the running minimum (m).
+
+    E_s is exact while the swarm has at most ``shape_pairs_max`` agent pairs (N <= 128 by default).
+    Above that an exact E_s costs O(N^2) per step (about 3 ms at N = 1000), so it is estimated from a
+    fixed, seeded uniform sample of ``shape_pairs_max`` pairs (unbiased; relative standard error
+    about ``std / mean / sqrt(shape_pairs_max)``). The :func:`shape_error` function is always exact.
     """
 
     FIELDS = ("t", "goal_error", "shape_error", "min_clearance", "obstacle_collisions", "agent_collisions",
               "speed_spread", "phase")
 
-    def __init__(self, agent_radius: float, segments: np.ndarray, obstacles: Sequence[np.ndarray]) -> None:
+    def __init__(self, agent_radius: float, segments: np.ndarray, obstacles: Sequence[np.ndarray],
+                 shape_pairs_max: int = 8192) -> None:
         self.agent_radius = float(agent_radius)
         self.segments = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
         self._segset = SegmentSet(self.segments)
+        self._blocked = None
         if len(obstacles):
-            merged = shapely.union_all(to_shapely(list(obstacles)))
-            shapely.prepare(merged)
-            self._obstacles = [merged]
-        else:
-            self._obstacles = []
+            self._blocked = shapely.union_all(to_shapely(list(obstacles)))
+            shapely.prepare(self._blocked)
+        self.shape_pairs_max = int(shape_pairs_max)
+        self._sample: tuple[int, np.ndarray, np.ndarray] | None = None
         self._buf = np.zeros((1024, len(self.FIELDS)))
         self._len = 0
         self.min_clearance = float("inf")  # running minimum over all records, m
         self.obstacle_collision_agents: set[int] = set()
         self.agent_collision_pairs: set[tuple[int, int]] = set()
 
+    def _sampled_pairs(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """A fixed uniform sample of distinct agent pairs for N with too many pairs (seeded by N)."""
+        if self._sample is None or self._sample[0] != n:
+            rng = np.random.default_rng([n, 0x45735F70])
+            i = rng.integers(0, n, self.shape_pairs_max)
+            j = rng.integers(0, n - 1, self.shape_pairs_max)
+            j = j + (j >= i)
+            self._sample = (n, i, j)
+        return self._sample[1], self._sample[2]
+
     def record(self, t: float, positions: np.ndarray, goals: np.ndarray | None, velocities: np.ndarray | None,
                phase: int = -1) -> None:
         """Append one step: positions ``(N, 2)`` m, goals ``(N, 2)`` m or None, velocities ``(N, 2)`` m/s or None."""
         p = as_points(positions)
         n = p.shape[0]
-        if goals is None:
-            e = es = float("nan")
-        else:
-            g = as_points(goals, "goals")
+        g = None if goals is None else as_points(goals, "goals")
+        e = es = float("nan")
+        exact = n * (n - 1) // 2 <= self.shape_pairs_max
+        pd = pair_distances(p) if (exact and n > 1) else None
+        if g is not None:
             dg = p - g
             e = float(np.mean(np.sqrt(dg[:, 0] * dg[:, 0] + dg[:, 1] * dg[:, 1]))) if n else 0.0
-        pd = _pair_distances(p) if n > 1 else np.zeros(0)
-        if goals is not None:
-            es = float(np.mean(np.abs(pd - _pair_distances(g)))) if n > 1 else 0.0
+            if n < 2:
+                es = 0.0
+            elif exact:
+                es = float(np.mean(np.abs(pd - pair_distances(g))))
+            else:
+                i, j = self._sampled_pairs(n)
+                x, y, gx, gy = p[:, 0], p[:, 1], g[:, 0], g[:, 1]
+                dx, dy, ex, ey = x[i] - x[j], y[i] - y[j], gx[i] - gx[j], gy[i] - gy[j]
+                es = float(np.mean(np.abs(np.sqrt(dx * dx + dy * dy) - np.sqrt(ex * ex + ey * ey))))
         clear = self._segset.distance(p)
         hit = clear < self.agent_radius
-        if self._obstacles:
-            hit |= points_in_polygons(p, self._obstacles)
-        if n <= _DENSE_PAIRS_MAX:
+        if self._blocked is not None:
+            hit |= shapely.intersects_xy(self._blocked, p[:, 0], p[:, 1])
+        if pd is not None and n <= _DENSE_PAIRS_MAX:
             close = pd < 2.0 * self.agent_radius
-            pairs = np.column_stack([_triu(n)[0][close], _triu(n)[1][close]]) if np.any(close) else np.zeros((0, 2))
+            if np.any(close):
+                ti, tj = triu_pairs(n)
+                pairs = np.column_stack([ti[close], tj[close]])
+            else:
+                pairs = np.zeros((0, 2), dtype=np.int64)
         else:
             pairs = agent_agent_collisions(p, self.agent_radius)
         if np.any(hit):

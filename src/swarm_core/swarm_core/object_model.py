@@ -23,10 +23,9 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from scipy.spatial.distance import pdist
 
 from swarm_core.errors import ConfigError
-from swarm_core.geometry import as_points, as_polygon
+from swarm_core.geometry import as_points, as_polygon, pair_distances
 
 #: Minimum number of supporting agents for a stable load.
 MIN_SUPPORTERS = 3
@@ -83,6 +82,8 @@ class ObjectModel:
         self._supporting = np.zeros(0, dtype=np.int64)
         self._ref_positions = np.zeros((0, 2))
         self._ref_dist = np.zeros(0)
+        self._ref_ok = False
+        self._inv_ref = np.zeros(0)
         self._load_center = np.zeros(2)
         self._status = ObjectStatus(loaded=False, broken=False, reason="", center=np.zeros(2),
                                     footprint_world=self.footprint_local.copy(),
@@ -92,10 +93,8 @@ class ObjectModel:
         """Distance (m) from a world footprint to the nearest obstacle or the outside of the bounds; 0 if touching."""
         if self._blocked is None:
             return float("inf")
-        poly = shapely.Polygon(footprint_world)
-        if self._blocked.intersects(poly):
-            return 0.0
-        return float(shapely.distance(poly, self._blocked))
+        # distance is 0 for touching or overlapping geometries
+        return float(shapely.distance(shapely.Polygon(footprint_world), self._blocked))
 
     def load(self, positions: np.ndarray, center: np.ndarray) -> ObjectStatus:
         """Place the object at ``center`` (m) on the agents now under its footprint (boundary included).
@@ -109,7 +108,9 @@ class ObjectModel:
         inside = shapely.intersects_xy(shapely.Polygon(footprint), pos[:, 0], pos[:, 1])
         self._supporting = np.flatnonzero(inside).astype(np.int64)
         self._ref_positions = pos[self._supporting].copy()
-        self._ref_dist = pdist(self._ref_positions) if self._supporting.size > 1 else np.zeros(0)
+        self._ref_dist = pair_distances(self._ref_positions) if self._supporting.size > 1 else np.zeros(0)
+        self._ref_ok = bool(np.all(self._ref_dist > 0))
+        self._inv_ref = 1.0 / self._ref_dist if self._ref_ok else np.zeros(0)
         self._load_center = c.copy()
         self._loaded = True
         self._broken = False
@@ -150,10 +151,13 @@ class ObjectModel:
             center = self._load_center.copy()
         footprint = self.footprint_local + center
         strain = 0.0
-        if self._ref_dist.size and np.all(self._ref_dist > 0):
-            strain = float(np.max(np.abs(pdist(pos) - self._ref_dist) / self._ref_dist))
-        speed = np.hypot(vel[:, 0], vel[:, 1])
-        spread = float(speed.max() - speed.min()) if speed.size else 0.0
+        if self._ref_dist.size and self._ref_ok:
+            strain = float(np.max(np.abs(pair_distances(pos) - self._ref_dist) * self._inv_ref))
+        if sup.size:
+            speed = np.sqrt(vel[:, 0] * vel[:, 0] + vel[:, 1] * vel[:, 1])
+            spread = float(speed.max() - speed.min())
+        else:
+            spread = 0.0
         clear = self.clearance_of(footprint)
         if strain > self.strain_tol:
             self._break(f"strain {strain:.4f} exceeded strain_tol {self.strain_tol}")
