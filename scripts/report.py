@@ -144,57 +144,88 @@ def _no_data(name: str, title: str, why: str) -> Figure:
 # --------------------------------------------------------------------------------------------
 
 
+def _draw_packing(ax: Any, plan: Any, tris: np.ndarray, foot: np.ndarray | None, labels: bool) -> None:
+    """Circle, segments, triangles, square, footprint and goals of ``plan`` on ``ax``."""
+    c, r = plan.center, plan.radius
+    for s in range(1, 5):
+        chosen = s in plan.chosen_segments
+        ax.add_patch(Wedge(c, r, 90 * (s - 1), 90 * s, facecolor="#ffd92f" if chosen else "none",
+                           alpha=0.35 if chosen else 1.0, edgecolor="none", zorder=0,
+                           label="chosen segments" if labels and chosen and s == min(plan.chosen_segments) else None))
+    ax.add_collection(PolyCollection(tris, facecolors="none", edgecolors="m", linewidths=0.25, alpha=0.7,
+                                     label=f"{len(tris)} packed triangles (n = {plan.n})" if labels else None,
+                                     zorder=1))
+    h = r / math.sqrt(2.0)
+    square = np.array([[-h, -h], [h, -h], [h, h], [-h, h]]) + c
+    ax.add_patch(MplPolygon(square, closed=True, fill=False, edgecolor="k", lw=1.0,
+                            label="fitted square (Eq. 7)" if labels else None, zorder=2))
+    ax.plot([c[0] - r, c[0] + r], [c[1], c[1]], "k--", lw=0.8, zorder=2)
+    ax.plot([c[0], c[0]], [c[1] - r, c[1] + r], "k--", lw=0.8, zorder=2, label="segment borders" if labels else None)
+    ax.add_patch(Circle(c, r, fill=False, edgecolor="b", lw=1.5, ls=":",
+                        label=f"virtual circle r_c = {r:g} m" if labels else None, zorder=2))
+    if foot is not None:
+        ax.add_patch(MplPolygon(foot, closed=True, fill=False, edgecolor="#e7298a", lw=2.0,
+                                label="object footprint" if labels else None, zorder=3))
+    goals = plan.goals
+    ax.plot(goals[:, 0], goals[:, 1], "x", color="g", ms=9, mew=2, label=f"goals ({len(goals)})" if labels else None,
+            zorder=4)
+    ax.plot(*c, "b+", ms=10, label="circle centre O_c" if labels else None, zorder=4)
+
+
 def plot_phase1_packing(run: RunData) -> Figure:
-    """Paper Figs. 3-4: circle, square, 2n^2 triangles, segments S1..S4 (chosen shaded), goals."""
+    """Paper Figs. 3-4: circle, square, 2n^2 triangles, segments S1..S4 (chosen shaded), goals.
+
+    The left panel shows the whole circle; one close-up per chosen segment shows its goals with the
+    agent ids, since the goals sit a centroid spacing apart and would overlap at full scale.
+    """
     title = f"Phase 1 packing and segments - {run.title()}"
     plan = run.plan
     if plan is None:
         return _no_data("phase1_packing", title, "no /swarm/goals message: the central node never planned")
     c, r = plan.center, plan.radius
     tris = triangle_vertices(c, r, plan.n)  # (2n^2, 3, 2), recomputed from the plan (Eqs. 7-9)
-    fig, ax = plt.subplots(figsize=(9, 7.5))
+    foot = _load_footprint(run)
+    fig = plt.figure(figsize=(13.5, 8))
+    grid = fig.add_gridspec(2, 2, width_ratios=[2.1, 1.0], hspace=0.3, wspace=0.25)
+    ax = fig.add_subplot(grid[:, 0])
+    _draw_packing(ax, plan, tris, foot, labels=True)
     counts = plan.segment_counts
     for s in range(1, 5):
         chosen = s in plan.chosen_segments
-        ax.add_patch(Wedge(c, r, 90 * (s - 1), 90 * s, facecolor="#ffd92f" if chosen else "none",
-                           alpha=0.35 if chosen else 1.0, edgecolor="none", zorder=0,
-                           label="chosen segments" if chosen and s == min(plan.chosen_segments) else None))
         ang = math.radians(90 * (s - 1) + 45)
         ax.text(c[0] + 0.8 * r * math.cos(ang), c[1] + 0.8 * r * math.sin(ang),
                 f"S{s}\n$\\Delta_{s}$ = {counts[s - 1] if len(counts) >= s else '?'}",
                 ha="center", va="center", fontsize=10, fontweight="bold" if chosen else "normal",
-                bbox=dict(boxstyle="round", fc="white", alpha=0.8, lw=0.5))
-    ax.add_collection(PolyCollection(tris, facecolors="none", edgecolors="m", linewidths=0.25, alpha=0.7,
-                                     label=f"{len(tris)} packed triangles (n = {plan.n})", zorder=1))
-    h = r / math.sqrt(2.0)
-    square = np.array([[-h, -h], [h, -h], [h, h], [-h, h]]) + c
-    ax.add_patch(MplPolygon(square, closed=True, fill=False, edgecolor="k", lw=1.0, label="fitted square", zorder=2))
-    ax.plot([c[0] - r, c[0] + r], [c[1], c[1]], "k--", lw=0.8, zorder=2)
-    ax.plot([c[0], c[0]], [c[1] - r, c[1] + r], "k--", lw=0.8, zorder=2, label="segment borders")
-    ax.add_patch(Circle(c, r, fill=False, edgecolor="b", lw=1.5, ls=":", label=f"virtual circle r_c = {r:g} m",
-                        zorder=2))
-    foot = _load_footprint(run)
-    if foot is not None:
-        ax.add_patch(MplPolygon(foot, closed=True, fill=False, edgecolor="#e7298a", lw=2.0,
-                                label="object footprint", zorder=3))
-    goals = plan.goals
-    ax.plot(goals[:, 0], goals[:, 1], "x", color="g", ms=9, mew=2, label=f"goals ({len(goals)})", zorder=4)
-    for i, g in enumerate(goals):
-        if np.all(np.isfinite(g)):
-            ax.annotate(str(i), g, textcoords="offset points", xytext=(4, 4), fontsize=7, color="darkgreen")
-    ax.plot(*c, "b+", ms=10, label="circle centre O_c", zorder=4)
+                bbox=dict(boxstyle="round", fc="white", alpha=0.8, lw=0.5), zorder=5)
     _equal_map(ax, (c[0] - 1.1 * r, c[0] + 1.1 * r), (c[1] - 1.1 * r, c[1] + 1.1 * r))
     ax.set_title(title, fontsize=11)
-    _legend_outside(ax)
-    fig.tight_layout()
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=8)
+    goals = plan.goals
+    zooms = []
+    for k, seg in enumerate(plan.chosen_segments[:2]):
+        zax = fig.add_subplot(grid[k, 1])
+        _draw_packing(zax, plan, tris, foot, labels=False)
+        sel = np.flatnonzero(plan.goal_segments == seg) if plan.goal_segments.size == len(goals) else np.arange(0)
+        pts = goals[sel] if sel.size else goals
+        pad = max(3.0 * plan.centroid_spacing, 0.3)
+        xlim, ylim = _box_around(pts[np.all(np.isfinite(pts), axis=1)], pad)
+        for i in sel:
+            zax.annotate(f"{i}", goals[i], textcoords="offset points", xytext=(5, 3), fontsize=8, color="darkgreen",
+                         fontweight="bold")
+        _equal_map(zax, xlim, ylim)
+        zax.set_title(f"close-up: goals in S{seg} (agent ids)", fontsize=9)
+        zooms.append((int(seg), sel.copy()))
     caption = (f"The first virtual circle (centre ({c[0]:.2f}, {c[1]:.2f}) m, r_c = {r:g} m), its inscribed square "
                f"packed with {len(tris)} right isosceles triangles (n = {plan.n}, closest goal spacing "
                f"{plan.centroid_spacing:.3f} m), the four segments with their counts Delta = {list(counts)} of "
                f"centroids under the object, the chosen pair S{plan.chosen_segments[0]}/S{plan.chosen_segments[-1]} "
-               f"shaded, and the {len(goals)} goals (green crosses, labelled by agent id). Paper Figs. 3-4.")
+               f"shaded, and the {len(goals)} goals (green crosses); the close-ups on the right label each goal with "
+               "its agent id. Paper Figs. 3-4.")
+    h = r / math.sqrt(2.0)
+    square = np.array([[-h, -h], [h, -h], [h, h], [-h, h]]) + c
     return Figure("phase1_packing", fig, caption,
                   {"circle": (c.copy(), r), "square": square, "triangles": tris, "chosen_segments": plan.chosen_segments,
-                   "segment_counts": counts, "goals": goals.copy(), "footprint": foot},
+                   "segment_counts": counts, "goals": goals.copy(), "footprint": foot, "zooms": zooms},
                   svg=len(tris) <= MAX_SVG_TRIANGLES)
 
 
@@ -276,19 +307,30 @@ def plot_phase2_map(run: RunData) -> Figure:
     load_idx = np.flatnonzero(run.loaded)
     if load_idx.size:
         picks = np.unique(np.linspace(load_idx[0], load_idx[-1], OUTLINE_SNAPSHOTS).round().astype(int))
+        last_label: np.ndarray | None = None
         for j, k in enumerate(picks):
             foot = run.footprints[k]
             broken = bool(run.broken[k])
             ax.add_patch(MplPolygon(foot, closed=True, fill=False, edgecolor="red" if broken else "m", lw=1.6,
-                                    label=("object outline at intervals" if j == 0 else None)))
-            cen = foot.mean(axis=0)
-            ax.annotate(f"({j + 1}) {run.object_t[k]:.0f} s", cen, fontsize=7, ha="center", va="center",
-                        color="darkmagenta", bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.7, lw=0))
+                                    label=("object outline at intervals" if j == 0 else None), zorder=4))
+            corner = foot[np.argmin(foot[:, 0] - foot[:, 1])]  # upper-left vertex: keeps the label off the path
+            size = float(np.ptp(foot, axis=0).max())
+            if last_label is None or np.linalg.norm(corner - last_label) > 0.6 * size or k == picks[-1]:
+                ax.annotate(f"({j + 1}) {run.object_t[k]:.0f} s", corner, fontsize=7, ha="right", va="bottom",
+                            color="darkmagenta", bbox=dict(boxstyle="round,pad=0.15", fc="white", alpha=0.7, lw=0),
+                            zorder=6)
+                last_label = corner
             outlines.append((float(run.object_t[k]), foot.copy()))
+    broke = np.flatnonzero(run.broken)
+    if broke.size:
+        k = int(broke[0])
+        foot = run.footprints[k]
+        ax.add_patch(MplPolygon(foot, closed=True, facecolor="red", alpha=0.3, edgecolor="red", lw=2.0, zorder=5,
+                                label=f"object broke at t = {run.object_t[k]:.1f} s"))
     starts = run.positions[0]
     ax.plot(starts[:, 0], starts[:, 1], "*", color="b", ms=8, label="starting positions")
     if run.target is not None:
-        ax.plot(*run.target, "X", color="red", ms=13, mec="k", label="target T")
+        ax.plot(*run.target, "X", color="red", ms=14, mec="k", label="target T", zorder=10)
     ok, _ = run.outcome()
     end = run.positions[-1]
     ax.plot(end[:, 0], end[:, 1], "o", mfc="none", mec="g" if ok else "r", ms=6,
@@ -402,6 +444,11 @@ def plot_fragility(run: RunData) -> Figure:
     for a in axes:
         if t_broken is not None:
             a.axvline(t_broken, color="red", lw=1.5, label="object broke" if a is axes[1] else None)
+    if run.object_t.size and loaded.any():
+        axes[0].text(0.01, 0.97, f"max while loaded: {np.nanmax(run.speed_spread[loaded]):.3g} m/s",
+                     transform=axes[0].transAxes, va="top", fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
+        ax.text(0.01, 0.97, f"max strain: {np.nanmax(run.strain[loaded]):.3g}", transform=ax.transAxes, va="top",
+                fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
     ax.set_ylabel("strain (1, relative)")
     ax.set_xlabel("sim time t (s)")
     ax.grid(True, lw=0.3)
@@ -446,20 +493,23 @@ SUMMARY_ROWS = (
     ("agents", "agents N", ""),
     ("seed", "seed", ""),
     ("reached_target", "target reached", ""),
+    ("final_phase", "final phase", ""),
     ("object_broken", "object broken", ""),
+    ("object_broken_reason", "why the object broke", ""),
     ("failure_reason", "failure reason", ""),
-    ("phase1_time_s", "Phase 1 time", "s"),
+    ("phase1_time_s", "Phase 1 time (start to transport)", "s"),
+    ("phase1_forming_time_s", "formation converged at", "s"),
     ("phase2_time_s", "Phase 2 time", "s"),
-    ("total_time_s", "total time", "s"),
-    ("max_strain", "max strain", "1"),
-    ("max_speed_spread", "max speed spread", "m/s"),
+    ("total_time_s", "total time (arrival)", "s"),
+    ("sim_time_s", "recorded sim time", "s"),
+    ("max_strain", "max strain while loaded", "1"),
+    ("max_speed_spread", "max speed spread while loaded", "m/s"),
     ("collisions", "collisions", ""),
-    ("min_clearance", "min clearance", "m"),
-    ("mean_formation_error_phase2", "mean formation error, Phase 2 (summary.json)", "m"),
-    ("mean_goal_error_phase2", "mean goal error E, Phase 2", "m"),
+    ("min_clearance", "min agent clearance", "m"),
+    ("mean_formation_error_phase2", "mean goal error E, Phase 2", "m"),
     ("mean_shape_error_phase2", "mean shape error E_s, Phase 2", "m"),
-    ("planning_steps", "virtual circles (planning steps)", ""),
-    ("master_id", "master agent", ""),
+    ("regions", "virtual circles (planning steps)", ""),
+    ("master_id", "master agent id", ""),
     ("path_length_min", "shortest path length", "m"),
     ("path_length_max", "longest path length", "m"),
     ("wall_time_s", "wall time", "s"),
@@ -476,7 +526,12 @@ def _fmt(value: Any) -> str:
         if not math.isfinite(value):
             return str(value)
         return f"{value:.4g}" if abs(value) < 1e4 else f"{value:.0f}"
-    return str(value).replace("|", "\\|")
+    if isinstance(value, (list, tuple)):
+        items = [_fmt(v) for v in value[:12]]
+        return "[" + ", ".join(items) + (", ..." if len(value) > 12 else "") + "]"
+    if isinstance(value, dict):
+        return ", ".join(f"{k}: {_fmt(v)}" for k, v in list(value.items())[:12])
+    return str(value).replace("|", "\\|").replace("\n", " ")
 
 
 def summary_table(run: RunData) -> str:
@@ -490,7 +545,8 @@ def summary_table(run: RunData) -> str:
         a, b = given.get(key), computed.get(key)
         if a is None and b is None:
             continue
-        lines.append(f"| {label} | {unit} | {_fmt(a) if given else 'no summary.json'} | {_fmt(b)} |")
+        lines.append(f"| {label} | {unit} | {_fmt(a) if given else 'no summary.json'} | "
+                     f"{_fmt(b) if key in computed else 'n/a'} |")
     return "\n".join(lines)
 
 
@@ -545,11 +601,11 @@ def make_report(path: str | Path, out_dir: str | Path | None = None, svg: bool =
     figures = make_figures(run)
     for fig in figures.values():
         png = out / f"{fig.name}.png"
-        fig.figure.savefig(png, dpi=130)
+        fig.figure.savefig(png, dpi=130, bbox_inches="tight")
         fig.files.append(png)
         if svg and fig.svg:
             svg_path = out / f"{fig.name}.svg"
-            fig.figure.savefig(svg_path)
+            fig.figure.savefig(svg_path, bbox_inches="tight")
             fig.files.append(svg_path)
         plt.close(fig.figure)
     md = write_report_md(run, figures, out)

@@ -398,39 +398,46 @@ class RunData:
         return m
 
     def computed_summary(self) -> dict:
-        """The run's summary figures computed from the bag (same keys as summary.json where possible)."""
+        """The run's summary figures computed from the bag, with the keys of ``summary.json``
+        (``swarm_core.mission``): phase 1 time counts from t = 0 to the start of transport, total
+        time is the arrival time (``None`` when the target was not reached), formation errors are
+        means over the TRANSPORTING samples."""
         ok, _ = self.outcome()
-        t_form = self.phase_start(FORMING)
         t_tr = self.phase_start(TRANSPORTING)
+        t_load = self.phase_start(LOADING)
         end = self.end_time
-        e_t = self.pose_t
         e = self.goal_error() if self.n_agents else np.zeros(0)
-        in_p2 = (self.phase_at(e_t) == TRANSPORTING) if e.size else np.zeros(0, dtype=bool)
+        in_p2 = (self.phase_at(self.pose_t) == TRANSPORTING) if e.size else np.zeros(0, dtype=bool)
         ts, es = self.shape_error()
         in_p2_s = self.phase_at(ts) == TRANSPORTING if ts.size else np.zeros(0, dtype=bool)
         dist = self.distance_travelled()
-        out = {
+        loaded = self.loaded if self.loaded.size else np.zeros(0, dtype=bool)
+        final = PHASE_NAMES[self.final_phase] if 0 <= self.final_phase < len(PHASE_NAMES) else "unknown"
+        return {
             "scenario": self.scenario,
             "agents": self.n_agents,
             "seed": self.seed,
             "reached_target": bool(ok),
+            "final_phase": final,
             "object_broken": bool(self.broken.any()) if self.broken.size else False,
+            "object_broken_reason": self.broken_reason,
             "failure_reason": "" if ok else (self.failure_reason or self.broken_reason),
-            "phase1_time_s": (t_tr - (t_form if t_form is not None else 0.0)) if t_tr is not None else None,
+            "phase1_time_s": t_tr,
+            "phase1_forming_time_s": t_load,
             "phase2_time_s": (end - t_tr) if (t_tr is not None and ok) else None,
-            "total_time_s": end,
-            "max_strain": float(np.nanmax(self.strain)) if self.strain.size else None,
-            "max_speed_spread": float(np.nanmax(self.speed_spread)) if self.speed_spread.size else None,
+            "total_time_s": end if ok else None,
+            "sim_time_s": end,
+            "max_strain": float(np.nanmax(self.strain[loaded])) if loaded.any() else None,
+            "max_speed_spread": float(np.nanmax(self.speed_spread[loaded])) if loaded.any() else None,
             "collisions": int(self.collisions[-1]) if self.collisions.size else None,
             "min_clearance": float(self.min_clearance[-1]) if self.min_clearance.size else None,
-            "mean_goal_error_phase2": float(np.nanmean(e[in_p2])) if in_p2.any() else None,
+            "mean_formation_error_phase2": float(np.nanmean(e[in_p2])) if in_p2.any() else None,
             "mean_shape_error_phase2": float(np.nanmean(es[in_p2_s])) if in_p2_s.any() else None,
-            "planning_steps": len(self.regions),
+            "regions": len(self.regions),
             "master_id": self.master_id,
-            "path_length_max": float(dist[-1].max()) if dist.size else None,
             "path_length_min": float(dist[-1].min()) if dist.size else None,
+            "path_length_max": float(dist[-1].max()) if dist.size else None,
         }
-        return out
 
 
 def _xy(point: Any) -> np.ndarray:
