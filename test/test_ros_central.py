@@ -1,0 +1,296 @@
+"""swarm_central.CentralNode with fake scans/poses (in-process, own domain), and the central node plus
+N agent nodes driven by a minimal lockstep world (WorldModel) reproducing HeadlessMission step by step."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
+pytest.importorskip("swarm_central.central_node", reason="build the workspace (colcon) and source install/")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ros_harness import Harness  # noqa: E402
+
+from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
+from swarm_agent import convert  # noqa: E402
+from swarm_agent.agent_node import AgentNode  # noqa: E402
+from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
+from swarm_central.central_node import CentralNode  # noqa: E402
+from swarm_core.mission import HeadlessMission  # noqa: E402
+from swarm_core.roles import CentralPlanner, MissionPhase, WorldModel  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
+from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObstacleMap,  # noqa: E402
+                            StepAck, VirtualRegion)
+
+
+def _stamp(k: int, dt: float):
+    return convert.ns_to_stamp(int(round(k * dt * 1e9)))
+
+
+class Latched:
+    """Late subscriber to the central node's latched topics."""
+
+    def __init__(self, node) -> None:
+        self.goals: list[GoalAssignment] = []
+        self.regions: list[VirtualRegion] = []
+        self.loads: list[ObjectLoad] = []
+        self.masters: list[MasterDesignation] = []
+        self.points: list[PointCloud2] = []
+        node.create_subscription(GoalAssignment, "/swarm/goals", self.goals.append, LATCHED_QOS)
+        node.create_subscription(VirtualRegion, "/swarm/region", self.regions.append, LATCHED_QOS)
+        node.create_subscription(ObjectLoad, "/swarm/load", self.loads.append, LATCHED_QOS)
+        node.create_subscription(MasterDesignation, "/swarm/master", self.masters.append, LATCHED_QOS)
+        node.create_subscription(PointCloud2, "/swarm/map_points", self.points.append, LATCHED_QOS)
+
+
+def test_central_plans_latches_loads_designates_and_steps_back():
+    h = Harness(offset=21)
+    try:
+        s = load_scenario("narrow_corners", check_path=False)
+        p, n = s.params, s.n_agents
+        fake = h.fake
+        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        acks: list[StepAck] = []
+        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
+        central = h.add(CentralNode(context=h.ctx))
+        # the central node subscribes to the step only once every scan publisher is matched
+        h.spin_until(lambda: status_pub.get_subscription_count() >= 1, what="central's status subscription")
+        assert all(pub.get_subscription_count() >= 1 for pub in scan_pubs)
+
+        def step(k: int, pos: np.ndarray, **seqs) -> None:
+            poses_pub.publish(convert.array_to_pose_array(pos, _stamp(k, p.dt)))
+            status_pub.publish(MissionStatus(header=convert.header(_stamp(k, p.dt)), step=k, **seqs))
+
+        def ack(k: int) -> StepAck | None:
+            got = [a for a in acks if a.step == k]
+            return got[0] if got else None
+
+        pos = np.asarray(s.starts, dtype=np.float64)
+        sensor = RangeSensor(s.obstacles, s.bounds, p.sensor_range, p.m)
+        ranges = sensor.scan(pos, p.beta)
+        step(0, pos)
+        h.spin_for(0.3)
+        assert ack(0) is None, "acked step 0 without the scans"
+        for i in range(n - 1):
+            scan_pubs[i].publish(convert.ranges_to_scan(ranges[i], _stamp(0, p.dt), i, p.beta, p.sensor_range))
+        h.spin_for(0.3)
+        assert ack(0) is None, "acked step 0 with N - 1 scans"
+        scan_pubs[n - 1].publish(convert.ranges_to_scan(ranges[n - 1], _stamp(0, p.dt), n - 1, p.beta,
+                                                        p.sensor_range))
+        h.spin_until(lambda: ack(0) is not None, what="step-0 ack")
+        a0 = ack(0)
+        assert (a0.node, a0.goals_seq, a0.region_seq, a0.load_seq, a0.master_term) == ("central", 1, 1, 0, 0)
+
+        # a late subscriber still gets the plan, equal to CentralPlanner.plan on the same (float32) scans
+        late = Latched(fake)
+        h.spin_until(lambda: late.goals and late.regions and late.points, what="latched goals/region/points")
+        ref = CentralPlanner(s, s.seed)
+        plan = ref.plan(pos, scan_points(pos, ranges.astype(np.float32).astype(np.float64), p.beta, p.sensor_range))
+        got = convert.goal_msg_to_plan(late.goals[-1], n)
+        np.testing.assert_array_equal(got.goals, plan.goals)
+        np.testing.assert_array_equal(got.center, plan.center)
+        assert late.goals[-1].seq == 1
+        region = late.regions[-1]
+        assert (region.seq, region.phase, region.mode, region.planner_id) == (1, VirtualRegion.PHASE_1,
+                                                                              VirtualRegion.MODE_INITIAL, -1)
+        np.testing.assert_array_equal(convert.cloud_to_points(late.points[-1]), ref.fitter.points)
+
+        # not converged at step 1: ack, no load; converged at step 2 (k_c = 2): load seq 1
+        step(1, pos, goals_seq=1, region_seq=1)
+        h.spin_until(lambda: ack(1) is not None, what="step-1 ack")
+        assert ack(1).load_seq == 0 and not late.loads
+        step(2, plan.goals, goals_seq=1, region_seq=1, phase=1)
+        h.spin_until(lambda: ack(2) is not None, what="step-2 ack")
+        assert ack(2).load_seq == 1
+        h.spin_until(lambda: late.loads, what="latched load")
+        np.testing.assert_array_equal([late.loads[-1].center.x, late.loads[-1].center.y], plan.center)
+
+        # designation in the first step k with (k - k_c) dt >= load_duration, term 1, seeded choice
+        k_d = 2 + int(round(p.load_duration / p.dt))
+        for k in range(3, k_d + 1):
+            step(k, plan.goals, goals_seq=1, region_seq=1, load_seq=1)
+            h.spin_until(lambda: ack(k) is not None, what=f"step-{k} ack")
+            assert ack(k).master_term == (1 if k == k_d else 0), k
+        h.spin_until(lambda: late.masters, what="latched designation")
+        assert late.masters[-1].term == 1 and late.masters[-1].master_id == ref.choose_master()
+        assert late.masters[-1].seed == s.seed
+
+        # designation in force: the central node steps back and acks no more
+        step(k_d + 1, plan.goals, goals_seq=1, region_seq=1, load_seq=1, master_term=1)
+        h.spin_until(lambda: central.stepped_back, what="central steps back")
+        h.spin_for(0.3)
+        assert ack(k_d + 1) is None
+        assert sorted(a.step for a in acks) == list(range(k_d + 1))
+    finally:
+        h.close()
+
+
+class MiniLockstepWorld:
+    """The world side of the lockstep protocol around :class:`WorldModel`, as docs/ARCHITECTURE.md says.
+
+    Only what the node test needs: no recording, no markers, no /clock (nodes stamp from the status).
+    """
+
+    def __init__(self, h: Harness, scenario) -> None:
+        self.h, self.s, self.p = h, scenario, scenario.params
+        self.n = scenario.n_agents
+        self.world = WorldModel(scenario, scenario.seed)
+        node = h.fake
+        self.obstacles = node.create_publisher(ObstacleMap, "/world/obstacles", LATCHED_QOS)
+        self.poses = node.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        self.status = node.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        self.cmds: dict[int, dict[int, np.ndarray]] = {}
+        self.acks: dict[int, list[StepAck]] = {}
+        self.goals: dict[int, GoalAssignment] = {}
+        self.regions: dict[int, VirtualRegion] = {}
+        self.loads: dict[int, ObjectLoad] = {}
+        self.masters: dict[int, MasterDesignation] = {}
+        for i in range(self.n):
+            node.create_subscription(TwistStamped, f"/robot_{i}/cmd_vel", lambda m, i=i: self._on_cmd(i, m),
+                                     COMMAND_QOS)
+        node.create_subscription(StepAck, "/swarm/step_ack", lambda m: self.acks.setdefault(m.step, []).append(m),
+                                 ACK_QOS)
+        node.create_subscription(GoalAssignment, "/swarm/goals", lambda m: self.goals.__setitem__(m.seq, m),
+                                 LATCHED_QOS)
+        node.create_subscription(VirtualRegion, "/swarm/region", lambda m: self.regions.__setitem__(m.seq, m),
+                                 LATCHED_QOS)
+        node.create_subscription(ObjectLoad, "/swarm/load", lambda m: self.loads.__setitem__(m.seq, m), LATCHED_QOS)
+        node.create_subscription(MasterDesignation, "/swarm/master", lambda m: self.masters.__setitem__(m.term, m),
+                                 LATCHED_QOS)
+        self.in_force = dict(goals_seq=0, region_seq=0, load_seq=0, master_term=0)
+        self.phase = MissionPhase.PLANNING
+        self.positions: list[np.ndarray] = []
+        self.phase_log: list[int] = []
+
+    def _on_cmd(self, i: int, msg: TwistStamped) -> None:
+        self.cmds.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[i] = np.array([msg.twist.linear.x,
+                                                                                      msg.twist.linear.y])
+
+    def wait_matched(self, timeout: float) -> None:
+        self.h.spin_until(lambda: self.status.get_subscription_count() >= self.n + 1
+                          and self.poses.get_subscription_count() >= self.n + 1, timeout, "every node matched")
+        self.obstacles.publish(ObstacleMap(header=convert.header(_stamp(0, self.p.dt)), scenario=self.s.name,
+                                           bounds=convert.array_to_polygon(self.s.bounds),
+                                           obstacles=[convert.array_to_polygon(o) for o in self.s.obstacles]))
+
+    def run(self, max_steps: int, timeout_per_step: float = 20.0) -> int:
+        """Step until ARRIVED/FAILED or ``max_steps``; returns the number of steps integrated."""
+        w, p = self.world, self.p
+        load_center = None
+        for k in range(max_steps):
+            # 1. plans acknowledged at step k-1 are in force at k
+            if self.in_force["master_term"] >= 1 and self.phase == MissionPhase.LOADING:
+                self.phase = MissionPhase.TRANSPORTING
+                w.load_object(load_center)
+            elif self.in_force["load_seq"] >= 1 and self.phase == MissionPhase.FORMING:
+                self.phase = MissionPhase.LOADING
+            elif self.in_force["goals_seq"] >= 1 and self.phase == MissionPhase.PLANNING:
+                self.phase = MissionPhase.FORMING
+            w.phase = self.phase
+            self.positions.append(w.positions.copy())
+            self.phase_log.append(int(self.phase))
+            st = w.object_status()
+            dist = float(np.hypot(*(st.center - self.s.target))) if st.loaded else 1e9
+            stamp = _stamp(k, p.dt)
+            self.poses.publish(convert.array_to_pose_array(w.positions, stamp))
+            self.status.publish(MissionStatus(header=convert.header(stamp), step=k, phase=int(self.phase),
+                                              distance_to_target=dist, **self.in_force))
+            charge = "central" if self.in_force["master_term"] == 0 else None
+            stamp_ns = convert.stamp_to_ns(stamp)
+
+            def done() -> bool:
+                if len(self.cmds.get(stamp_ns, {})) < self.n:
+                    return False
+                acks = [a for a in self.acks.get(k, []) if charge is None or a.node == charge]
+                if not acks:
+                    return False
+                a = acks[-1]
+                return ((a.goals_seq == 0 or a.goals_seq in self.goals) and (a.region_seq == 0 or a.region_seq in
+                        self.regions) and (a.load_seq == 0 or a.load_seq in self.loads)
+                        and (a.master_term == 0 or a.master_term in self.masters))
+
+            self.h.spin_until(done, timeout_per_step, f"step {k} to complete")
+            a = [a for a in self.acks[k] if charge is None or a.node == charge][-1]
+            if self.phase == MissionPhase.TRANSPORTING:
+                region = self.regions.get(self.in_force["region_seq"])
+                if region is not None and region.mode == VirtualRegion.MODE_ARRIVED and dist <= p.arrival_tol:
+                    self.phase = MissionPhase.ARRIVED  # as headless: this step is still integrated
+                    w.step(np.array([self.cmds[stamp_ns][i] for i in range(self.n)]))
+                    return k + 1
+                if a.region_seq and self.regions[a.region_seq].mode == VirtualRegion.MODE_BLOCKED:
+                    self.phase = MissionPhase.FAILED
+                    return k
+            for key in self.in_force:
+                self.in_force[key] = max(self.in_force[key], getattr(a, key))
+            if self.in_force["load_seq"] and load_center is None:
+                c = self.loads[self.in_force["load_seq"]].center
+                load_center = np.array([c.x, c.y])
+            v = np.array([self.cmds[stamp_ns][i] for i in range(self.n)])
+            del self.cmds[stamp_ns]
+            w.step(v)
+            if w.object_status().broken or w.collisions:
+                self.phase = MissionPhase.FAILED
+                return k + 1
+        return max_steps
+
+
+def test_central_and_agents_reproduce_the_headless_mission():
+    """N = 10 agents + central in one process, lockstep: same trajectory as HeadlessMission.
+
+    Runs through Phase 1, loading, the designation and ``SWARM_ROS_REPRO_PLANS`` (default 3) master
+    plans; ``SWARM_ROS_REPRO_FULL=1`` flies the whole mission.
+    """
+    s = load_scenario("narrow_corners", check_path=False)
+    p = s.params
+    ref = HeadlessMission(s).run()
+    ref_pos = ref.trajectories["positions"]
+    ref_phase = ref.trajectories["phase"]
+    k_d = int(np.flatnonzero(ref_phase == int(MissionPhase.TRANSPORTING))[0]) - 1
+    full = os.environ.get("SWARM_ROS_REPRO_FULL") == "1"
+    plans = int(os.environ.get("SWARM_ROS_REPRO_PLANS", "3"))
+    max_steps = len(ref_pos) + 5 if full else k_d + 1 + plans * p.replan_every + 1
+
+    h = Harness(offset=23)
+    try:
+        world = MiniLockstepWorld(h, s)
+        central = h.add(CentralNode(context=h.ctx))
+        agents = [h.add(AgentNode(i, context=h.ctx)) for i in range(s.n_agents)]
+        world.wait_matched(timeout=30.0)
+        t0 = time.perf_counter()
+        steps = world.run(max_steps)
+        wall = time.perf_counter() - t0
+        print(f"\nROS in-process lockstep: {steps} steps in {wall:.2f} s ({steps / wall:.0f} steps/s, "
+              f"real-time factor {steps * p.dt / wall:.1f})")
+        got = np.array(world.positions)
+        m = min(len(got), len(ref_pos))
+        np.testing.assert_array_equal(np.array(world.phase_log[:m]), ref_phase[:m])
+        err = np.max(np.abs(got[:m] - ref_pos[:m]))
+        print(f"max |p_ros - p_headless| over {m} steps: {err:.3e} m")
+        assert err < 1e-9
+        assert central.planner.choose_master() == ref.summary["master_id"]
+        master = [a for a in agents if a.master is not None]
+        assert [a.agent_id for a in master] == [ref.summary["master_id"]]
+        ref_regions = ref.trajectories["regions"]
+        got_regions = sorted(world.regions)
+        assert len(got_regions) >= 1 + plans
+        for seq in got_regions:
+            row = ref_regions[ref_regions[:, 0] == seq][0]
+            c = world.regions[seq].center
+            np.testing.assert_allclose([c.x, c.y], row[1:3], atol=1e-9)
+        if full:
+            assert world.phase == MissionPhase.ARRIVED and ref.summary["reached_target"]
+            assert steps == ref.summary["steps"]
+            np.testing.assert_allclose(world.world.positions, ref_pos[-1], atol=1e-9)
+    finally:
+        h.close()
