@@ -109,3 +109,22 @@ def test_segment_set_matches_function():
     assert len(ss) == 40
     assert np.array_equal(ss.distance(pts), geometry.point_segment_distance(pts, segs))
     assert np.isinf(geometry.SegmentSet(np.zeros((0, 4))).distance(pts)).all()
+
+
+def test_kd_path_falls_back_when_samples_cannot_prove_the_minimum(monkeypatch):
+    """A short segment at distance D whose two samples are farther than a cluster of tiny segments
+    at D + delta: the K nearest samples miss it, so the exact fallback must find D."""
+    dist_d = 5.0
+    far = np.array([[100.0, 100.0, 100.0001, 100.0], [-100.0, -100.0, -100.0001, -100.0]])
+    h = (200.0001 + 200.0) / 256  # sample spacing chosen by _kd_distance for this span
+    short = np.array([[-0.4995 * h, dist_d, 0.4995 * h, dist_d]])
+    delta = (np.hypot(dist_d, h / 2) - dist_d) / 3
+    ang = np.linspace(0, np.pi, 20)
+    ring = np.column_stack([(dist_d + delta) * np.cos(ang), -(dist_d + delta) * np.sin(ang)])
+    segs = np.vstack([far, short, np.hstack([ring, ring + 1e-7])])
+    calls = []
+    dense = geometry._dense_distance
+    monkeypatch.setattr(geometry, "_dense_distance", lambda p, s: calls.append(len(p)) or dense(p, s))
+    d = geometry._kd_distance(np.zeros((1, 2)), segs)
+    assert calls == [1]
+    assert d[0] == pytest.approx(dist_d, abs=1e-12)

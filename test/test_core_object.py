@@ -109,3 +109,11 @@ def test_non_supporting_agents_are_ignored():
     v[4] = [5.0, 0.0]
     st = model.update(moved, v)
     assert not st.broken and st.strain == 0.0 and st.speed_spread == 0.0
+
+
+def test_support_radius_counts_agents_touching_the_underside():
+    edge = np.vstack([SUPPORT, [[2.01, 0.0]]])  # centre 1 cm outside the right edge
+    plain = ObjectModel(RECT, 0.02, 0.25, [WALL], BOUNDS)
+    assert plain.load(edge, np.zeros(2)).supporting.tolist() == [0, 1, 2, 3]
+    padded = ObjectModel(RECT, 0.02, 0.25, [WALL], BOUNDS, support_radius=0.025)
+    assert padded.load(edge, np.zeros(2)).supporting.tolist() == [0, 1, 2, 3, 4]

@@ -161,3 +161,15 @@ def test_shared_heading_paths_match_reference(seed, n_agents, m, beta, n_obstacl
     ref = _reference_scan(pos, polygon_segments(obstacles + [bounds]), np.tile(sensing.beam_angles(m, beta),
                                                                            (n_agents, 1)), 15.0)
     assert np.allclose(got, ref, atol=1e-9)
+
+
+def test_per_agent_headings_on_the_culled_path_match_single_agent_scans():
+    rng = np.random.default_rng(11)
+    obstacles = [rng.uniform(-30, 30, 2) + rng.uniform(-2, 2, (5, 2)) for _ in range(30)]
+    pos = rng.uniform(-30, 30, (60, 2))
+    beta = rng.uniform(-np.pi, np.pi, 60)
+    sensor = sensing.RangeSensor(obstacles, None, max_range=15.0, m=8)
+    assert pos.shape[0] * sensor.segments.shape[0] > sensing._DENSE_PAIRS
+    together = sensor.scan(pos, beta)
+    for k in range(0, 60, 7):
+        assert np.allclose(together[k], sensor.scan(pos[k:k + 1], float(beta[k]))[0], atol=1e-9)

@@ -231,10 +231,7 @@ def points_in_polygons(points: np.ndarray, polygons: Sequence[np.ndarray] | Sequ
     inside = np.zeros(pts.shape[0], dtype=bool)
     if pts.shape[0] == 0:
         return inside
-    geoms = [g if isinstance(g, shapely.Geometry) else None for g in polygons]
-    if any(g is None for g in geoms):
-        geoms = to_shapely([np.asarray(p) for p in polygons]) if all(g is None for g in geoms) else [
-            g if g is not None else to_shapely([p])[0] for g, p in zip(geoms, polygons)]
+    geoms = [g if isinstance(g, shapely.Geometry) else to_shapely([g])[0] for g in polygons]
     predicate = shapely.intersects_xy if include_boundary else shapely.contains_xy
     x, y = pts[:, 0], pts[:, 1]
     for geom in geoms:

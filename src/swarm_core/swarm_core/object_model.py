@@ -51,10 +51,17 @@ class ObjectModel:
 
     ``obstacles``: list of ``(K, 2)`` polygons; ``bounds``: outer world polygon or None (leaving it is
     a collision too). ``strain_tol`` (1) and ``speed_spread_tol`` (m/s) are the break thresholds.
+    ``support_radius`` (m): an agent supports the object when its centre lies within this distance of
+    the footprint (0: centre on or under the footprint; pass the agent radius to count every agent
+    whose body touches the object's underside).
     """
 
     def __init__(self, footprint_local: np.ndarray, strain_tol: float, speed_spread_tol: float,
-                 obstacles: Sequence[np.ndarray], bounds: np.ndarray | None) -> None:
+                 obstacles: Sequence[np.ndarray], bounds: np.ndarray | None, *, support_radius: float = 0.0) -> None:
+        if not (np.isfinite(support_radius) and support_radius >= 0):
+            raise ConfigError("support_radius", f"must be >= 0, got {support_radius}",
+                              "pass 0 (agent centres under the footprint) or the agent radius in metres")
+        self.support_radius = float(support_radius)
         self.footprint_local = as_polygon(footprint_local, "object.footprint")
         if not shapely.Polygon(self.footprint_local).is_valid:
             raise ConfigError("object.footprint", "the footprint is not a simple polygon",
@@ -97,7 +104,7 @@ class ObjectModel:
         return float(shapely.distance(shapely.Polygon(footprint_world), self._blocked))
 
     def load(self, positions: np.ndarray, center: np.ndarray) -> ObjectStatus:
-        """Place the object at ``center`` (m) on the agents now under its footprint (boundary included).
+        """Place the object at ``center`` (m) on the agents now under its footprint (see ``support_radius``).
 
         Records the supporters' positions and pairwise distances as the reference for strain. With
         fewer than 3 supporters, or a footprint touching an obstacle, the object is broken at once.
@@ -105,7 +112,10 @@ class ObjectModel:
         pos = as_points(positions, "positions")
         c = np.asarray(center, dtype=np.float64).reshape(2)
         footprint = self.footprint_local + c
-        inside = shapely.intersects_xy(shapely.Polygon(footprint), pos[:, 0], pos[:, 1])
+        geom = shapely.Polygon(footprint)
+        if self.support_radius > 0:
+            geom = geom.buffer(self.support_radius)
+        inside = shapely.intersects_xy(geom, pos[:, 0], pos[:, 1])
         self._supporting = np.flatnonzero(inside).astype(np.int64)
         self._ref_positions = pos[self._supporting].copy()
         self._ref_dist = pair_distances(self._ref_positions) if self._supporting.size > 1 else np.zeros(0)
