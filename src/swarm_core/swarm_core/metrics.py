@@ -100,7 +100,7 @@ class MetricsAccumulator:
     polygons; ``agent_radius`` in m. ``min_clearance`` keeps the running minimum (m).
 
     E_s is exact while the swarm has at most ``shape_pairs_max`` agent pairs (N <= 128 by default).
-    Above that an exact E_s costs O(N^2) per step (about 3 ms at N = 1000), so it is estimated from a
+    Above that an exact E_s costs O(N^2) per step (several ms at N = 1000), so it is estimated from a
     fixed, seeded uniform sample of ``shape_pairs_max`` pairs (unbiased; relative standard error
     about ``std / mean / sqrt(shape_pairs_max)``). The :func:`shape_error` function is always exact.
     """

@@ -108,6 +108,7 @@ class ObjectModel:
 
         Records the supporters' positions and pairwise distances as the reference for strain. With
         fewer than 3 supporters, or a footprint touching an obstacle, the object is broken at once.
+        Loading again starts a fresh load (the latch is cleared; ``max_strain`` etc. keep running).
         """
         pos = as_points(positions, "positions")
         c = np.asarray(center, dtype=np.float64).reshape(2)

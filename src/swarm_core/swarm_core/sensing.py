@@ -44,14 +44,17 @@ class RangeSensor:
 
     ``obstacles``: list of ``(K, 2)`` polygons, m. ``bounds``: the outer world polygon or None; its
     edges return ranges too. ``max_range`` in m. ``noise_std`` (m) adds seeded Gaussian noise to real
-    returns only; noisy readings are clipped to ``[0, max_range]``.
+    returns only; noisy readings are clipped to ``[0, max_range]`` (one pushed to ``max_range`` then
+    reads as no return). ``seed``: anything ``numpy.random.default_rng`` accepts.
 
-    Work per scan is culled per agent: only segments whose bounding box meets the agent's
-    ``max_range`` box are intersected, so cost scales with nearby edges, not all edges.
+    Small problems (agents x segments <= 512) test every beam against every segment. Larger ones are
+    culled per agent: only segments whose bounding box meets the agent's ``max_range`` box are
+    intersected, so the cost scales with nearby edges, not all edges. When all agents share one
+    heading (the usual case: agents never rotate) the per-beam terms are cached per heading.
     """
 
     def __init__(self, obstacles: Sequence[np.ndarray], bounds: np.ndarray | None, max_range: float, m: int,
-                 noise_std: float = 0.0, seed: int | None = None) -> None:
+                 noise_std: float = 0.0, seed: int | np.random.SeedSequence | None = None) -> None:
         if not (np.isfinite(max_range) and max_range > 0):
             raise ConfigError("sensor_range", f"must be a positive finite distance, got {max_range}",
                               "set sensor_range in metres, e.g. 25")
