@@ -64,7 +64,7 @@ def test_dense_distance_matches_brute_force(seed):
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_kd_path_is_exact(seed):
+def test_kd_path_is_exact(seed, monkeypatch):
     rng = np.random.default_rng(seed)
     # many short and a few long segments, many points: forces the k-d tree path
     starts = rng.uniform(0, 100, (300, 2))
@@ -75,7 +75,9 @@ def test_kd_path_is_exact(seed):
     assert pts.shape[0] * segs.shape[0] > geometry._DENSE_LIMIT
     fast = geometry.point_segment_distance(pts, segs)
     dense = geometry._dense_distance(pts, segs)
-    assert np.array_equal(fast, dense) or np.allclose(fast, dense, rtol=0, atol=1e-12)
+    assert np.allclose(fast, dense, rtol=0, atol=1e-12)
+    monkeypatch.setattr(geometry, "_CHUNK_PAIRS", 4096)  # many chunks
+    assert np.allclose(geometry.point_segment_distance(pts, segs), dense, rtol=0, atol=1e-12)
 
 
 def test_points_in_polygons_boundary_and_holes():

@@ -143,16 +143,20 @@ def _kd_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
     h_eff = float(np.max(lengths / (counts - 1)))
     tree = cKDTree(np.column_stack([sx, sy]))
     k = min(_KD_NEIGHBOURS, seg_of_sample.size)
-    dist, idx = tree.query(points, k=k)
-    dist = dist.reshape(points.shape[0], k)
-    idx = idx.reshape(points.shape[0], k)
-    cand = seg_of_sample[idx]
-    exact = _pair_distance(points[:, None, :], segments[cand])
-    out = exact.min(axis=1)
-    if k < seg_of_sample.size:
-        unsure = ~(dist[:, -1] > dist[:, 0] + 0.5 * h_eff * (1 + 1e-9) + 1e-12)
-        if np.any(unsure):
-            out[unsure] = _dense_distance(points[unsure], segments)
+    out = np.empty(points.shape[0])
+    step = max(1, _CHUNK_PAIRS // (4 * k))
+    for lo in range(0, points.shape[0], step):
+        pts = points[lo:lo + step]
+        dist, idx = tree.query(pts, k=k)
+        dist = dist.reshape(pts.shape[0], k)
+        idx = idx.reshape(pts.shape[0], k)
+        exact = _pair_distance(pts[:, None, :], segments[seg_of_sample[idx]])
+        part = exact.min(axis=1)
+        if k < seg_of_sample.size:
+            unsure = ~(dist[:, -1] > dist[:, 0] + 0.5 * h_eff * (1 + 1e-9) + 1e-12)
+            if np.any(unsure):
+                part[unsure] = _dense_distance(pts[unsure], segments)
+        out[lo:lo + step] = part
     return out
 
 
