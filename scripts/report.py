@@ -382,23 +382,55 @@ def plot_distance(run: RunData) -> Figure:
     return Figure("distance", fig, caption, {"t": run.pose_t.copy(), "distance": series})
 
 
+def _replan_period(run: RunData) -> float:
+    """Median time between successive Phase 2 circles, s (0 when there are fewer than two)."""
+    t = np.array([r.t for r in run.regions if r.seq > 1])
+    return float(np.median(np.diff(t))) if t.size > 2 else 0.0
+
+
+def moving_mean(t: np.ndarray, y: np.ndarray, window_s: float) -> np.ndarray:
+    """Mean of ``y`` over the trailing ``window_s`` seconds at each sample (``y`` itself if window <= 0)."""
+    if window_s <= 0 or len(y) == 0:
+        return np.asarray(y, dtype=float).copy()
+    c = np.concatenate([[0.0], np.cumsum(y)])
+    lo = np.searchsorted(t, t - window_s + 1e-9, side="left")
+    hi = np.arange(1, len(y) + 1)
+    return (c[hi] - c[lo]) / (hi - lo)
+
+
 def plot_formation_error(run: RunData) -> Figure:
-    """Paper Fig. 9: formation error E (goal tracking) and E_s (shape), both NOTES.md definitions."""
+    """Paper Fig. 9: formation error E (goal tracking) and E_s (shape), both NOTES.md definitions.
+
+    E(t) jumps each time the master moves the circle (the goals step by up to phase2_step), so
+    the raw series is drawn thin and its mean over one re-planning period bold.
+    """
     title = f"Formation error - {run.title()}"
     e = run.goal_error()
     ts, es = run.shape_error()
     fig, axes = plt.subplots(2, 1, figsize=(9, 6.5), sharex=True)
     valid = np.isfinite(e)
     floor = 1e-6
-    for ax, t, y, lab, desc in (
-            (axes[0], run.pose_t[valid], e[valid], "E(t)", "E(t) = mean$_i$ ||p$_i$ - $\\Omega_i$(t)||"),
-            (axes[1], ts, es, "E_s(t)", "E$_s$(t) = mean$_{i<j}$ | ||p$_i$-p$_j$|| - ||$\\Omega_i$-$\\Omega_j$|| |")):
-        _shade_phases(ax, run, label=ax is axes[0])
-        if len(y):
-            ax.semilogy(t, np.maximum(y, floor), "-", color="k", lw=1.3, label=desc)
-        ax.set_ylabel(f"{lab} (m, log)")
+    te, ev = run.pose_t[valid], e[valid]
+    period = _replan_period(run)
+    e_mean = moving_mean(te, ev, period)
+    ax = axes[0]
+    _shade_phases(ax, run)
+    if len(ev):
+        ax.semilogy(te, np.maximum(ev, floor), "-", color="0.55", lw=0.6,
+                    label="E(t) = mean$_i$ ||p$_i$ - $\\Omega_i$(t)||")
+        if period > 0:
+            ax.semilogy(te, np.maximum(e_mean, floor), "-", color="k", lw=1.6,
+                        label=f"E(t), mean over one re-planning period ({period:.2f} s)")
+    ax.set_ylabel("E(t) (m, log)")
+    ax = axes[1]
+    _shade_phases(ax, run, label=False)
+    if len(es):
+        ax.semilogy(ts, np.maximum(es, floor), "-", color="k", lw=1.3,
+                    label="E$_s$(t) = mean$_{i<j}$ | ||p$_i$-p$_j$|| - ||$\\Omega_i$-$\\Omega_j$|| |")
+    ax.set_ylabel("E_s(t) (m, log)")
+    t_load = run.phase_start(LOADING)
+    for ax in axes:
         ax.grid(True, which="both", lw=0.3)
-        t_load = run.phase_start(LOADING)
         if t_load is not None:
             ax.axvline(t_load, color="tab:orange", ls="--", lw=1, label=f"formation converged ({t_load:.1f} s)")
         _legend_outside(ax)
@@ -406,11 +438,13 @@ def plot_formation_error(run: RunData) -> Figure:
     axes[0].set_title(title, fontsize=11)
     fig.tight_layout()
     caption = ("Formation error against time, both definitions of NOTES.md: the goal-tracking error E(t) (top; the "
-               "goals in force at each step, Phase 1 goals shifted by the region centre, Eqs. 15-16) and the "
-               "translation-invariant shape error E_s(t) against the Phase 1 goal shape (bottom). Log scale, values "
-               f"below {floor:g} m drawn at {floor:g} m. Paper Fig. 9.")
+               "goals in force at each step, Phase 1 goals shifted by the region centre, Eqs. 15-16; it jumps at "
+               "every re-plan, so its mean over one re-planning period is drawn bold) and the translation-invariant "
+               "shape error E_s(t) against the Phase 1 goal shape (bottom). Log scale, values below "
+               f"{floor:g} m drawn at {floor:g} m. Paper Fig. 9.")
     return Figure("formation_error", fig, caption,
-                  {"E": (run.pose_t[valid].copy(), e[valid].copy()), "E_s": (ts, es)})
+                  {"E": (te.copy(), ev.copy()), "E_mean": (te.copy(), e_mean), "replan_period": period,
+                   "E_s": (ts, es)})
 
 
 def plot_fragility(run: RunData) -> Figure:
@@ -445,9 +479,10 @@ def plot_fragility(run: RunData) -> Figure:
         if t_broken is not None:
             a.axvline(t_broken, color="red", lw=1.5, label="object broke" if a is axes[1] else None)
     if run.object_t.size and loaded.any():
-        axes[0].text(0.01, 0.97, f"max while loaded: {np.nanmax(run.speed_spread[loaded]):.3g} m/s",
-                     transform=axes[0].transAxes, va="top", fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
-        ax.text(0.01, 0.97, f"max strain: {np.nanmax(run.strain[loaded]):.3g}", transform=ax.transAxes, va="top",
+        axes[0].text(0.99, 0.97, f"max while loaded: {np.nanmax(run.speed_spread[loaded]):.3g} m/s",
+                     transform=axes[0].transAxes, va="top", ha="right", fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
+        ax.text(0.99, 0.97, f"max strain: {np.nanmax(run.strain[loaded]):.3g}", transform=ax.transAxes, va="top",
+                ha="right",
                 fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
     ax.set_ylabel("strain (1, relative)")
     ax.set_xlabel("sim time t (s)")
