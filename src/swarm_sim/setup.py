@@ -1,4 +1,6 @@
-"""ament_python build of swarm_sim (world_sim node, MCAP recorder, markers)."""
+"""ament_python build of swarm_sim (world_sim node, MCAP recorder, markers, launch file)."""
+
+from glob import glob
 
 from setuptools import find_packages, setup
 
@@ -11,6 +13,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -1,0 +1,50 @@
+"""Standard ROS 2 launch file of the transport swarm: ``ros2 launch swarm_sim swarm.launch.py``.
+
+Starts ``world_sim`` (owns /clock, records the bag), ``central_node`` and one ``agent_node`` per
+robot (namespace ``robot_<i>``), all with the same mission parameters. Arguments:
+
+``scenario`` (built-in name or YAML path, default narrow_corners), ``n_agents`` (default 10),
+``seed`` (default 1), ``mode`` (lockstep | realtime), ``rate`` (realtime factor), ``out_dir``
+(bag directory parent, default runs/launch), ``overrides`` (YAML mapping of Params fields).
+
+The Python launcher ``scripts/launch_swarm.py`` does the same with progress, clean shutdown and a
+summary.json; this file is for users with a full ROS install (``ros2 launch``).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _nodes(context, *args, **kwargs):
+    """Build the node actions once the arguments are known (N decides how many agents)."""
+    get = lambda name: LaunchConfiguration(name).perform(context)  # noqa: E731
+    n = int(get("n_agents"))
+    mission = {"scenario": get("scenario"), "n_agents": n, "seed": int(get("seed")), "overrides": get("overrides")}
+    lockstep = get("mode") == "lockstep"
+    actions = [
+        Node(package="swarm_sim", executable="world_sim", name="world_sim", output="screen",
+             parameters=[{**mission, "mode": get("mode"), "rate": float(get("rate")), "out_dir": get("out_dir")}]),
+        Node(package="swarm_central", executable="central_node", name="central", output="screen",
+             parameters=[{**mission, "lockstep": lockstep, "use_sim_time": True}]),
+    ]
+    for i in range(n):
+        actions.append(Node(package="swarm_agent", executable="agent_node", name="agent", namespace=f"robot_{i}",
+                            output="screen",
+                            parameters=[{**mission, "agent_id": i, "lockstep": lockstep, "use_sim_time": True}]))
+    return actions
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Declare the arguments and the nodes."""
+    return LaunchDescription([
+        DeclareLaunchArgument("scenario", default_value="narrow_corners", description="scenario name or YAML path"),
+        DeclareLaunchArgument("n_agents", default_value="10", description="number of agents N"),
+        DeclareLaunchArgument("seed", default_value="1", description="mission seed"),
+        DeclareLaunchArgument("mode", default_value="lockstep", description="lockstep | realtime"),
+        DeclareLaunchArgument("rate", default_value="1.0", description="real-time factor (realtime mode)"),
+        DeclareLaunchArgument("out_dir", default_value="runs/launch", description="the bag goes to <out_dir>/bag"),
+        DeclareLaunchArgument("overrides", default_value="", description="YAML mapping of Params fields"),
+        OpaqueFunction(function=_nodes),
+    ])

@@ -1,0 +1,782 @@
+"""``world_sim``: the simulated world of the transport swarm (``lib/swarm_sim/world_sim``).
+
+One node, :class:`WorldSimNode`, a thin wrapper around :class:`swarm_core.roles.WorldModel`:
+
+* publishes ``/clock`` (it owns sim time, so it runs on wall time itself), ``/world/obstacles``
+  (latched), ``/robot_<i>/odom`` (nav_msgs/Odometry, ``world`` -> ``robot_<i>/base_link``),
+  ``/swarm/poses`` (PoseArray, index = agent id), ``/swarm/object`` (ObjectState),
+  ``/swarm/status`` (MissionStatus) and ``/swarm/markers`` (MarkerArray, every ``markers_period``);
+* integrates every robot from its ``/robot_<i>/cmd_vel`` (TwistStamped, frame ``world``, Eq. 1
+  computed by the agent), runs the object / fragility model, detects collisions;
+* follows the goals, regions, load request and master designation to track the mission phase and
+  to place the object (``WorldModel.load_object``) exactly as docs/ARCHITECTURE.md "Decision steps"
+  and :class:`swarm_core.mission.HeadlessMission` do;
+* records every topic of the run into ``<out_dir>/bag`` (:class:`swarm_sim.recorder.TopicRecorder`,
+  log_time = sim time) and finalises the bag at mission end and on SIGINT/SIGTERM.
+
+Modes (parameter ``mode``):
+
+``lockstep``
+    Deterministic, as fast as the nodes go. Step k: publish ``/clock`` t_k, odometry, poses, object,
+    status; then wait until the recorder holds every agent's step-k ``cmd_vel`` (stamp t_k), the
+    step-k ``/swarm/step_ack`` of the planner in charge and every plan that ack names (and, briefly,
+    every step-k scan, so the bag misses nothing); then integrate to t_{k+1}.
+``realtime``
+    A wall-clock timer steps the world every ``dt / rate`` wall seconds with the latest commands.
+
+The clock does not start until every expected node is matched (agents' cmd_vel/scan publishers and
+their status/poses/odometry subscriptions, the central node's publishers); after
+``discovery_timeout`` wall seconds the node fails naming who is missing.
+
+Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad parameters, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+import rclpy
+import yaml
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import LaserScan
+from std_msgs.msg import Header
+from swarm_core.errors import ConfigError
+from swarm_core.phase2 import translate_goals
+from swarm_core.roles import REGION_MODES, MissionPhase, WorldModel
+from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
+from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
+                            StepAck, VirtualRegion)
+from visualization_msgs.msg import MarkerArray
+
+EXIT_ARRIVED = 0
+EXIT_FAILED = 1
+EXIT_CONFIG = 2
+EXIT_INTERRUPTED = 130
+
+MODES = ("lockstep", "realtime")
+WORLD_FRAME = "world"
+_NS = 1_000_000_000
+
+# QoS, chosen on purpose (docs/ARCHITECTURE.md "ROS names").
+STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Recorder side of latched topics: transient local (gets what was sent before it joined), deep queue.
+LATCHED_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Recorder side of commands and acks: reliable, deep enough that nothing is dropped in a burst.
+RELIABLE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+#: Recorder side of scans (sensor data is best effort; a reliable reader would not match).
+SENSOR_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
+                            durability=DurabilityPolicy.VOLATILE)
+
+
+def stamp_of_ns(ns: int) -> Time:
+    """Integer nanoseconds -> builtin_interfaces/Time (exact)."""
+    return Time(sec=int(ns) // _NS, nanosec=int(ns) % _NS)
+
+
+def ns_of_stamp(stamp: Time) -> int:
+    """builtin_interfaces/Time -> integer nanoseconds (exact)."""
+    return int(stamp.sec) * _NS + int(stamp.nanosec)
+
+
+def yaw_quaternion(yaw: float) -> Quaternion:
+    """Rotation about z by ``yaw`` rad."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def polygon_msg(vertices: np.ndarray) -> Polygon:
+    """``(K, 2)`` vertices (m) -> geometry_msgs/Polygon (float32 on the wire)."""
+    return Polygon(points=[Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(vertices, dtype=np.float64)])
+
+
+def parse_overrides(text: str) -> dict[str, Any]:
+    """The ``overrides`` parameter: empty, or a YAML mapping of Params fields."""
+    if not text.strip():
+        return {}
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError("overrides", f"not valid YAML ({str(exc).splitlines()[0]})",
+                          "pass a mapping such as overrides:=\"{v_max: 1.0, dt: 0.05}\"") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError("overrides", f"expected a YAML mapping of parameter names to values, got {type(data).__name__}",
+                          "pass a mapping such as overrides:=\"{v_max: 1.0}\"")
+    return data
+
+
+def _endpoint_owner(namespace: str, name: str) -> str:
+    """``/robot_<i>`` for an agent (its namespace), ``/central`` for the central node, else the full name."""
+    namespace = "/" + namespace.strip("/")
+    return namespace if namespace.startswith("/robot_") else (namespace.rstrip("/") + "/" + name)
+
+
+class _Barrier:
+    """What the lockstep barrier of one step still waits for (filled by the recorder hooks)."""
+
+    __slots__ = ("step", "stamp_ns", "cmds", "scans", "ack", "ready_since")
+
+    def __init__(self, n: int) -> None:
+        self.step = -1
+        self.stamp_ns = -1
+        self.cmds = np.zeros((n, 2))
+        self.scans = np.zeros(n, dtype=bool)
+        self.ack: StepAck | None = None
+        self.ready_since: float | None = None
+
+    def reset(self, step: int, stamp_ns: int) -> None:
+        self.step = step
+        self.stamp_ns = stamp_ns
+        self.cmds[:] = np.nan
+        self.scans[:] = False
+        self.ack = None
+        self.ready_since = None
+
+
+class WorldSimNode(Node):
+    """The world: integration, object and fragility model, mission phase, ``/clock`` and the recording.
+
+    Parameters (all declared and validated; wall seconds unless said):
+
+    ``scenario`` (str, built-in name or YAML path), ``n_agents`` (int, 0 = the scenario's),
+    ``seed`` (int, -1 = the scenario's), ``overrides`` (str, YAML mapping of Params fields),
+    ``mode`` ("lockstep" | "realtime"), ``rate`` (float > 0, realtime factor; 1 = real time),
+    ``out_dir`` (str, the bag goes to ``<out_dir>/bag``), ``record`` (bool),
+    ``expect_central`` (bool, wait for the central node), ``discovery_timeout`` (s),
+    ``step_timeout`` (s without progress before the mission fails naming the silent nodes),
+    ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
+    ``markers_period`` (sim s between MarkerArrays, 0 = none). ``use_sim_time`` must stay false.
+    """
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("world_sim", **kwargs)
+        self.exit_code = EXIT_ARRIVED
+        self.done = False
+        self._declare_and_validate()
+        s, p = self.scenario, self.params
+        self.n = s.n_agents
+        self.dt_ns = int(round(p.dt * _NS))
+        self.world = WorldModel(s, self.seed)
+        self.phase = MissionPhase.PLANNING
+        self.failure = ""
+        self.arrival_decided = False
+        self.target = np.asarray(s.target, dtype=np.float64)
+        self.start_distance = float(np.hypot(*(s.starts.mean(axis=0) - self.target)))
+        self.max_steps = int(math.ceil(p.max_time / p.dt))
+        # plans received (by the recorder's raw subscriptions) and in force
+        self.goal_plans: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # seq -> (center, goals)
+        self.regions: dict[int, tuple[np.ndarray, float, int]] = {}  # seq -> (center, radius, mode code)
+        self.loads: dict[int, np.ndarray] = {}  # seq -> center
+        self.designations: dict[int, int] = {}  # term -> master id
+        self.in_force = {"goals": 0, "region": 0, "load": 0, "master": 0}
+        self.applied_region = 0
+        self.master_id = -1
+        self.goals: np.ndarray | None = None
+        self.goal_ref: np.ndarray | None = None
+        self.plan_center: np.ndarray | None = None
+        self._goals_region = -1
+        self.started = False
+        self.step_started_wall = time.monotonic()
+        self.wall_start: float | None = None
+        self.next_marker_ns = 0
+        self.dropped_scans = 0
+        self.latest_cmds = np.zeros((self.n, 2))
+        self.barrier = _Barrier(self.n)
+        self._waiting_master_pub = False
+        self._last_liveness_check = 0.0
+        self._build_publishers()
+        self.recorder = None
+        self._build_recorder()
+        self._publish_obstacles()
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.created_wall = time.monotonic()
+        self._discovery_timer = self.create_timer(0.02, self._check_discovery, clock=steady)
+        self._watchdog = self.create_timer(0.25, self._watch, clock=steady)
+        self._rt_timer = None
+        self.get_logger().info(
+            f"world_sim: scenario '{s.name}', N = {self.n}, seed {self.seed}, {self.mode}"
+            f"{f' x{self.rate:g}' if self.mode == 'realtime' else ''}, "
+            f"{'recording to ' + self.bag_dir if self.record else 'not recording'}; waiting for nodes")
+
+    # ------------------------------------------------------------------------------ parameters
+    def _declare_and_validate(self) -> None:
+        if self.get_parameter("use_sim_time").value:
+            raise ConfigError("use_sim_time", "world_sim publishes /clock itself and must run on wall time",
+                              "do not set use_sim_time for world_sim (only for the agents and the central node)")
+        name = self.declare_parameter("scenario", "narrow_corners").value
+        n_agents = self.declare_parameter("n_agents", 0).value
+        seed = self.declare_parameter("seed", -1).value
+        overrides = parse_overrides(self.declare_parameter("overrides", "").value)
+        self.mode = self.declare_parameter("mode", "lockstep").value
+        self.rate = float(self.declare_parameter("rate", 1.0).value)
+        out_dir = self.declare_parameter("out_dir", "").value
+        self.record = bool(self.declare_parameter("record", True).value)
+        self.expect_central = bool(self.declare_parameter("expect_central", True).value)
+        self.discovery_timeout = float(self.declare_parameter("discovery_timeout", 60.0).value)
+        self.step_timeout = float(self.declare_parameter("step_timeout", 30.0).value)
+        self.scan_grace = float(self.declare_parameter("scan_grace", 0.5).value)
+        self.markers_period = float(self.declare_parameter("markers_period", 0.5).value)
+        if not isinstance(name, str) or not name:
+            raise ConfigError("scenario", "is empty", f"use one of: {', '.join(builtin_scenarios())} or a YAML path")
+        if n_agents < 0:
+            raise ConfigError("n_agents", f"must be >= 0, got {n_agents}", "pass n_agents:=10 (0 = the scenario's N)")
+        if seed < -1:
+            raise ConfigError("seed", f"must be >= 0 or -1, got {seed}", "pass seed:=0 (-1 = the scenario's seed)")
+        if self.mode not in MODES:
+            raise ConfigError("mode", f"unknown mode '{self.mode}'", f"use one of: {', '.join(MODES)}")
+        for field, value, fix in (("rate", self.rate, "pass rate:=1.0 (1 = real time, 10 = ten times faster)"),
+                                  ("discovery_timeout", self.discovery_timeout, "pass discovery_timeout:=60.0"),
+                                  ("step_timeout", self.step_timeout, "pass step_timeout:=30.0")):
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(field, f"must be a positive number, got {value}", fix)
+        for field, value in (("scan_grace", self.scan_grace), ("markers_period", self.markers_period)):
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(field, f"must be >= 0, got {value}", f"pass {field}:=0.5 (0 disables)")
+        if self.record and not out_dir:
+            raise ConfigError("out_dir", "is empty but record is true", "pass out_dir:=runs/my_run or record:=false")
+        self.scenario: Scenario = load_scenario(name, n_agents=n_agents or None, seed=None if seed == -1 else seed,
+                                                overrides=overrides, check_path=False)
+        self.params = self.scenario.params
+        self.seed = int(self.scenario.seed)
+        self.out_dir = out_dir
+        self.bag_dir = os.path.join(out_dir, "bag") if out_dir else ""
+        if self.record and os.path.exists(self.bag_dir):
+            raise ConfigError("out_dir", f"'{self.bag_dir}' already exists", "choose a new out_dir or delete the old run")
+
+    # ------------------------------------------------------------------------------ set-up
+    def _build_publishers(self) -> None:
+        self.clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
+        self.obstacles_pub = self.create_publisher(ObstacleMap, "/world/obstacles", LATCHED_QOS)
+        self.odom_pubs = [self.create_publisher(Odometry, f"/robot_{i}/odom", STATE_QOS) for i in range(self.n)]
+        self.poses_pub = self.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        self.object_pub = self.create_publisher(ObjectState, "/swarm/object", STATE_QOS)
+        self.status_pub = self.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        self.markers_pub = self.create_publisher(MarkerArray, "/swarm/markers", STATE_QOS)
+        # reusable messages (mutated in place every step)
+        q = yaw_quaternion(self.params.beta)
+        self._odoms = []
+        for i in range(self.n):
+            o = Odometry()
+            o.header.frame_id = WORLD_FRAME
+            o.child_frame_id = f"robot_{i}/base_link"
+            o.pose.pose.orientation = q
+            self._odoms.append(o)
+        self._poses = PoseArray(header=Header(frame_id=WORLD_FRAME),
+                                poses=[Pose(orientation=q) for _ in range(self.n)])
+        self._cos_b, self._sin_b = math.cos(self.params.beta), math.sin(self.params.beta)
+
+    def _build_recorder(self) -> None:
+        """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
+        subs: list[tuple[str, str, QoSProfile, Any]] = []
+        for i in range(self.n):
+            subs.append((f"/robot_{i}/cmd_vel", "geometry_msgs/msg/TwistStamped", RELIABLE_SUB_QOS,
+                         lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
+            subs.append((f"/robot_{i}/scan", "sensor_msgs/msg/LaserScan", SENSOR_SUB_QOS,
+                         lambda _t, data, _ns, i=i: self._on_scan(i, data)))
+        subs += [
+            ("/swarm/goals", "swarm_msgs/msg/GoalAssignment", LATCHED_SUB_QOS, self._on_goals),
+            ("/swarm/region", "swarm_msgs/msg/VirtualRegion", LATCHED_SUB_QOS, self._on_region),
+            ("/swarm/load", "swarm_msgs/msg/ObjectLoad", LATCHED_SUB_QOS, self._on_load),
+            ("/swarm/master", "swarm_msgs/msg/MasterDesignation", LATCHED_SUB_QOS, self._on_master),
+            ("/swarm/map_points", "sensor_msgs/msg/PointCloud2", LATCHED_SUB_QOS, None),
+            ("/swarm/step_ack", "swarm_msgs/msg/StepAck", RELIABLE_SUB_QOS, self._on_ack),
+        ]
+        own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
+               self.status_pub, self.markers_pub]
+        if self.record:
+            from swarm_sim.recorder import TopicRecorder  # noqa: PLC0415 (only when recording)
+            os.makedirs(self.out_dir, exist_ok=True)
+            self.recorder = TopicRecorder(self, self.bag_dir, time_fn=self._sim_ns)
+            for pub in own:
+                self.recorder.add_published(pub)
+            for topic, typ, qos, hook in subs:
+                self.recorder.add(topic, typ, qos, on_message=hook)
+        else:
+            from swarm_sim.recorder import get_message  # noqa: PLC0415
+            for topic, typ, qos, hook in subs:
+                cb = (lambda data, h=hook, t=topic: h(t, data, self._sim_ns())) if hook else (lambda data: None)
+                self.create_subscription(get_message(typ), topic, cb, qos, raw=True)
+        self._subs = {sub.topic_name: sub for sub in self.subscriptions}
+
+    def _sim_ns(self) -> int:
+        """Current sim time t_k in ns (log time of everything recorded during step k)."""
+        return self.world.step_index * self.dt_ns
+
+    def _publish_obstacles(self) -> None:
+        s = self.scenario
+        msg = ObstacleMap(header=Header(stamp=stamp_of_ns(0), frame_id=WORLD_FRAME), scenario=s.name,
+                          bounds=polygon_msg(s.bounds), obstacles=[polygon_msg(o) for o in s.obstacles],
+                          target=Point(x=float(self.target[0]), y=float(self.target[1]), z=0.0))
+        self._pub(self.obstacles_pub, msg, 0)
+
+    def _pub(self, pub: Any, msg: Any, t_ns: int) -> None:
+        pub.publish(msg)
+        if self.recorder is not None:
+            self.recorder.record(pub, msg, t_ns)
+
+    # ------------------------------------------------------------------------------ discovery
+    def missing_peers(self) -> list[str]:
+        """Who the clock still waits for: one short phrase per missing node or endpoint."""
+        missing: list[str] = []
+        for i in range(self.n):
+            if self._subs[f"/robot_{i}/cmd_vel"].get_publisher_count() < 1:
+                missing.append(f"robot_{i} (no publisher on /robot_{i}/cmd_vel)")
+            elif self._subs[f"/robot_{i}/scan"].get_publisher_count() < 1:
+                missing.append(f"robot_{i} (no publisher on /robot_{i}/scan)")
+            elif self.odom_pubs[i].get_subscription_count() < 1:
+                missing.append(f"robot_{i} (no subscriber on /robot_{i}/odom)")
+        need = {f"/robot_{i}" for i in range(self.n)}
+        if self.expect_central:
+            if self._subs["/swarm/goals"].get_publisher_count() < 1:
+                missing.append("central (no publisher on /swarm/goals)")
+            if self._subs["/swarm/step_ack"].get_publisher_count() < 1:
+                missing.append("central (no publisher on /swarm/step_ack)")
+            need.add("/central")
+        for topic, pub in (("/swarm/status", self.status_pub), ("/swarm/poses", self.poses_pub)):
+            present = {_endpoint_owner(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(topic)}
+            absent = sorted(need - present, key=lambda x: (len(x), x))
+            if absent:
+                missing.append(f"{', '.join(a.strip('/') for a in absent[:5])}{' ...' if len(absent) > 5 else ''} "
+                               f"(no subscriber on {topic})")
+            elif pub.get_subscription_count() < len(need):
+                missing.append(f"{len(need) - pub.get_subscription_count()} subscriber(s) of {topic} not matched yet")
+        return missing
+
+    def _check_discovery(self) -> None:
+        if self.started or self.done:
+            return
+        missing = self.missing_peers()
+        waited = time.monotonic() - self.created_wall
+        if not missing:
+            self.destroy_timer(self._discovery_timer)
+            self.started = True
+            self.wall_start = time.monotonic()
+            self.get_logger().info(f"all {self.n} agents{' and the central node' if self.expect_central else ''} "
+                                   f"matched after {waited:.1f} s: starting the clock")
+            self._begin_step()
+            if self.mode == "realtime":
+                self._rt_timer = self.create_timer(self.params.dt / self.rate, self._realtime_tick,
+                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return
+        if waited > self.discovery_timeout:
+            self._finish_failed(f"discovery timeout after {self.discovery_timeout:.0f} s: still missing "
+                                f"{'; '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}", publish=False)
+
+    # ------------------------------------------------------------------------------ inputs
+    def _on_cmd(self, i: int, data: bytes) -> None:
+        msg = deserialize_message(data, TwistStamped)
+        v = (msg.twist.linear.x, msg.twist.linear.y)
+        if not (math.isfinite(v[0]) and math.isfinite(v[1])):
+            self.get_logger().error(f"robot_{i}: non-finite cmd_vel ({v[0]}, {v[1]}) ignored, using zero",
+                                    throttle_duration_sec=5.0)
+            v = (0.0, 0.0)
+        self.latest_cmds[i] = v
+        if self.mode == "lockstep" and ns_of_stamp(msg.header.stamp) == self.barrier.stamp_ns:
+            self.barrier.cmds[i] = v
+            self._try_advance()
+
+    def _on_scan(self, i: int, data: bytes) -> None:
+        if self.mode != "lockstep" or self.barrier.scans[i]:
+            return
+        msg = deserialize_message(data, LaserScan)
+        if ns_of_stamp(msg.header.stamp) == self.barrier.stamp_ns:
+            self.barrier.scans[i] = True
+            self._try_advance()
+
+    def _on_goals(self, _topic: str, data: bytes, _ns: int) -> None:
+        msg = deserialize_message(data, GoalAssignment)
+        goals = np.array([[g.x, g.y] for g in msg.goals], dtype=np.float64).reshape(-1, 2)
+        ids = list(msg.agent_ids)
+        if len(ids) != self.n or sorted(ids) != list(range(self.n)) or goals.shape[0] != self.n:
+            self.get_logger().error(f"/swarm/goals seq {msg.seq}: expected one goal per agent 0..{self.n - 1}, "
+                                    f"got {len(ids)} ids and {goals.shape[0]} goals; ignored")
+            return
+        ordered = np.empty_like(goals)
+        ordered[np.asarray(ids)] = goals
+        self.goal_plans[int(msg.seq)] = (np.array([msg.center.x, msg.center.y]), ordered)
+        self._try_advance()
+
+    def _on_region(self, _topic: str, data: bytes, _ns: int) -> None:
+        msg = deserialize_message(data, VirtualRegion)
+        if int(msg.mode) >= len(REGION_MODES):
+            self.get_logger().error(f"/swarm/region seq {msg.seq}: unknown mode {msg.mode}; ignored")
+            return
+        self.regions[int(msg.seq)] = (np.array([msg.center.x, msg.center.y]), float(msg.radius), int(msg.mode))
+        self._try_advance()
+
+    def _on_load(self, _topic: str, data: bytes, _ns: int) -> None:
+        msg = deserialize_message(data, ObjectLoad)
+        self.loads[int(msg.seq)] = np.array([msg.center.x, msg.center.y])
+        self._try_advance()
+
+    def _on_master(self, _topic: str, data: bytes, _ns: int) -> None:
+        msg = deserialize_message(data, MasterDesignation)
+        self.designations[int(msg.term)] = int(msg.master_id)
+        self._try_advance()
+
+    def _on_ack(self, _topic: str, data: bytes, _ns: int) -> None:
+        if self.mode != "lockstep":
+            return
+        msg = deserialize_message(data, StepAck)
+        if int(msg.step) == self.barrier.step and msg.node == self._planner_in_charge():
+            self.barrier.ack = msg
+            self._try_advance()
+
+    def _planner_in_charge(self) -> str:
+        """``"central"`` until the master designation is in force, then ``"robot_<master>"``."""
+        return f"robot_{self.master_id}" if self.in_force["master"] >= 1 and self.master_id >= 0 else "central"
+
+    # ------------------------------------------------------------------------------ stepping
+    def _apply_plans_in_force(self, seqs: dict[str, int]) -> None:
+        """Plans named for step k take effect now (Decision steps): goals, regions, load, master; phase."""
+        f = self.in_force
+        for key in ("goals", "region", "load", "master"):
+            f[key] = max(f[key], int(seqs.get(key, 0)))
+        if f["goals"] and self.goals is None and f["goals"] in self.goal_plans:
+            center, goals = self.goal_plans[f["goals"]]
+            self.goals, self.goal_ref, self.plan_center = goals.copy(), center.copy(), center.copy()
+        while self.applied_region < f["region"] and self.goals is not None:
+            seq = self.applied_region + 1
+            if seq not in self.regions:
+                break
+            center = self.regions[seq][0]
+            self.goals = translate_goals(self.goals, self.goal_ref, center)
+            self.goal_ref = center.copy()
+            self.applied_region = seq
+        if f["master"] and f["master"] in self.designations:
+            self.master_id = self.designations[f["master"]]
+        if self.goals is not None and (self.world.goals is None or self.applied_region != self._goals_region):
+            self.world.goals = self.goals.copy()
+            self._goals_region = self.applied_region
+        phase = self.phase
+        if phase == MissionPhase.PLANNING and f["goals"]:
+            phase = MissionPhase.FORMING
+        if phase == MissionPhase.FORMING and f["load"]:
+            phase = MissionPhase.LOADING
+        if phase == MissionPhase.LOADING and f["master"]:
+            phase = MissionPhase.TRANSPORTING
+            center = self.loads.get(f["load"], self.plan_center)
+            self.world.load_object(center)
+        if self.arrival_decided:
+            phase = MissionPhase.ARRIVED
+        self.phase = phase
+        self.world.phase = phase
+
+    def _begin_step(self) -> None:
+        """Publish the state of step k (t_k); then wait for the barrier (lockstep)."""
+        k = self.world.step_index
+        t_ns = k * self.dt_ns
+        if self.phase == MissionPhase.ARRIVED:
+            self._finish(MissionPhase.ARRIVED, "")
+            return
+        if k >= self.max_steps:
+            self._finish_failed(f"timeout: not arrived after {self.params.max_time} s")
+            return
+        self.barrier.reset(k, t_ns)
+        self.step_started_wall = time.monotonic()
+        self._publish_state(t_ns)
+        if self.mode == "lockstep":
+            self._decide_arrival()
+
+    def _decide_arrival(self) -> None:
+        """At step k: region in force 'arrived' and object centre within arrival_tol -> ARRIVED at k+1."""
+        if self.phase != MissionPhase.TRANSPORTING or self.arrival_decided:
+            return
+        region = self.regions.get(self.in_force["region"])
+        if region is None or REGION_MODES[region[2]] != "arrived":
+            return
+        st = self.world.object_status()
+        if float(np.hypot(*(st.center - self.target))) <= self.params.arrival_tol:
+            self.arrival_decided = True
+
+    def _try_advance(self) -> None:
+        """Lockstep barrier: every step-k cmd_vel, the planner's ack and every plan it names are held."""
+        if self.mode != "lockstep" or not self.started or self.done:
+            return
+        b = self.barrier
+        if b.step < 0 or np.isnan(b.cmds).any() or b.ack is None:
+            return
+        ack = b.ack
+        named = {"goals": int(ack.goals_seq), "region": int(ack.region_seq), "load": int(ack.load_seq),
+                 "master": int(ack.master_term)}
+        if (named["goals"] and named["goals"] not in self.goal_plans) or \
+                any(s not in self.regions for s in range(self.applied_region + 1, named["region"] + 1)) or \
+                (named["load"] and named["load"] not in self.loads) or \
+                (named["master"] and named["master"] not in self.designations):
+            return
+        for seq in range(self.in_force["region"] + 1, named["region"] + 1):
+            if REGION_MODES[self.regions[seq][2]] == "blocked":
+                self._finish_failed(f"no free circle: the master's region seq {seq} is blocked "
+                                    "(Assumption 2 failed: no free circle of radius r_c ahead)")
+                return
+        if not b.scans.all():
+            now = time.monotonic()
+            if b.ready_since is None:
+                b.ready_since = now
+            if now - b.ready_since < self.scan_grace:
+                return  # the watchdog timer re-checks
+            self.dropped_scans += int((~b.scans).sum())
+            self.get_logger().warning(f"step {b.step}: scans of robot(s) {np.flatnonzero(~b.scans).tolist()} "
+                                      "did not reach the recorder (best effort); going on", throttle_duration_sec=5.0)
+        if named["master"] > self.in_force["master"] and not self._master_ack_ready(named["master"]):
+            return
+        self._advance(b.cmds, named)
+
+    def _master_ack_ready(self, term: int) -> bool:
+        """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
+        mid = self.designations[term]
+        ns = f"/robot_{mid}"
+        infos = self.get_publishers_info_by_topic("/swarm/step_ack")
+        if not any(e.node_namespace == ns for e in infos):
+            if not self._waiting_master_pub:
+                self._waiting_master_pub = True
+                self.get_logger().info(f"waiting for the master robot_{mid}'s /swarm/step_ack publisher")
+            return False
+        return self._subs["/swarm/step_ack"].get_publisher_count() >= len(infos)
+
+    def _advance(self, velocities: np.ndarray, named: dict[str, int]) -> None:
+        """Integrate step k to t_{k+1}; check object and collisions; publish step k+1."""
+        self.world.step(velocities)
+        st = self.world.object_status()
+        if st.broken:
+            self._finish_failed(f"object broken: {st.reason}")
+            return
+        if self.world.collisions:
+            self._finish_failed(self._collision_reason())
+            return
+        self._apply_plans_in_force(named)
+        self._begin_step()
+
+    def _realtime_tick(self) -> None:
+        """Real-time mode: integrate with the latest commands every dt / rate wall seconds."""
+        if self.done:
+            return
+        named = {"goals": max(self.goal_plans, default=0), "region": max(self.regions, default=0),
+                 "load": max(self.loads, default=0), "master": max(self.designations, default=0)}
+        for seq in range(self.in_force["region"] + 1, named["region"] + 1):
+            if seq in self.regions and REGION_MODES[self.regions[seq][2]] == "blocked":
+                self._finish_failed(f"no free circle: region seq {seq} is blocked")
+                return
+        self._decide_arrival()
+        self._advance(self.latest_cmds.copy(), named)
+
+    def _collision_reason(self) -> str:
+        m, t = self.world.metrics, self.world.t
+        if m.obstacle_collision_agents:
+            return f"collision: agent(s) {sorted(m.obstacle_collision_agents)} hit an obstacle at t = {t:.2f} s"
+        pairs = sorted(m.agent_collision_pairs)
+        return f"collision: agents {list(pairs[0])} touched at t = {t:.2f} s"
+
+    # ------------------------------------------------------------------------------ outputs
+    def _publish_state(self, t_ns: int) -> None:
+        """Step-k messages in protocol order: /clock, odometry, poses, object, markers, status."""
+        stamp = stamp_of_ns(t_ns)
+        w = self.world
+        self._pub(self.clock_pub, ClockMsg(clock=stamp), t_ns)
+        pos, vel = w.positions, w.velocities
+        c, s = self._cos_b, self._sin_b
+        for i in range(self.n):
+            o = self._odoms[i]
+            o.header.stamp = stamp
+            pp = o.pose.pose.position
+            pp.x, pp.y = float(pos[i, 0]), float(pos[i, 1])
+            vx, vy = float(vel[i, 0]), float(vel[i, 1])
+            tl = o.twist.twist.linear  # body frame robot_<i>/base_link (rotated by beta)
+            tl.x, tl.y = c * vx + s * vy, -s * vx + c * vy
+            self._pub(self.odom_pubs[i], o, t_ns)
+        self._poses.header.stamp = stamp
+        for i, pose in enumerate(self._poses.poses):
+            pose.position.x, pose.position.y = float(pos[i, 0]), float(pos[i, 1])
+        self._pub(self.poses_pub, self._poses, t_ns)
+        st = w.object_status()
+        self._pub(self.object_pub, self._object_msg(st, stamp), t_ns)
+        if self.markers_period > 0 and t_ns >= self.next_marker_ns:
+            self.next_marker_ns = t_ns + int(round(self.markers_period * _NS))
+            self._publish_markers(st, stamp, t_ns)
+        self._pub(self.status_pub, self._status_msg(st, stamp), t_ns)
+
+    def _object_msg(self, st: Any, stamp: Time) -> ObjectState:
+        p = self.params
+        return ObjectState(
+            header=Header(stamp=stamp, frame_id=WORLD_FRAME), loaded=bool(st.loaded), broken=bool(st.broken),
+            broken_reason=st.reason,
+            pose=Pose(position=Point(x=float(st.center[0]), y=float(st.center[1]), z=0.0),
+                      orientation=yaw_quaternion(0.0)),
+            footprint=polygon_msg(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
+            strain=float(st.strain), strain_tolerance=float(p.strain_tol), speed_spread=float(st.speed_spread),
+            speed_spread_tolerance=float(p.speed_spread_tol), clearance=float(st.clearance))
+
+    def _distance(self, st: Any) -> float:
+        """Distance (m) of the object (once loaded), else the Phase 1 circle or the swarm centre, to T."""
+        if st.loaded:
+            c = st.center
+        elif self.plan_center is not None:
+            c = self.plan_center
+        else:
+            c = self.world.positions.mean(axis=0)
+        return float(np.hypot(*(c - self.target)))
+
+    def _status_msg(self, st: Any, stamp: Time, failure: str = "") -> MissionStatus:
+        dist = self._distance(st)
+        p = self.params
+        eta = -1.0
+        if self.phase == MissionPhase.TRANSPORTING:
+            eta = dist / min(p.v_max, p.phase2_step / p.replan_period)
+        elif self.phase == MissionPhase.ARRIVED:
+            eta = 0.0
+        progress = 1.0 - dist / self.start_distance if self.start_distance > 0 else 1.0
+        return MissionStatus(
+            header=Header(stamp=stamp, frame_id=WORLD_FRAME), phase=int(self.phase),
+            phase_name=self.phase.name.lower(), step=int(self.world.step_index),
+            progress=float(min(1.0, max(0.0, progress))), distance_to_target=dist, eta_s=float(eta),
+            goals_seq=self.in_force["goals"], region_seq=self.in_force["region"], load_seq=self.in_force["load"],
+            master_term=self.in_force["master"], master_id=int(self.master_id),
+            collisions=int(self.world.collisions), min_clearance=float(self.world.min_clearance()),
+            failure_reason=failure)
+
+    def _publish_markers(self, st: Any, stamp: Time, t_ns: int) -> None:
+        try:
+            from swarm_sim.markers import build_markers  # noqa: PLC0415 (H5's module; optional at import)
+        except ImportError:
+            return
+        region = self.regions.get(self.in_force["region"])
+        msg = build_markers(stamp, self.scenario.obstacles, self.world.positions,
+                            region[0] if region else None, region[1] if region else None, self.goals,
+                            st.footprint_world if st.loaded else None, float(st.strain) if st.loaded else None,
+                            float(self.params.strain_tol), self.master_id if self.master_id >= 0 else None,
+                            self.target, bounds=self.scenario.bounds)
+        self._pub(self.markers_pub, msg, t_ns)
+
+    # ------------------------------------------------------------------------------ watchdog and end
+    def _watch(self) -> None:
+        """Wall-clock checks: lost scans grace, silent or exited nodes, the step timeout."""
+        if not self.started or self.done:
+            return
+        now = time.monotonic()
+        if self.mode == "lockstep":
+            self._try_advance()
+            if self.done:
+                return
+        if now - self._last_liveness_check >= 1.0:
+            self._last_liveness_check = now
+            gone = [i for i in range(self.n) if self._subs[f"/robot_{i}/cmd_vel"].get_publisher_count() == 0]
+            if gone:
+                self._finish_failed(f"node died: {', '.join(f'robot_{i}' for i in gone[:8])} left the graph "
+                                    f"(no publisher on /robot_{gone[0]}/cmd_vel)")
+                return
+            if self.expect_central and self._planner_in_charge() == "central" and \
+                    self.count_publishers("/swarm/goals") == 0:
+                self._finish_failed("central node exited: Phase 1 planning failed (see its log)")
+                return
+        if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
+            b = self.barrier
+            silent = [f"robot_{i}" for i in np.flatnonzero(np.isnan(b.cmds[:, 0]))]
+            if b.ack is None:
+                silent.append(f"{self._planner_in_charge()} (no step ack)")
+            self._finish_failed(f"node died or stalled: no progress for {self.step_timeout:.0f} s at step {b.step}; "
+                                f"waiting for {', '.join(silent[:8]) or 'plans named in the ack'}")
+
+    def _finish_failed(self, reason: str, publish: bool = True) -> None:
+        self._finish(MissionPhase.FAILED, reason, publish)
+
+    def _finish(self, phase: MissionPhase, reason: str, publish: bool = True) -> None:
+        """Publish and record the final status, close the bag, and let main() exit."""
+        if self.done:
+            return
+        self.phase = phase
+        self.world.phase = phase
+        self.failure = reason
+        self.exit_code = EXIT_ARRIVED if phase == MissionPhase.ARRIVED else EXIT_FAILED
+        t_ns = self.world.step_index * self.dt_ns
+        st = self.world.object_status()
+        msg = self._status_msg(st, stamp_of_ns(t_ns), reason)
+        if publish:
+            self._pub(self.object_pub, self._object_msg(st, stamp_of_ns(t_ns)), t_ns)
+            self._pub(self.status_pub, msg, t_ns)
+            self.status_pub.wait_for_all_acked(Duration(seconds=2.0))
+        elif self.recorder is not None:
+            self.recorder.record(self.status_pub, msg, t_ns)
+        wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
+        level = self.get_logger().info if phase == MissionPhase.ARRIVED else self.get_logger().error
+        level(f"mission {phase.name.lower()} at t = {self.world.t:.2f} s (step {self.world.step_index}, "
+              f"{wall:.1f} s wall{f', {self.world.t / wall:.1f}x real time' if wall > 0 else ''})"
+              f"{': ' + reason if reason else ''}")
+        self.close_recording()
+        self.done = True
+
+    def record_interrupted(self) -> None:
+        """SIGINT/SIGTERM: put a FAILED status in the bag (not published: the context is gone)."""
+        if self.done or self.recorder is None or self.recorder.closed:
+            return
+        t_ns = self.world.step_index * self.dt_ns
+        self.phase = MissionPhase.FAILED
+        msg = self._status_msg(self.world.object_status(), stamp_of_ns(t_ns), "interrupted (SIGINT/SIGTERM)")
+        try:
+            self.recorder.record(self.status_pub, msg, t_ns)
+        except Exception as exc:  # noqa: BLE001 - the bag must still be closed
+            print(f"world_sim: could not record the interruption: {exc}", file=sys.stderr)
+
+    def close_recording(self) -> None:
+        if self.recorder is not None:
+            self.recorder.close()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Entry point ``lib/swarm_sim/world_sim``: spin until the mission ends; exit 0 arrived, 1 failed."""
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: BLE001 - bad --ros-args
+        print(f"world_sim: bad ROS arguments: {' '.join(str(exc).split())}. Fix: check the --ros-args syntax",
+              file=sys.stderr)
+        sys.exit(EXIT_CONFIG)
+    node: WorldSimNode | None = None
+    code = EXIT_CONFIG
+    try:
+        node = WorldSimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not node.done:
+            executor.spin_once(timeout_sec=0.1)
+        code = node.exit_code if node.done else EXIT_INTERRUPTED
+    except ConfigError as exc:
+        print(f"world_sim: {exc}", file=sys.stderr)
+        code = EXIT_CONFIG
+    except ParameterException as exc:
+        print(f"world_sim: {' '.join(str(exc).split())}. Fix: pass a value of the declared type "
+              "(see README, 'ROS interface')", file=sys.stderr)
+        code = EXIT_CONFIG
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = EXIT_INTERRUPTED
+    finally:
+        if node is not None:
+            if not node.done:
+                node.record_interrupted()
+                code = EXIT_INTERRUPTED
+            node.close_recording()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(code)
+
+
+if __name__ == "__main__":
+    main()
