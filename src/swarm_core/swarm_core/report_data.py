@@ -24,8 +24,9 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import struct
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Sequence
+from typing import Any, Iterable, Iterator, NamedTuple, Sequence
 
 import numpy as np
 
@@ -137,6 +138,49 @@ class BagSource:
         """``(raw, decoded)`` pairs in log-time order."""
         for raw in self.iter_raw(topics):
             yield raw, self.decode(raw)
+
+
+class PoseXY(NamedTuple):
+    """A ``geometry_msgs/PoseArray`` reduced to what the report needs: stamp (s) and x, y (N, 2)."""
+
+    stamp_s: float
+    xy: np.ndarray
+
+
+def decode_pose_array_xy(data: bytes) -> PoseXY | None:
+    """Fast path for ``geometry_msgs/PoseArray`` CDR (little-endian XCDR1): stamp and positions.
+
+    Layout: 4-byte encapsulation header, then (offsets from its end) stamp sec/nanosec at 0/4,
+    frame_id as uint32 length + bytes, the pose count (aligned to 4), then 7 float64 per pose
+    (aligned to 8): position x, y, z, orientation x, y, z, w. Returns ``None`` when the buffer
+    is not in that form (big-endian, malformed), so the caller can fall back to a full decode.
+    """
+    if len(data) < 16 or data[0] != 0 or data[1] != 1:
+        return None
+    body = memoryview(data)[4:]
+    sec, nanosec, flen = struct.unpack_from("<iII", body, 0)
+    off = 12 + flen
+    off += (-off) % 4
+    if off + 4 > len(body):
+        return None
+    (count,) = struct.unpack_from("<I", body, off)
+    off += 4
+    off += (-off) % 8
+    if off + 56 * count > len(body):
+        return None
+    poses = np.frombuffer(body, dtype="<f8", count=7 * count, offset=off).reshape(count, 7)
+    return PoseXY(sec + 1e-9 * nanosec, poses[:, :2].astype(np.float64))
+
+
+def _report_messages(source: BagSource, topics: Sequence[str]) -> Iterator[tuple[str, float, Any]]:
+    """``(topic, log_time_s, message)`` for the report: poses by the fast path, the rest decoded."""
+    for raw in source.iter_raw(topics):
+        if raw.topic == "/swarm/poses" and raw.msgtype == "geometry_msgs/msg/PoseArray":
+            fast = decode_pose_array_xy(raw.data)
+            if fast is not None:
+                yield raw.topic, raw.log_time_ns * 1e-9, fast
+                continue
+        yield raw.topic, raw.log_time_ns * 1e-9, source.decode(raw)
 
 
 def open_bag(path: str | Path) -> BagSource:
@@ -476,11 +520,15 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
                 run.obstacles = [_polygon(p) for p in msg.obstacles]
                 run.target = _xy(msg.target)
         elif topic == "/swarm/poses":
-            arr = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+            if isinstance(msg, PoseXY):
+                arr, t_msg = msg.xy, (msg.stamp_s if (msg.stamp_s > 0.0 or log_t == 0.0) else log_t)
+            else:
+                arr = np.array([[p.position.x, p.position.y] for p in msg.poses], dtype=float).reshape(-1, 2)
+                t_msg = stamp_of(msg, log_t)
             if poses and arr.shape != poses[-1].shape:
                 raise BagError(source or "/swarm/poses", f"/swarm/poses changes from {poses[-1].shape[0]} to "
                                f"{arr.shape[0]} agents mid-run", "record one mission with a fixed swarm size per bag")
-            pose_t.append(stamp_of(msg, log_t))
+            pose_t.append(t_msg)
             poses.append(arr)
         elif topic == "/swarm/goals":
             ids = np.asarray(list(msg.agent_ids), dtype=int)
@@ -567,8 +615,7 @@ def load_run(path: str | Path, topics: Sequence[str] = REPORT_TOPICS) -> RunData
     """
     source = open_bag(path)
     present = [t for t in topics if t in source.topics]
-    msgs = ((raw.topic, raw.log_time_ns * 1e-9, dec) for raw, dec in source.iter_decoded(present))
-    run = run_data_from_messages(msgs, source=str(source.path))
+    run = run_data_from_messages(_report_messages(source, present), source=str(source.path))
     if source.summary_json is not None:
         try:
             run.summary = json.loads(source.summary_json.read_text())
