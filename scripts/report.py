@@ -102,10 +102,11 @@ def _phase1_end(run: RunData) -> float:
 
 def _load_footprint(run: RunData) -> np.ndarray | None:
     """The object's outline at loading (first loaded ObjectState), else the first one recorded."""
-    if not run.footprints:
+    usable = [k for k, f in enumerate(run.footprints) if len(f) >= 3]
+    if not usable:
         return None
-    idx = np.flatnonzero(run.loaded)
-    return run.footprints[int(idx[0])] if idx.size else run.footprints[0]
+    loaded = [k for k in usable if k < len(run.loaded) and run.loaded[k]]
+    return run.footprints[loaded[0] if loaded else usable[0]]
 
 
 def _equal_map(ax: Any, xlim: tuple[float, float] | None = None, ylim: tuple[float, float] | None = None) -> None:
@@ -310,6 +311,8 @@ def plot_phase2_map(run: RunData) -> Figure:
         last_label: np.ndarray | None = None
         for j, k in enumerate(picks):
             foot = run.footprints[k]
+            if len(foot) < 3:
+                continue
             broken = bool(run.broken[k])
             ax.add_patch(MplPolygon(foot, closed=True, fill=False, edgecolor="red" if broken else "m", lw=1.6,
                                     label=("object outline at intervals" if j == 0 else None), zorder=4))
@@ -324,9 +327,12 @@ def plot_phase2_map(run: RunData) -> Figure:
     broke = np.flatnonzero(run.broken)
     if broke.size:
         k = int(broke[0])
-        foot = run.footprints[k]
-        ax.add_patch(MplPolygon(foot, closed=True, facecolor="red", alpha=0.3, edgecolor="red", lw=2.0, zorder=5,
-                                label=f"object broke at t = {run.object_t[k]:.1f} s"))
+        label = f"object broke at t = {run.object_t[k]:.1f} s"
+        if len(run.footprints[k]) >= 3:
+            ax.add_patch(MplPolygon(run.footprints[k], closed=True, facecolor="red", alpha=0.3, edgecolor="red",
+                                    lw=2.0, zorder=5, label=label))
+        else:
+            ax.plot(*run.object_center[k], "P", color="red", ms=12, zorder=9, label=label)
     starts = run.positions[0]
     ax.plot(starts[:, 0], starts[:, 1], "*", color="b", ms=8, label="starting positions")
     if run.target is not None:
