@@ -32,6 +32,7 @@ import argparse
 import dataclasses
 import math
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Any, Callable, Sequence
@@ -598,6 +599,29 @@ def phase_table(run: RunData) -> str:
     return "\n".join(lines)
 
 
+def topic_table(run: RunData) -> str:
+    """Markdown table of the recorded topics: type, message count and recorded QoS.
+
+    Per-robot topics ``/robot_<i>/<name>`` are folded into one row ``/robot_*/<name>`` with the
+    number of robots and the total count, so a 1000-agent run stays readable.
+    """
+    rows: dict[str, list] = {}
+    for name in sorted(run.topics):
+        info = run.topics[name]
+        m = re.fullmatch(r"/robot_\d+(/.*)", name)
+        key = f"/robot_*{m.group(1)}" if m else name
+        qos = "; ".join(f"{p.get('reliability', '?')}, {p.get('durability', '?')}, {p.get('depth', '?')}"
+                        for p in info.qos_profiles) or "-"
+        row = rows.setdefault(key, [info.msgtype, 0, 0, qos])
+        row[1] += info.message_count
+        row[2] += 1
+    lines = ["| topic | type | messages | QoS (reliability, durability, depth) |", "|---|---|---|---|"]
+    for key, (msgtype, count, n_topics, qos) in rows.items():
+        label = f"`{key}` ({n_topics} robots)" if n_topics > 1 or key.startswith("/robot_*") else f"`{key}`"
+        lines.append(f"| {label} | {msgtype} | {count} | {qos} |")
+    return "\n".join(lines)
+
+
 def write_report_md(run: RunData, figures: dict[str, Figure], out_dir: Path) -> Path:
     ok, statement = run.outcome()
     lines = [f"# Mission report - {run.title()}", "",
@@ -621,6 +645,8 @@ def write_report_md(run: RunData, figures: dict[str, Figure], out_dir: Path) -> 
         svg = next((f for f in fig.files if f.suffix == ".svg"), None)
         lines += [f"### {fig.name.replace('_', ' ')}", "", f"![{fig.name}]({png.name})", "", fig.caption
                   + (f" ([SVG]({svg.name}))" if svg is not None else ""), ""]
+    if run.topics:
+        lines += ["## Recorded topics", "", topic_table(run), ""]
     path = out_dir / "report.md"
     path.write_text("\n".join(lines))
     return path

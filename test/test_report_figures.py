@@ -57,6 +57,8 @@ def test_every_figure_written_and_embedded(ok_report) -> None:
     assert (out / "phase2_map.svg").is_file()
     assert "Mission succeeded" in text
     assert "| figure | unit | summary.json | from the bag |" in text
+    assert "## Recorded topics" in text
+    assert "| `/robot_*/scan` (6 robots) | sensor_msgs/msg/LaserScan | " in text and "best_effort, volatile, 5" in text
 
 
 def test_phase1_series_match_the_recorded_plan(ok_report, ok_run) -> None:

@@ -277,6 +277,7 @@ class RunData:
     speed_spread_tolerance: float = math.nan
     clearance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     summary: dict = dataclasses.field(default_factory=dict)
+    topics: dict[str, TopicInfo] = dataclasses.field(default_factory=dict)  # every recorded topic
 
     # -- basic facts -------------------------------------------------------------------------
     @property
@@ -616,6 +617,7 @@ def load_run(path: str | Path, topics: Sequence[str] = REPORT_TOPICS) -> RunData
     source = open_bag(path)
     present = [t for t in topics if t in source.topics]
     run = run_data_from_messages(_report_messages(source, present), source=str(source.path))
+    run.topics = dict(source.topics)
     if source.summary_json is not None:
         try:
             run.summary = json.loads(source.summary_json.read_text())
