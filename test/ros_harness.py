@@ -29,7 +29,13 @@ class Harness:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id(offset))
-        self.executor = SingleThreadedExecutor(context=self.ctx)
+        # the nodes' executables default to the events executor; SWARM_TEST_EXECUTOR=single_threaded
+        # runs the same tests on the classic one
+        if os.environ.get("SWARM_TEST_EXECUTOR", "events") == "events":
+            from rclpy.experimental import EventsExecutor
+            self.executor = EventsExecutor(context=self.ctx)
+        else:
+            self.executor = SingleThreadedExecutor(context=self.ctx)
         self.fake = Node("fake_peer", context=self.ctx)
         self.executor.add_node(self.fake)
         self.nodes: list[Node] = [self.fake]

@@ -4,6 +4,8 @@ N agent nodes driven by a minimal lockstep world (WorldModel) reproducing Headle
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -15,7 +17,7 @@ pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
 pytest.importorskip("swarm_central.central_node", reason="build the workspace (colcon) and source install/")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import Harness  # noqa: E402
+from ros_harness import Harness, domain_id  # noqa: E402
 
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -294,3 +296,54 @@ def test_central_and_agents_reproduce_the_headless_mission():
             np.testing.assert_allclose(world.world.positions, ref_pos[-1], atol=1e-9)
     finally:
         h.close()
+
+
+def _exe(pkg: str, exe: str) -> str:
+    prefix = os.environ.get("COLCON_PREFIX_PATH", str(Path(__file__).resolve().parents[1] / "install")).split(":")[0]
+    path = Path(prefix) / pkg / "lib" / pkg / exe
+    if not path.exists():
+        pytest.skip(f"{path} not built")
+    return str(path)
+
+
+def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
+    """central_node + 10 agent_node processes against the mini world in this process; SIGINT ends each
+    with exit code 0 and no traceback."""
+    s = load_scenario("narrow_corners", check_path=False)
+    p = s.params
+    ref = HeadlessMission(s).run()
+    ref_pos = ref.trajectories["positions"]
+    k_d = int(np.flatnonzero(ref.trajectories["phase"] == int(MissionPhase.TRANSPORTING))[0]) - 1
+    max_steps = k_d + 1 + 2 * p.replan_every + 1
+    offset = 29
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id(offset)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    cmds = [[_exe("swarm_central", "central_node"), "--ros-args", "-p", "scenario:=narrow_corners"]]
+    cmds += [[_exe("swarm_agent", "agent_node"), "--ros-args", "-p", f"agent_id:={i}"] for i in range(s.n_agents)]
+    procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                              start_new_session=True) for c in cmds]
+    h = Harness(offset=offset)
+    try:
+        world = MiniLockstepWorld(h, s)
+        world.wait_matched(timeout=60.0)
+        t0 = time.perf_counter()
+        steps = world.run(max_steps)
+        wall = time.perf_counter() - t0
+        print(f"\n{len(procs)} node processes, lockstep: {steps} steps in {wall:.2f} s "
+              f"({steps / wall:.0f} steps/s, real-time factor {steps * p.dt / wall:.1f})")
+        got = np.array(world.positions)
+        np.testing.assert_allclose(got, ref_pos[:len(got)], rtol=0, atol=1e-9)
+        assert len(world.regions) >= 3  # Phase 1 circle + two master plans
+    finally:
+        h.close()
+        for proc in procs:
+            if proc.poll() is None:
+                proc.send_signal(signal.SIGINT)
+        outs = []
+        for proc in procs:
+            try:
+                outs.append(proc.communicate(timeout=20))
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                outs.append(proc.communicate())
+    for proc, (out, err) in zip(procs, outs):
+        assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-2000:])

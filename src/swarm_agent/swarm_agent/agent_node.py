@@ -35,16 +35,18 @@ from swarm_core.errors import ConfigError
 from swarm_core.roles import AgentBrain, Phase1Plan, RegionResult
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
-from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, StepAck, VirtualRegion
+from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 
 from swarm_agent import convert
 from swarm_agent.master_role import MasterRole
 from swarm_agent.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
+from swarm_agent.qos import COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
 
 SENSING_SOURCES = ("simulated", "topic")
 #: Cached step data kept per topic (lockstep needs one or two; more only after a hiccup).
 _KEEP = 16
+#: Scan re-sends per stalled step (lockstep), every ``resend_period`` wall seconds.
+MAX_RESENDS = 30
 
 
 class AgentNode(Node):
@@ -53,8 +55,12 @@ class AgentNode(Node):
     Parameters (besides the mission ones of :func:`swarm_agent.node_common.declare_mission`):
     ``agent_id`` (int, 0..N-1), ``sensing_source`` ("simulated" | "topic"), ``scan_input_topic``
     (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
-    ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls
-    and no ack for it was seen, because scans are best effort). ``use_sim_time`` defaults to true.
+    ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
+    because scans are best effort), ``executor`` ("events" | "single_threaded", see
+    :func:`~swarm_agent.node_common.make_executor`). ``use_sim_time`` defaults to true.
+
+    Own position: in lockstep the step's ``/swarm/poses`` row (the sim's odometry is the same
+    value); in real time ``/robot_<i>/odom`` (pose in ``world``) when it arrives, else the poses row.
     """
 
     def __init__(self, agent_id: int | None = None, **kwargs) -> None:
@@ -96,7 +102,7 @@ class AgentNode(Node):
         self._map_points: np.ndarray | None = None  # central node's obstacle points (/swarm/map_points)
         self._regions: dict[int, RegionResult] = {}
         self._designations: dict[int, MasterDesignation] = {}
-        self._acked_steps: set[int] = set()
+        self._resends = 0
         self._own_odom: np.ndarray | None = None
         self._sensor: RangeSensor | None = None
         self._applied_goals_seq = 0
@@ -114,7 +120,6 @@ class AgentNode(Node):
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
-        self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
         self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS)
         self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
         self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS)
@@ -126,9 +131,10 @@ class AgentNode(Node):
         else:
             self.create_subscription(LaserScan, self.scan_input_topic, self._on_input_scan, SENSOR_QOS)
         if self.lockstep:
-            self.create_subscription(StepAck, "/swarm/step_ack", self._on_ack, ACK_QOS)
             self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
+            # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
+            self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
             self.create_timer(self.params.dt, self._control_tick)
         self.get_logger().info(
             f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
@@ -199,11 +205,6 @@ class AgentNode(Node):
         self._input_scans[convert.stamp_to_ns(msg.header.stamp)] = msg
         _trim(self._input_scans)
         self._try_step()
-
-    def _on_ack(self, msg: StepAck) -> None:
-        self._acked_steps.add(int(msg.step))
-        if len(self._acked_steps) > _KEEP:
-            self._acked_steps.discard(min(self._acked_steps))
 
     # --- helpers ------------------------------------------------------------------------------
 
@@ -324,6 +325,7 @@ class AgentNode(Node):
         self.last_step = step
         self.steps_done += 1
         self._last_scan = scan
+        self._resends = 0
         self._last_progress = time.monotonic()
         if self.master is not None and self.master.active:
             arrived = (self._region_in_force is not None and self._region_in_force.mode == "arrived"
@@ -334,11 +336,16 @@ class AgentNode(Node):
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
 
     def _resend(self) -> None:
-        """Re-send the current step's scan while the step stalls un-acked (scans are best effort)."""
-        if self._last_scan is None or self._scan_pub is None or self.last_step in self._acked_steps:
+        """Re-send the current step's scan while the step stalls (scans are best effort).
+
+        At most ``MAX_RESENDS`` times per step and never after the mission ended, so a finished or
+        hung run is not flooded; planners ignore duplicates.
+        """
+        if self._last_scan is None or self._scan_pub is None or self._ended_logged or self._resends >= MAX_RESENDS:
             return
         if time.monotonic() - self._last_progress >= self.resend_period:
             self._scan_pub.publish(self._last_scan)
+            self._resends += 1
             self._last_progress = time.monotonic()
 
     # --- real time --------------------------------------------------------------------------------

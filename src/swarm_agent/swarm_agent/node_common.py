@@ -101,21 +101,47 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     code = 0
     try:
         nodes = list(build())
-        executor = rclpy.executors.SingleThreadedExecutor()
+        executor = make_executor(nodes[0])
         for n in nodes:
             executor.add_node(n)
-        executor.spin()
+        # spin_once in a loop (not spin()): the events executor's spin() does not return on SIGINT
+        while nodes[0].context.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (ConfigError, ParameterException) as exc:
         print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
         code = EXIT_CONFIG
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM arrived while the nodes were being built: a normal shutdown
     finally:
         for n in nodes:
             code = code or int(getattr(n, "exit_code", 0))
             n.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+EXECUTORS = ("events", "single_threaded")
+
+
+def make_executor(node: Node) -> rclpy.executors.Executor:
+    """The executor named by ``node``'s ``executor`` parameter (declared here).
+
+    ``events`` (default): rclpy's C++ events executor (``rclpy.experimental.EventsExecutor``), about
+    twice as fast per callback as the Python one, which matters in lockstep; ``single_threaded``:
+    the classic ``SingleThreadedExecutor``, the fallback if the experimental one misbehaves.
+    """
+    choice = node.declare_parameter("executor", "events").value
+    if choice not in EXECUTORS:
+        raise ConfigError("executor", f"unknown executor '{choice}'", f"use one of: {', '.join(EXECUTORS)}")
+    if choice == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor(context=node.context)
+    return rclpy.executors.SingleThreadedExecutor(context=node.context)
 
 
 def _one_line(exc: BaseException) -> str:
