@@ -19,9 +19,11 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 from typing import Sequence
 
 import numpy as np
+from scipy.optimize import linear_sum_assignment
 
 from swarm_core.assignment import assign_goals
 from swarm_core.circle_fit import CircleFitter
@@ -103,8 +105,11 @@ class CentralPlanner:
         pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         center = self.fitter.initial(pos, scan_points)
         footprint_world = self.scenario.footprint_local + center
+        squared = p.matching == "squared"
         a = assign_goals(center, p.r_c, p.n, footprint_world, pos.shape[0], segment_pair=p.segment_pair,
-                         matching=p.matching, start_positions=pos)
+                         matching="index" if squared else p.matching, start_positions=pos)
+        if squared:
+            a = dataclasses.replace(a, matching="squared", **_squared_matching(pos, a.goals, a.goal_segments))
         self.last_plan = Phase1Plan(center=np.asarray(center, dtype=np.float64).copy(), radius=float(p.r_c), n=int(p.n),
                                     centroid_spacing=float(p.centroid_spacing), chosen_segments=tuple(a.chosen_segments),
                                     segment_counts=tuple(a.segment_counts), matching=a.matching,
@@ -130,9 +135,44 @@ class CentralPlanner:
         return int(rng.integers(self.params.n_agents))
 
 
+def _squared_matching(start: np.ndarray, goals: np.ndarray, goal_segments: np.ndarray) -> dict:
+    """Goals permuted to minimise the sum of squared start-to-goal distances (Hungarian).
+
+    With synchronised straight-line motion (``phase1_sync``) this is the CAPT assignment of
+    Turpin et al. (2014): the agents' paths keep apart by at least the goal/start spacing / sqrt(2),
+    so no two agents meet while forming (the paper's index order lets a late agent drive through
+    an agent already seated on a neighbouring goal).
+    """
+    d = start[:, None, :] - goals[None, :, :]
+    _, cols = linear_sum_assignment(np.einsum("ijk,ijk->ij", d, d))
+    return {"goals": goals[cols].copy(), "goal_segments": np.asarray(goal_segments)[cols].copy()}
+
+
+@functools.lru_cache(maxsize=16)
+def _unsaturated(params: Params) -> Params:
+    """``params`` with an unreachable top speed: Eq. 1 before the agent applies its own limit."""
+    return params.replace(v_max=1e12)
+
+
+def _limit_rows(u: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Scale each row of ``u`` (m/s) whose norm exceeds its limit down to it, direction kept."""
+    speed = np.sqrt(np.einsum("ij,ij->i", u, u))
+    scale = np.minimum(1.0, limits / np.maximum(speed, 1e-300))
+    return u * scale[:, None]
+
+
 # ------------------------------------------------------------------------------------ agent node
 class AgentBrain:
-    """One robot's decisions: its goal Omega_i and its Eq. 1 command."""
+    """One robot's decisions: its goal Omega_i and its Eq. 1 command.
+
+    Speed limit: ``params.v_max`` in Phase 2. In Phase 1 with ``params.phase1_sync`` (default) the
+    agent keeps the synchronous convergence of the unsaturated Eq. 1 (all agents move on straight
+    lines and arrive together) under the top speed: at its first command after :meth:`set_goal`
+    with the plan's centre it sets ``limit_i = d_i / T_1`` with ``d_i`` its distance to its goal and
+    ``T_1 = (max_j ||p_j - O_c|| + r_c) / v_max`` the longest any agent can need (every goal lies
+    within r_c of O_c), which every agent computes alike from the poses it receives. So
+    ``limit_i <= v_max`` and every agent's remaining fraction of its path is the same at all times.
+    """
 
     def __init__(self, agent_id: int, params: Params) -> None:
         self.agent_id = int(agent_id)
@@ -140,15 +180,28 @@ class AgentBrain:
         self.goal: np.ndarray | None = None
         self.ref_center: np.ndarray | None = None
         self.region_seq = 0
+        self.speed_limit = float(params.v_max)
+        self._sync_pending = False
 
     def set_goal(self, goal: np.ndarray, center: np.ndarray | None = None) -> None:
-        """Set the Phase 1 goal Omega_i (m). ``center`` (optional) is the circle it belongs to."""
+        """Set the Phase 1 goal Omega_i (m). ``center`` (the plan's O_c) sets the reference circle
+        and, with ``phase1_sync``, makes the next :meth:`command` fix the synchronised speed limit."""
         g = np.asarray(goal, dtype=np.float64).reshape(2)
         if not np.all(np.isfinite(g)):
             raise ConfigError("goal", f"must be finite, got {g.tolist()}", "send a finite [x, y] goal")
         self.goal = g.copy()
+        self.speed_limit = float(self.params.v_max)
         if center is not None:
             self.ref_center = np.asarray(center, dtype=np.float64).reshape(2).copy()
+            self._sync_pending = bool(self.params.phase1_sync) and self.region_seq <= 1
+
+    def sync_limit(self, positions: np.ndarray) -> float:
+        """The Phase 1 synchronised speed limit (m/s) for the poses ``positions`` (see class doc)."""
+        pos = np.asarray(positions, dtype=np.float64)
+        p = self.params
+        reach = float(np.max(np.hypot(pos[:, 0] - self.ref_center[0], pos[:, 1] - self.ref_center[1]))) + p.r_c
+        d_i = float(np.hypot(*(pos[self.agent_id] - self.goal)))
+        return max(min(p.v_max, p.v_max * d_i / reach), 1e-9)
 
     def on_region(self, region: RegionResult) -> None:
         """Eqs. 15-16 (corrected): ``Omega_i += O_c(new) - O_c(previous)``.
@@ -160,6 +213,9 @@ class AgentBrain:
             return
         center = np.asarray(region.center, dtype=np.float64).reshape(2)
         self.region_seq = int(region.seq)
+        if region.seq >= 2:  # Phase 2: every agent moves alike at the full top speed
+            self.speed_limit = float(self.params.v_max)
+            self._sync_pending = False
         if self.ref_center is None or self.goal is None:
             self.ref_center = center.copy()
             return
@@ -170,7 +226,11 @@ class AgentBrain:
         """Eq. 1 velocity (m/s, world) for this agent's row of ``positions``; zero without a goal."""
         if self.goal is None:
             return np.zeros(2)
-        return eq1_velocity(positions, self.goal[None, :], self.params, rows=[self.agent_id])[0]
+        if self._sync_pending:
+            self.speed_limit = self.sync_limit(positions)
+            self._sync_pending = False
+        u = eq1_velocity(positions, self.goal[None, :], _unsaturated(self.params), rows=[self.agent_id])
+        return _limit_rows(u, np.array([self.speed_limit]))[0]
 
 
 def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.ndarray:
@@ -183,13 +243,19 @@ def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.nd
     have = [b.goal is not None for b in brains]
     if not any(have):
         return np.zeros_like(pos)
+    for b in brains:
+        if b._sync_pending:
+            b.speed_limit = b.sync_limit(pos)
+            b._sync_pending = False
+    fast = _unsaturated(brains[0].params)
+    limits = np.array([b.speed_limit for b in brains])
     if all(have):
         goals = np.array([b.goal for b in brains])
-        return eq1_velocity(pos, goals, brains[0].params)
+        return _limit_rows(eq1_velocity(pos, goals, fast), limits)
     rows = np.flatnonzero(have)
     goals = np.array([brains[i].goal for i in rows])
     out = np.zeros_like(pos)
-    out[rows] = eq1_velocity(pos, goals, brains[0].params, rows=rows)
+    out[rows] = _limit_rows(eq1_velocity(pos, goals, fast, rows=rows), limits[rows])
     return out
 
 

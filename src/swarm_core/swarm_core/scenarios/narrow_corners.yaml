@@ -48,3 +48,9 @@ params:
   strain_tol: 0.02          # 1, object breaks above 2 % change of a support distance
   speed_spread_tol: 0.25    # m/s, object breaks above this max - min agent speed
   max_time: 900.0           # s, mission fails past this sim time
+  # --- goal matching and Phase 1 speed law (a documented choice, see README "Parameters") ---
+  # The paper's index order (matching: index) lets an agent that arrives late drive through a
+  # neighbour already seated 0.116 m away; with minimum-sum-of-squared-distance matching and the
+  # synchronised Phase 1 speed limits the paths stay apart (CAPT, Turpin et al. 2014).
+  matching: squared         # "index" (paper, Eqs. 11-12), "total", "bottleneck" or "squared"
+  phase1_sync: true         # all agents arrive at their Phase 1 goals together

@@ -1,0 +1,60 @@
+# Non-convex environment with a hexagonal object, in the spirit of the paper's Fig. SM.1.
+# An L-shaped wall opens its concave side towards the start: the straight line to T runs into
+# its inner corner, where no step gets closer to T, so the master follows the wall Bug-style
+# (down its inner face, round its end, up the far face) and leaves it once the way to T is free
+# and the circle is closer to T than where it met the wall. A T-shaped and a cross-shaped wall
+# add more non-convex obstacles off that route.
+name: nonconvex_hexagon
+description: >-
+  L-shaped trap across the straight line to T = [100, 100] (forces boundary following), plus a
+  T-shaped and a cross-shaped wall. Regular hexagonal object of circumradius 6 m.
+seed: 2
+
+bounds: {min: [-15.0, -15.0], max: [115.0, 115.0]}   # m, world frame
+obstacles:
+  # L-shaped trap: vertical arm x 55..61, y 18..66; horizontal arm y 60..66, x 18..61
+  - [[18.0, 60.0], [55.0, 60.0], [55.0, 18.0], [61.0, 18.0], [61.0, 66.0], [18.0, 66.0]]
+  # T-shaped wall: stem x 92..98, y 8..35; bar y 35..41, x 85..112
+  - [[92.0, 8.0], [98.0, 8.0], [98.0, 35.0], [112.0, 35.0], [112.0, 41.0], [85.0, 41.0], [85.0, 35.0], [92.0, 35.0]]
+  # cross-shaped wall centred at (20, 85)
+  - [[17.0, 75.0], [23.0, 75.0], [23.0, 82.0], [30.0, 82.0], [30.0, 88.0], [23.0, 88.0], [23.0, 95.0],
+     [17.0, 95.0], [17.0, 88.0], [10.0, 88.0], [10.0, 82.0], [17.0, 82.0]]
+
+starts:                             # agents scattered near the origin (seeded)
+  region: {min: [-6.0, -6.0], max: [6.0, 6.0]}   # m
+  min_spacing: 0.5                  # m between any two starts
+target: [100.0, 100.0]              # T, Table I
+
+footprint:                          # the carried object, centred on O_c (Assumption 1: fits in 2 r_c)
+  hexagon: {radius: 6.0}            # m, circumradius (largest dimension 12 m <= 2 r_c = 17 m)
+
+params:
+  # --- Table I ---
+  k_c: 5.0            # 1/s
+  k_r: 2.5            # 1/s
+  r_s: 0.0575         # m
+  m: 8                # beams per agent
+  r_c: 8.5            # m
+  n: 49               # Theorem 1: n <= r_c / (3 r_s) = 49.3
+  n_agents: 10        # N
+  # --- left out by the paper (plausible choices, see README "Parameters") ---
+  sensor_range: 25.0        # m, >= 2 r_c: a small outdoor 2-D lidar
+  agent_radius: 0.025       # m, body radius; closest goals are 2 r_c / (3 n) = 0.116 m apart
+  v_max: 1.5                # m/s, top speed of a small mobile robot
+  dt: 0.05                  # s, control and integration period (20 Hz)
+  phase2_step: 0.6          # m, longest move of the circle per Phase 2 plan
+  replan_period: 0.5        # s, master re-plans at 2 Hz (0.6 m / 0.5 s = 1.2 m/s < v_max)
+  circle_margin: 0.3        # m, clearance of the circle from every sensed obstacle point
+  accumulate_points: true   # the fitter remembers obstacle points seen earlier
+  convergence_tol: 0.01     # m, Phase 1 converged when every agent is this close to its goal
+  load_duration: 1.0        # s, the formation holds still while the object is placed
+  arrival_tol: 0.5          # m, target reached within this distance
+  strain_tol: 0.02          # 1, object breaks above 2 % change of a support distance
+  speed_spread_tol: 0.25    # m/s, object breaks above this max - min agent speed
+  max_time: 900.0           # s, mission fails past this sim time
+  # --- goal matching and Phase 1 speed law (a documented choice, see README "Parameters") ---
+  # The paper's index order (matching: index) lets an agent that arrives late drive through a
+  # neighbour already seated 0.116 m away; with minimum-sum-of-squared-distance matching and the
+  # synchronised Phase 1 speed limits the paths stay apart (CAPT, Turpin et al. 2014).
+  matching: squared         # "index" (paper, Eqs. 11-12), "total", "bottleneck" or "squared"
+  phase1_sync: true         # all agents arrive at their Phase 1 goals together
