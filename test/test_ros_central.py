@@ -347,3 +347,55 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
                 outs.append(proc.communicate())
     for proc, (out, err) in zip(procs, outs):
         assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-2000:])
+
+
+TINY_WORLD = """\
+name: tiny_box
+description: a world too small for the virtual circle, so Phase 1 planning must fail
+seed: 3
+bounds: {min: [-6.0, -6.0], max: [6.0, 6.0]}
+obstacles: []
+starts: [[-1, -1], [1, -1], [-1, 1], [1, 1]]
+target: [4.0, 4.0]
+footprint: {rectangle: {width: 4.0, height: 3.0}}
+params: {n_agents: 4}
+"""
+
+
+def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
+    path = tmp_path / "tiny_box.yaml"
+    path.write_text(TINY_WORLD)
+    s = load_scenario(str(path), check_path=False)
+    p, n = s.params, s.n_agents
+    offset = 31
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id(offset)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    proc = subprocess.Popen([_exe("swarm_central", "central_node"), "--ros-args", "-p", f"scenario:={path}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    h = Harness(offset=offset)
+    try:
+        fake = h.fake
+        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        h.spin_until(lambda: status_pub.get_subscription_count() >= 1 and poses_pub.get_subscription_count() >= 1
+                     and all(pub.get_subscription_count() >= 1 for pub in scan_pubs)
+                     and fake.count_publishers("/swarm/goals") == 1, 30.0, "central node up")
+        world = WorldModel(s, s.seed)
+        ranges, _ = world.sense()
+        stamp = _stamp(0, p.dt)
+        poses_pub.publish(convert.array_to_pose_array(world.positions, stamp))
+        status_pub.publish(MissionStatus(header=convert.header(stamp), step=0))
+        for i in range(n):
+            scan_pubs[i].publish(convert.ranges_to_scan(ranges[i], stamp, i, p.beta, p.sensor_range))
+        # the sim's rule: the only /swarm/goals publisher leaves the graph -> mission failed
+        h.spin_until(lambda: proc.poll() is not None and fake.count_publishers("/swarm/goals") == 0, 30.0,
+                     "central node to exit and leave the graph")
+    finally:
+        h.close()
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate(timeout=20)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err
+    lines = [ln for ln in err.splitlines() if ln.startswith("central_node: ")]
+    assert len(lines) == 1 and "Phase 1 planning failed at step 0: no free circle" in lines[0], err

@@ -238,7 +238,7 @@ class CentralNode(Node):
         self.get_logger().error(reason)
         print(f"central_node: {reason}", file=sys.stderr)
         self.exit_code = EXIT_FAILURE
-        rclpy.try_shutdown()
+        rclpy.try_shutdown(context=self.context)
 
     def _ack(self, step: int, stamp_ns: int) -> None:
         self._ack_pub.publish(StepAck(header=convert.header(convert.ns_to_stamp(stamp_ns)), node="central",
