@@ -14,6 +14,8 @@ A scenario file (see ``swarm_core/scenarios/*.yaml`` for commented examples) hol
   (any simple polygon, vertices relative to the object centre, which sits at O_c);
 * ``params``: any :class:`~swarm_core.params.Params` field.
 
+``load_scenario("random:<seed>")`` builds a seeded random world instead (:mod:`swarm_core.worldgen`).
+
 Everything is validated into :class:`~swarm_core.errors.ConfigError` (field, reason, fix):
 Assumption 1 (the footprint fits in the circle), Theorem 1 (via Params), enough goals for N,
 starts and target clear of obstacles and inside the bounds, and Assumption 2 (a coarse grid search
@@ -80,6 +82,14 @@ def load_scenario(name_or_path: str, n_agents: int | None = None, seed: int | No
     ``n_agents`` and ``seed`` override the file; ``overrides`` are Params fields (e.g. from
     ``--set v_max=1.0``) applied over the file's ``params:`` block. Raises ConfigError.
     """
+    if isinstance(name_or_path, str) and (name_or_path == "random" or name_or_path.startswith("random:")):
+        from swarm_core.worldgen import random_scenario
+
+        tail = name_or_path.partition(":")[2]
+        if tail and not tail.isdigit():
+            raise ConfigError("scenario", f"'{name_or_path}' is not random:<seed>", "write e.g. random:7")
+        world_seed = int(tail) if tail else (0 if seed is None else int(seed))
+        return random_scenario(world_seed if seed is None else int(seed), n_agents=n_agents, overrides=overrides)
     text, where = _read_source(name_or_path)
     try:
         data = yaml.safe_load(text)
@@ -446,7 +456,7 @@ def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.
     free = shapely.contains_xy(bounds_geom, gx, gy)
     if not walls.is_empty:
         free &= ~shapely.intersects_xy(walls, gx, gy)
-    clearance = ndimage.distance_transform_edt(free) * res
+    clearance = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * res  # outside the grid is wall
     ok = clearance > radius + res
     field = f"{where}: path"
     ti = int(round((s.target[1] - ys[0]) / res)), int(round((s.target[0] - xs[0]) / res))
@@ -461,6 +471,11 @@ def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.
     c = s.starts.mean(axis=0)
     d2 = (xs[cells[:, 1]] - c[0]) ** 2 + (ys[cells[:, 0]] - c[1]) ** 2
     start_cell = tuple(cells[int(np.argmin(d2))])
+    if math.sqrt(float(d2.min())) > 4.0 * p.r_c:
+        raise ConfigError(f"{where}.starts",
+                          f"no room for the Phase 1 circle (radius r_c + margin = {radius:.2f} m) within 4 r_c of the "
+                          f"starts' centroid {np.round(c, 2).tolist()}",
+                          "move the start area into open space or lower r_c")
     if labels[start_cell] != labels[ti]:
         raise ConfigError(field,
                           f"Assumption 2 violated: no corridor lets a circle of radius r_c + margin = {radius:.2f} m travel "
