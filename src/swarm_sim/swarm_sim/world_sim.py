@@ -195,6 +195,8 @@ class WorldSimNode(Node):
         self.goal_ref: np.ndarray | None = None
         self.plan_center: np.ndarray | None = None
         self._goals_region = -1
+        self._published_step = -1
+        self._last_wait_log = 0.0
         self.started = False
         self.step_started_wall = time.monotonic()
         self.wall_start: float | None = None
@@ -343,8 +345,6 @@ class WorldSimNode(Node):
                 missing.append(f"robot_{i} (no publisher on /robot_{i}/cmd_vel)")
             elif self._subs[f"/robot_{i}/scan"].get_publisher_count() < 1:
                 missing.append(f"robot_{i} (no publisher on /robot_{i}/scan)")
-            elif self.odom_pubs[i].get_subscription_count() < 1:
-                missing.append(f"robot_{i} (no subscriber on /robot_{i}/odom)")
         need = {f"/robot_{i}" for i in range(self.n)}
         if self.expect_central:
             if self._subs["/swarm/goals"].get_publisher_count() < 1:
@@ -378,6 +378,10 @@ class WorldSimNode(Node):
                 self._rt_timer = self.create_timer(self.params.dt / self.rate, self._realtime_tick,
                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
             return
+        if waited - self._last_wait_log >= 5.0:
+            self._last_wait_log = waited
+            self.get_logger().info(f"waiting {waited:.0f} s for: {'; '.join(missing[:4])}"
+                                   f"{f' (+{len(missing) - 4} more)' if len(missing) > 4 else ''}")
         if waited > self.discovery_timeout:
             self._finish_failed(f"discovery timeout after {self.discovery_timeout:.0f} s: still missing "
                                 f"{'; '.join(missing[:6])}{' ...' if len(missing) > 6 else ''}", publish=False)
@@ -588,9 +592,10 @@ class WorldSimNode(Node):
         return f"collision: agents {list(pairs[0])} touched at t = {t:.2f} s"
 
     # ------------------------------------------------------------------------------ outputs
-    def _publish_state(self, t_ns: int) -> None:
+    def _publish_state(self, t_ns: int, failure: str = "") -> None:
         """Step-k messages in protocol order: /clock, odometry, poses, object, markers, status."""
         stamp = stamp_of_ns(t_ns)
+        self._published_step = self.world.step_index
         w = self.world
         self._pub(self.clock_pub, ClockMsg(clock=stamp), t_ns)
         pos, vel = w.positions, w.velocities
@@ -613,7 +618,7 @@ class WorldSimNode(Node):
         if self.markers_period > 0 and t_ns >= self.next_marker_ns:
             self.next_marker_ns = t_ns + int(round(self.markers_period * _NS))
             self._publish_markers(st, stamp, t_ns)
-        self._pub(self.status_pub, self._status_msg(st, stamp), t_ns)
+        self._pub(self.status_pub, self._status_msg(st, stamp, failure), t_ns)
 
     def _object_msg(self, st: Any, stamp: Time) -> ObjectState:
         p = self.params
@@ -711,8 +716,11 @@ class WorldSimNode(Node):
         st = self.world.object_status()
         msg = self._status_msg(st, stamp_of_ns(t_ns), reason)
         if publish:
-            self._pub(self.object_pub, self._object_msg(st, stamp_of_ns(t_ns)), t_ns)
-            self._pub(self.status_pub, msg, t_ns)
+            if self._published_step != self.world.step_index:
+                self._publish_state(t_ns, failure=reason)  # the last step was integrated: its poses too
+            else:
+                self._pub(self.object_pub, self._object_msg(st, stamp_of_ns(t_ns)), t_ns)
+                self._pub(self.status_pub, msg, t_ns)
             self.status_pub.wait_for_all_acked(Duration(seconds=2.0))
         elif self.recorder is not None:
             self.recorder.record(self.status_pub, msg, t_ns)

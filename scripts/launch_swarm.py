@@ -1,0 +1,440 @@
+#!/usr/bin/env python3
+"""Launch the whole swarm as separate processes, show progress, shut down cleanly, write summary.json.
+
+    scripts/launch_swarm.py [--config config/default.yaml] [--scenario NAME|PATH] [--agents N]
+                            [--seed S] [--rate R] [--out DIR] [--domain-id D]
+                            [--agents-per-process K] [--set key=value ...] [--no-progress]
+
+Starts, by their installed entry points (``install/<pkg>/lib/<pkg>/<exe>``, or the same path under
+any ``AMENT_PREFIX_PATH`` prefix on a stock install):
+
+* ``swarm_sim/world_sim`` (owns ``/clock``, records ``<out>/bag``),
+* ``swarm_central/central_node``,
+* N ``swarm_agent/agent_node`` processes (``--agents-per-process K`` > 1: ``agent_group``
+  processes of K agents each, for large swarms),
+
+each in its own process group, with a fresh ``ROS_DOMAIN_ID`` (``--domain-id``, default derived
+from this process's PID) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``. Node logs go to
+``<out>/logs/``. ``--rate 0`` (default) is lockstep: deterministic, as fast as the nodes go;
+``--rate R > 0`` runs in real time times R.
+
+The scenario is validated before anything starts: a bad one prints one line (field, reason, fix)
+and exits 2. On Ctrl-C (SIGINT) or SIGTERM the launcher forwards SIGINT to every child, waits,
+then escalates to SIGTERM and SIGKILL; no process is left behind. Afterwards it reads the bag and
+writes ``<out>/summary.json`` with the headless runner's keys plus ``wall_time_s`` and
+``real_time_factor``. Exit status: 0 arrived, 1 mission failed, 2 bad input, 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "src" / "swarm_core") not in sys.path:
+    sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+
+from swarm_core.errors import ConfigError  # noqa: E402
+
+EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown"}
+WORLD_SIM_KEYS = {"discovery_timeout", "step_timeout", "scan_grace", "markers_period", "record"}
+SHUTDOWN_KEYS = {"sigint_timeout", "sigterm_timeout"}
+
+
+# ------------------------------------------------------------------------------------ configuration
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default=str(ROOT / "config" / "default.yaml"), help="launcher YAML file")
+    ap.add_argument("--scenario", help="built-in scenario name or YAML path")
+    ap.add_argument("--agents", type=int, help="number of agents N (0 = the scenario's)")
+    ap.add_argument("--seed", type=int, help="mission seed (-1 = the scenario's)")
+    ap.add_argument("--rate", type=float, help="0 = lockstep as fast as possible; > 0 = real time x rate")
+    ap.add_argument("--out", help="output directory (bag/, summary.json, logs/)")
+    ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run (default: derived from the PID)")
+    ap.add_argument("--agents-per-process", type=int, help="agents per process (1 = agent_node each)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="mission parameter override (Params field), repeatable, e.g. --set v_max=1.0")
+    ap.add_argument("--no-progress", action="store_true", help="do not show progress")
+    return ap.parse_args(argv)
+
+
+def load_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The launcher's settings: the YAML file, then the command line on top. Raises ConfigError."""
+    path = Path(args.config)
+    if not path.is_file():
+        raise ConfigError("--config", f"no such file '{path}'", "pass an existing YAML file (see config/default.yaml)")
+    try:
+        cfg = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise ConfigError(str(path), f"malformed YAML ({' '.join(str(exc).split())[:120]})",
+                          "fix the YAML syntax") from None
+    if not isinstance(cfg, dict):
+        raise ConfigError(str(path), "must be a mapping of settings", "see config/default.yaml")
+    for key in cfg:
+        if key not in CONFIG_KEYS:
+            raise ConfigError(f"{path}: {key}", "unknown setting", f"use only: {', '.join(sorted(CONFIG_KEYS))}")
+    for section, keys in (("world_sim", WORLD_SIM_KEYS), ("shutdown", SHUTDOWN_KEYS)):
+        sub = cfg.get(section) or {}
+        if not isinstance(sub, dict):
+            raise ConfigError(f"{path}: {section}", "must be a mapping", "see config/default.yaml")
+        for key in sub:
+            if key not in keys:
+                raise ConfigError(f"{path}: {section}.{key}", "unknown setting", f"use only: {', '.join(sorted(keys))}")
+        cfg[section] = sub
+    overrides = cfg.get("overrides") or {}
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{path}: overrides", "must be a mapping of Params fields", "write e.g. {v_max: 1.0}")
+    for item in args.set:
+        if "=" not in item:
+            raise ConfigError("--set", f"'{item}' is not key=value", "write e.g. --set v_max=1.0")
+        key, value = item.split("=", 1)
+        try:
+            overrides[key.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise ConfigError(f"--set {key}", f"value '{value}' is not valid YAML", "write a number, word or [x, y]") \
+                from None
+    cfg["overrides"] = overrides
+    for key, value in (("scenario", args.scenario), ("agents", args.agents), ("seed", args.seed), ("rate", args.rate),
+                       ("out", args.out), ("agents_per_process", args.agents_per_process)):
+        if value is not None:
+            cfg[key] = value
+    cfg.setdefault("scenario", "narrow_corners")
+    cfg.setdefault("agents", 0)
+    cfg.setdefault("seed", -1)
+    cfg.setdefault("rate", 0.0)
+    cfg.setdefault("agents_per_process", 1)
+    checks = (("agents", int, lambda v: v >= 0, "pass --agents 10 (0 = the scenario's N)"),
+              ("seed", int, lambda v: v >= -1, "pass --seed 0 (-1 = the scenario's seed)"),
+              ("rate", (int, float), lambda v: math.isfinite(v) and v >= 0, "pass --rate 0 (lockstep) or e.g. --rate 1"),
+              ("agents_per_process", int, lambda v: v >= 1, "pass --agents-per-process 1 (or K > 1)"))
+    for key, typ, ok, fix in checks:
+        v = cfg[key]
+        if isinstance(v, bool) or not isinstance(v, typ) or not ok(v):
+            raise ConfigError(key, f"bad value {v!r}", fix)
+    if not isinstance(cfg["scenario"], str) or not cfg["scenario"]:
+        raise ConfigError("scenario", "is empty", "pass --scenario narrow_corners (or a YAML path)")
+    sd = cfg["shutdown"]
+    for key, default in (("sigint_timeout", 10.0), ("sigterm_timeout", 5.0)):
+        v = sd.setdefault(key, default)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
+            raise ConfigError(f"shutdown.{key}", f"must be a positive number of seconds, got {v!r}", f"set {key}: {default}")
+    if args.domain_id is not None and not 0 <= args.domain_id <= 101:
+        raise ConfigError("--domain-id", f"{args.domain_id} is out of range", "pass a ROS_DOMAIN_ID in 0..101")
+    return cfg
+
+
+def find_executable(pkg: str, exe: str) -> Path:
+    """``<prefix>/lib/<pkg>/<exe>`` from this checkout's install/ or any AMENT_PREFIX_PATH prefix."""
+    prefixes = [ROOT / "install" / pkg] + [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    for prefix in prefixes:
+        cand = prefix / "lib" / pkg / exe
+        if cand.is_file() and os.access(cand, os.X_OK):
+            return cand
+    raise ConfigError(f"{pkg}/{exe}", "executable not found (the workspace is not built or not sourced)",
+                      "run scripts/bootstrap.sh, then '. scripts/env.sh' (or colcon build and source install/setup.bash)")
+
+
+# ------------------------------------------------------------------------------------ processes
+class Child:
+    """One child process in its own process group, its log file and how it ended."""
+
+    def __init__(self, name: str, cmd: list[str], env: dict[str, str], log_dir: Path) -> None:
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
+        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.pid = self.proc.pid
+
+    def poll(self) -> int | None:
+        return self.proc.poll()
+
+    def signal(self, sig: int) -> None:
+        """Send ``sig`` to the child's process group (its pgid is its PID), if it still runs."""
+        if self.proc.poll() is not None:
+            return
+        try:
+            os.killpg(self.pid, sig)
+        except ProcessLookupError:
+            pass
+        except PermissionError:
+            os.kill(self.pid, sig)
+
+    def close(self) -> None:
+        self._log.close()
+
+    def tail(self, lines: int = 5) -> str:
+        try:
+            text = self.log_path.read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return ""
+        return "\n".join(text[-lines:])
+
+
+def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: float) -> None:
+    """SIGINT every child, wait; then SIGTERM, wait; then SIGKILL. Reaps every process group."""
+    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 5.0)):
+        alive = [c for c in children if c.poll() is None]
+        if not alive:
+            break
+        for c in alive:
+            c.signal(sig)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and any(c.poll() is None for c in alive):
+            time.sleep(0.05)
+    for c in children:
+        # the group may hold stragglers the child left (none expected): end them by group id
+        try:
+            os.killpg(c.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+        c.close()
+
+
+# ------------------------------------------------------------------------------------ progress
+class StatusWatcher:
+    """Subscribes to /swarm/status (own rclpy context) to show progress and to time the run."""
+
+    def __init__(self, domain_id: int, label: str, total_distance: float, show: bool) -> None:
+        import rclpy  # noqa: PLC0415 - only once the environment is set
+        from rclpy.context import Context  # noqa: PLC0415
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+        from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+        from swarm_msgs.msg import MissionStatus  # noqa: PLC0415
+
+        self._rclpy = rclpy
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("launcher", context=self.ctx, start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        self.node.create_subscription(MissionStatus, "/swarm/status", self._on_status, qos)
+        self.first_wall: float | None = None
+        self.last_wall: float | None = None
+        self.last_sim = 0.0
+        self.phase = ""
+        self.final: Any = None
+        self.progress = None
+        if show:
+            try:
+                from swarm_core.progress import Progress  # noqa: PLC0415
+                self.progress = Progress(label, total_distance)
+            except ImportError:
+                self.progress = None
+
+    def _on_status(self, msg: Any) -> None:
+        now = time.monotonic()
+        if self.first_wall is None:
+            self.first_wall = now
+        self.last_wall = now
+        self.last_sim = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        self.phase = msg.phase_name
+        if msg.phase >= 4:
+            self.final = msg
+        if self.progress is not None:
+            self.progress.update(self.last_sim, msg.phase_name, float(msg.distance_to_target),
+                                 float(msg.eta_s) if msg.eta_s >= 0 else None)
+
+    def spin(self, timeout: float) -> None:
+        self.executor.spin_once(timeout_sec=timeout)
+
+    def close(self) -> None:
+        if self.progress is not None:
+            self.progress.close()
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.ctx)
+
+
+# ------------------------------------------------------------------------------------ the run
+def _stop_flag() -> dict[str, Any]:
+    flag = {"signal": None}
+
+    def handler(signum: int, _frame: Any) -> None:
+        flag["signal"] = signum
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return flag
+
+
+def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[str, list[str]]]:
+    """(name, argv) of every child; parameters go in through YAML params files in ``<out>/params``."""
+    pdir = out / "params"
+    pdir.mkdir(parents=True, exist_ok=True)
+    lockstep = float(cfg["rate"]) == 0.0
+    mission = {"scenario": str(cfg["scenario"]), "n_agents": int(scenario.n_agents), "seed": int(scenario.seed),
+               "overrides": yaml.safe_dump(cfg["overrides"], default_flow_style=True).strip() if cfg["overrides"] else ""}
+    ws = cfg["world_sim"]
+    sim_params = {**mission, "mode": "lockstep" if lockstep else "realtime",
+                  "rate": float(cfg["rate"]) if not lockstep else 1.0, "out_dir": str(out)}
+    for key in WORLD_SIM_KEYS:
+        if key in ws:
+            sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])
+    files = {
+        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": lockstep}}},
+        "world_sim": {"/world_sim": {"ros__parameters": sim_params}},
+    }
+    for name, data in files.items():
+        (pdir / f"{name}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    mission_file, sim_file = str(pdir / "mission.yaml"), str(pdir / "world_sim.yaml")
+    cmds = [("world_sim", [str(find_executable("swarm_sim", "world_sim")), "--ros-args", "--params-file", sim_file]),
+            ("central", [str(find_executable("swarm_central", "central_node")), "--ros-args",
+                         "--params-file", mission_file])]
+    n, k = scenario.n_agents, int(cfg["agents_per_process"])
+    if k <= 1:
+        exe = str(find_executable("swarm_agent", "agent_node"))
+        for i in range(n):
+            cmds.append((f"robot_{i}", [exe, "--ros-args", "--params-file", mission_file, "-p", f"agent_id:={i}"]))
+    else:
+        exe = str(find_executable("swarm_agent", "agent_group"))
+        for first in range(0, n, k):
+            count = min(k, n - first)
+            cmds.append((f"agents_{first}-{first + count - 1}",
+                         [exe, "--ros-args", "--params-file", mission_file, "-p", f"first_id:={first}",
+                          "-p", f"count:={count}"]))
+    return cmds
+
+
+def write_summary(out: Path, summary: dict[str, Any]) -> Path:
+    path = out / "summary.json"
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def run(argv: list[str] | None = None) -> int:
+    t_launch = time.monotonic()
+    args = parse_args(argv)
+    try:
+        cfg = load_config(args)
+        from swarm_core.scenario import load_scenario  # noqa: PLC0415
+        scenario = load_scenario(cfg["scenario"], n_agents=int(cfg["agents"]) or None,
+                                 seed=None if int(cfg["seed"]) == -1 else int(cfg["seed"]),
+                                 overrides=cfg["overrides"], check_path=True)
+        for pkg, exe in (("swarm_sim", "world_sim"), ("swarm_central", "central_node"),
+                         ("swarm_agent", "agent_node" if int(cfg["agents_per_process"]) <= 1 else "agent_group")):
+            find_executable(pkg, exe)
+        try:
+            import rclpy  # noqa: F401, PLC0415
+            import swarm_msgs.msg  # noqa: F401, PLC0415
+        except ImportError as exc:
+            raise ConfigError("environment", f"cannot import ROS 2 ({exc})",
+                              "source the workspace first: '. scripts/env.sh' (or source install/setup.bash)") from None
+        out = Path(cfg.get("out") or (ROOT / "runs" / datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")))
+        if (out / "bag").exists():
+            raise ConfigError("--out", f"'{out}' already holds a bag", "choose a new --out directory")
+    except ConfigError as exc:
+        print(f"launch_swarm: {exc}", file=sys.stderr)
+        return EXIT_CONFIG
+    out.mkdir(parents=True, exist_ok=True)
+    log_dir = out / "logs"
+    log_dir.mkdir(exist_ok=True)
+    domain = args.domain_id if args.domain_id is not None else 1 + os.getpid() % 100
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONUNBUFFERED="1")
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    p = scenario.params
+    mode = "lockstep" if float(cfg["rate"]) == 0 else f"real time x{cfg['rate']:g}"
+    label = f"{scenario.name} N={scenario.n_agents}"
+    print(f"launch_swarm: {scenario.name}, N = {scenario.n_agents}, seed {scenario.seed}, {mode}, "
+          f"ROS_DOMAIN_ID {domain}; output {out}", file=sys.stderr)
+
+    flag = _stop_flag()
+    children: list[Child] = []
+    watcher: StatusWatcher | None = None
+    interrupted = False
+    sim_code: int | None = None
+    try:
+        cmds = build_commands(cfg, scenario, out)
+        total = float(math.hypot(*(scenario.starts.mean(axis=0) - scenario.target)))
+        watcher = StatusWatcher(domain, label, total, show=not args.no_progress)
+        for name, cmd in cmds:
+            children.append(Child(name, cmd, env, log_dir))
+        sim = children[0]
+        print(f"launch_swarm: started {len(children)} processes (PIDs {', '.join(str(c.pid) for c in children)}); "
+              f"logs in {log_dir}", file=sys.stderr)
+        while True:
+            if flag["signal"] is not None:
+                interrupted = True
+                print(f"\nlaunch_swarm: {signal.Signals(flag['signal']).name} received: stopping every node",
+                      file=sys.stderr)
+                break
+            sim_code = sim.poll()
+            if sim_code is not None:
+                break
+            watcher.spin(0.05)
+    finally:
+        cfg_sd = cfg["shutdown"]
+        # the sim first (it finalises the bag), then everyone else
+        if children:
+            stop_all(children[:1], cfg_sd["sigint_timeout"], cfg_sd["sigterm_timeout"])
+            stop_all(children[1:], cfg_sd["sigint_timeout"], cfg_sd["sigterm_timeout"])
+        if watcher is not None:
+            watcher.close()
+    wall = time.monotonic() - t_launch
+    sim_code = children[0].poll() if children else None
+    for c in children[1:]:
+        code = c.poll()
+        if code not in (0, None, -signal.SIGINT, 130) and not interrupted:
+            print(f"launch_swarm: {c.name} (PID {c.pid}) exited with {code}; last log lines:\n{c.tail()}",
+                  file=sys.stderr)
+    summary: dict[str, Any] = {}
+    try:
+        from swarm_sim.run_summary import summary_from_bag  # noqa: PLC0415
+        summary = summary_from_bag(out / "bag", p.dt)
+    except Exception as exc:  # noqa: BLE001 - a summary must still be written, saying why
+        summary = {"failure_reason": f"could not read the bag: {' '.join(str(exc).split())}",
+                   "reached_target": False}
+    summary.update({"scenario": scenario.name, "agents": scenario.n_agents, "seed": scenario.seed})
+    if interrupted and not summary.get("reached_target"):
+        summary["failure_reason"] = summary.get("failure_reason") or "interrupted"
+    stepping_wall = (watcher.last_wall - watcher.first_wall) if (watcher and watcher.first_wall is not None) else None
+    sim_time = float(summary.get("sim_time_s") or 0.0)
+    summary["mode"] = "lockstep" if float(cfg["rate"]) == 0 else "realtime"
+    summary["wall_time_s"] = wall
+    summary["stepping_wall_time_s"] = stepping_wall
+    summary["real_time_factor"] = (sim_time / stepping_wall) if stepping_wall else None
+    summary["processes"] = len(children)
+    summary["world_sim_exit_code"] = sim_code
+    summary["bag"] = str(out / "bag")
+    spath = write_summary(out, summary)
+    ok = bool(summary.get("reached_target"))
+    if ok:
+        print(f"launch_swarm: ARRIVED at t = {summary.get('total_time_s')} s (phase 1 {summary.get('phase1_time_s')} s,"
+              f" phase 2 {summary.get('phase2_time_s')} s), max strain {summary.get('max_strain'):.4g}, "
+              f"{wall:.1f} s wall, {summary['real_time_factor'] or 0:.1f}x real time", file=sys.stderr)
+    else:
+        print(f"launch_swarm: mission FAILED: {summary.get('failure_reason') or 'see the logs'}", file=sys.stderr)
+        if sim_code not in (0, 1) and children and not interrupted:
+            print(f"launch_swarm: world_sim exited with {sim_code}; last log lines:\n{children[0].tail()}",
+                  file=sys.stderr)
+    print(f"launch_swarm: bag {out / 'bag'}, summary {spath}", file=sys.stderr)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    return EXIT_OK if ok else EXIT_FAILED
+
+
+def main() -> None:
+    sys.exit(run())
+
+
+if __name__ == "__main__":
+    main()
