@@ -399,3 +399,64 @@ def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
     assert "Traceback" not in err
     lines = [ln for ln in err.splitlines() if ln.startswith("central_node: ")]
     assert len(lines) == 1 and "Phase 1 planning failed at step 0: no free circle" in lines[0], err
+
+
+def test_real_time_mode_forms_loads_designates_and_moves_on():
+    """lockstep:=false: nodes act on the latest data at 1/dt of sim time from /clock (a wall-timer world
+    at 2x real time); Phase 1 completes, the master is designated and its regions move the goals."""
+    from rclpy.clock import Clock, ClockType
+    from rosgraph_msgs.msg import Clock as ClockMsg
+
+    s = load_scenario("narrow_corners", check_path=False)
+    p, n = s.params, s.n_agents
+    rate = 2.0
+    h = Harness(offset=37)
+    try:
+        fake = h.fake
+        w = WorldModel(s, s.seed)
+        clock_pub = fake.create_publisher(ClockMsg, "/clock", 10)
+        world = MiniLockstepWorld(h, s)  # reuse its publishers/recorders; stepping is done here instead
+        latest_cmd = np.zeros((n, 2))
+
+        def on_cmd(i, msg):
+            latest_cmd[i] = [msg.twist.linear.x, msg.twist.linear.y]
+
+        for i in range(n):
+            fake.create_subscription(TwistStamped, f"/robot_{i}/cmd_vel", lambda m, i=i: on_cmd(i, m), COMMAND_QOS)
+        rt = [Parameter("lockstep", Parameter.Type.BOOL, False)]
+        h.add(CentralNode(context=h.ctx, parameter_overrides=list(rt)))
+        agents = [h.add(AgentNode(i, context=h.ctx, parameter_overrides=list(rt))) for i in range(n)]
+        world.wait_matched(timeout=30.0)
+        state = {"k": 0, "loaded": False}
+
+        def tick() -> None:
+            k = state["k"]
+            stamp = _stamp(k, p.dt)
+            clock_pub.publish(ClockMsg(clock=stamp))
+            world.poses.publish(convert.array_to_pose_array(w.positions, stamp))
+            world.status.publish(MissionStatus(header=convert.header(stamp), step=k))
+            if world.masters and not state["loaded"]:
+                c = list(world.loads.values())[-1].center
+                w.load_object(np.array([c.x, c.y]))
+                state["loaded"] = True
+            w.step(latest_cmd.copy())
+            state["k"] = k + 1
+
+        fake.create_timer(p.dt / rate, tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        h.spin_until(lambda: len([r for r in world.regions.values() if r.planner_id >= 0]) >= 3,
+                     timeout=90.0, what="formation, load, designation and three master regions")
+        assert world.goals and world.loads and world.masters
+        master_id = world.masters[1].master_id
+        assert [a.agent_id for a in agents if a.master is not None] == [master_id]
+        assert master_id == CentralPlanner(s, s.seed).choose_master()
+        first = convert.msg_to_region(world.regions[1])
+        last_seq = max(world.regions)
+        # every agent has shifted its goal by the same offset (Eqs. 15-16) once it applied a region
+        h.spin_until(lambda: all(a.brain.region_seq >= 2 for a in agents), 10.0, "agents applying regions")
+        plan = convert.goal_msg_to_plan(world.goals[1], n)
+        shifts = np.array([a.brain.goal - plan.goals[a.agent_id] for a in agents])
+        refs = np.array([a.brain.ref_center - first.center for a in agents])
+        np.testing.assert_allclose(shifts, refs, atol=1e-9)
+        assert np.linalg.norm(convert.msg_to_region(world.regions[last_seq]).center - first.center) > 0.5
+    finally:
+        h.close()

@@ -266,6 +266,7 @@ class CentralNode(Node):
         stamp_ns = max(self._poses)
         positions = self._poses[stamp_ns]
         now = self.get_clock().now()
+        step = int(self._statuses[max(self._statuses)].step) if self._statuses else 0
         if self.plan is None:
             latest: dict[int, LaserScan] = {}
             for s in sorted(self._scans):
@@ -273,13 +274,13 @@ class CentralNode(Node):
             if len(latest) < self.n_agents:
                 return
             points = convert.scans_to_world_points([latest[i] for i in range(self.n_agents)], positions)
-            self._plan(positions, points, now.to_msg(), 0)
+            self._plan(positions, points, now.to_msg(), step)
         elif self.load_seq == 0:
             if self.planner.formation_converged(positions):
-                self._load(now.to_msg(), now.nanoseconds, 0)
+                self._load(now.to_msg(), now.nanoseconds, step)
         elif self.master_term == 0:
             if (now.nanoseconds - self.load_time_ns) * 1e-9 >= self.params.load_duration:
-                self._designate(now.to_msg(), 0)
+                self._designate(now.to_msg(), step)
                 self.stepped_back = True
 
 
