@@ -521,7 +521,12 @@ def make_figures(run: RunData) -> dict[str, Figure]:
     ``distance``, ``formation_error``, ``fragility``)."""
     out = {}
     for fn in FIGURES:
-        fig = fn(run)
+        name = fn.__name__.removeprefix("plot_")
+        if run.n_agents == 0 and fn is not plot_phase1_packing:
+            fig = _no_data(name, f"{name.replace('_', ' ')} - {run.title()}",
+                           "no /swarm/poses messages in the bag: the mission ended before its first step")
+        else:
+            fig = fn(run)
         out[fig.name] = fig
     return out
 
@@ -626,7 +631,8 @@ def write_report_md(run: RunData, figures: dict[str, Figure], out_dir: Path) -> 
     ok, statement = run.outcome()
     lines = [f"# Mission report - {run.title()}", "",
              f"Bag: `{run.source}`  ", f"Recorded sim time: {run.end_time:.2f} s, {len(run.pose_t)} pose samples, "
-             f"{len(run.regions)} virtual circles, master agent robot_{run.master_id}.", "",
+             f"{len(run.regions)} virtual circles, "
+             + (f"master agent robot_{run.master_id}." if run.master_id >= 0 else "no master designated."), "",
              "## Outcome", "", f"**{statement}**", ""]
     if not ok:
         details = []

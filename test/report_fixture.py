@@ -320,3 +320,87 @@ def write_mission_bag(out_dir: Path, *, n_agents: int = 6, seed: int = 3, fail: 
         }
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2))
     return run
+
+
+def write_headless_bag(out_dir: Path, scenario: str = "narrow_corners", n_agents: int = 10,
+                       seed: int = 1) -> tuple[FixtureRun, dict]:
+    """Fly ``swarm_core.mission.HeadlessMission`` and record what world_sim would publish from it.
+
+    The bag holds /world/obstacles, /swarm/poses, /swarm/goals, /swarm/region, /swarm/master,
+    /swarm/status (phase, goals_seq, region_seq per step) and /swarm/object (re-run through
+    swarm_core's ObjectModel from the recorded positions), as real CDR. Returns the run and the
+    mission's own summary, so tests can compare what the report computes from the bag with what
+    the mission measured in-process.
+    """
+    from swarm_core.mission import HeadlessMission
+    from swarm_core.scenario import load_scenario
+
+    out_dir = Path(out_dir)
+    sc = load_scenario(scenario, n_agents=n_agents, seed=seed)
+    result = HeadlessMission(sc, seed=seed).run()
+    S, d, P = result.summary, result.trajectories, sc.params
+    run = FixtureRun(out_dir, out_dir / "bag", n_agents, seed, not result.arrived, P.dt)
+    rec = _Recorder(run.bag_dir, run)
+    for topic, msgtype, qos in (("/world/obstacles", "swarm_msgs/msg/ObstacleMap", LATCHED),
+                                ("/swarm/poses", "geometry_msgs/msg/PoseArray", RELIABLE),
+                                ("/swarm/status", "swarm_msgs/msg/MissionStatus", RELIABLE),
+                                ("/swarm/object", "swarm_msgs/msg/ObjectState", RELIABLE),
+                                ("/swarm/goals", "swarm_msgs/msg/GoalAssignment", LATCHED),
+                                ("/swarm/region", "swarm_msgs/msg/VirtualRegion", LATCHED),
+                                ("/swarm/master", "swarm_msgs/msg/MasterDesignation", LATCHED)):
+        rec.add(topic, msgtype, qos)
+    rec.write("/world/obstacles", ObstacleMap(header=_header(0.0), scenario=sc.name, bounds=_poly(sc.bounds),
+                                             obstacles=[_poly(o) for o in sc.obstacles], target=_pt(sc.target)), 0.0)
+    t, pos, goals, phase, rseq, regions = d["t"], d["positions"], d["goals"], d["phase"], d["region_seq"], d["regions"]
+    center0 = np.asarray(S["phase1_center"], dtype=float)
+    k_goal = int(np.flatnonzero(np.isfinite(goals[:, 0, 0]))[0])
+    obj = ObjectModel(sc.footprint_local, P.strain_tol, P.speed_spread_tol, sc.obstacles, sc.bounds)
+    status = obj.status()
+    loaded = False
+    prev = pos[0]
+    for k in range(len(t)):
+        tk = float(t[k])
+        if k == k_goal - 1:  # planned at step k_goal - 1, in force from k_goal
+            run.goals = goals[k_goal].copy()
+            rec.write("/swarm/goals", GoalAssignment(
+                header=_header(tk), seq=1, center=_pt(center0), radius=P.r_c, n=P.n, centroid_spacing=P.centroid_spacing,
+                chosen_segments=list(S["chosen_segments"]), segment_counts=list(S["segment_counts"]), matching=P.matching,
+                agent_ids=list(range(n_agents)), goals=[_pt(g) for g in goals[k_goal]],
+                goal_segments=[0] * n_agents), tk)
+        for r in regions[regions[:, 4] == k]:
+            run.region_centers.append(r[1:3].copy())
+            rec.write("/swarm/region", VirtualRegion(
+                header=_header(tk), center=_pt(r[1:3]), radius=P.r_c, seq=int(r[0]), phase=1 if r[0] == 1 else 2,
+                mode=int(r[3]), planner_id=-1 if r[0] == 1 else int(S["master_id"])), tk)
+        if phase[k] == MissionStatus.TRANSPORTING and not loaded:
+            run.master_id = int(S["master_id"])
+            rec.write("/swarm/master", MasterDesignation(header=_header(tk), master_id=run.master_id, term=1, seed=seed,
+                                                         reason="initial random choice"), tk)
+            status, loaded = obj.load(pos[k], center0), True
+        elif loaded:
+            status = obj.update(pos[k], (pos[k] - prev) / P.dt)
+        prev = pos[k]
+        pa = PoseArray(header=_header(tk))
+        for p in pos[k]:
+            pose = Pose(position=_pt(p))
+            pose.orientation.w = 1.0
+            pa.poses.append(pose)
+        rec.write("/swarm/poses", pa, tk)
+        run.positions.append(pos[k].copy())
+        foot = status.footprint_world if loaded else sc.footprint_local + center0
+        rec.write("/swarm/object", ObjectState(
+            header=_header(tk), loaded=loaded, broken=bool(loaded and status.broken),
+            broken_reason=status.reason if loaded else "", pose=Pose(position=_pt(status.center if loaded else center0)),
+            footprint=_poly(foot), strain=float(status.strain) if loaded else 0.0, strain_tolerance=P.strain_tol,
+            speed_spread=float(status.speed_spread) if loaded else 0.0, speed_spread_tolerance=P.speed_spread_tol,
+            clearance=float(min(status.clearance, 1e9)) if loaded else 0.0), tk)
+        final = k == len(t) - 1
+        rec.write("/swarm/status", MissionStatus(
+            header=_header(tk), phase=int(phase[k]), step=k, goals_seq=1 if k >= k_goal else 0, region_seq=int(rseq[k]),
+            master_id=run.master_id if phase[k] >= MissionStatus.TRANSPORTING else -1,
+            collisions=int(S["collisions"]) if final else 0,
+            failure_reason=S["failure_reason"] if final and phase[k] == MissionStatus.FAILED else ""), tk)
+    run.steps, run.final_phase = len(t), int(phase[-1])
+    run.failure_reason = S["failure_reason"]
+    rec.bag.close()
+    return run, S

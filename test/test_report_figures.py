@@ -181,3 +181,55 @@ def test_bad_bags_give_one_line_error_exit_2(case: str, ok_run, tmp_path) -> Non
     assert "Traceback" not in res.stderr and lines[0].startswith("report: error: ")
     assert "Fix:" in lines[0]
     assert not (tmp_path / "out" / "report.md").exists()
+
+
+def test_mission_failed_before_first_step_still_reports_why(tmp_path) -> None:
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import Point
+    from std_msgs.msg import Header
+    from swarm_msgs.msg import MissionStatus, ObstacleMap
+
+    from report_fixture import LATCHED, RELIABLE, _Recorder
+
+    run = FixtureRun(tmp_path, tmp_path / "bag", 4, 1, True, 0.05)
+    rec = _Recorder(run.bag_dir, run)
+    rec.add("/world/obstacles", "swarm_msgs/msg/ObstacleMap", LATCHED)
+    rec.add("/swarm/status", "swarm_msgs/msg/MissionStatus", RELIABLE)
+    rec.add("/swarm/poses", "geometry_msgs/msg/PoseArray", RELIABLE)
+    for i in range(4):
+        rec.add(f"/robot_{i}/scan", "sensor_msgs/msg/LaserScan", RELIABLE)
+    rec.write("/world/obstacles", ObstacleMap(header=Header(frame_id="world"), scenario="open_field",
+                                             target=Point(x=100.0, y=100.0)), 0.0)
+    reason = "discovery timeout after 60 s: still missing robot_0"
+    rec.write("/swarm/status", MissionStatus(header=Header(stamp=Time(), frame_id="world"), phase=5,
+                                             phase_name="failed", failure_reason=reason), 0.0)
+    rec.bag.close()
+    res = _cli(str(tmp_path), "--out", str(tmp_path / "rep"))
+    assert res.returncode == 0, res.stderr
+    assert reason in res.stdout
+    text = (tmp_path / "rep" / "report.md").read_text()
+    assert "Mission FAILED at t = 0.0 s" in text and reason in text
+    assert "open_field, N = 4" in text  # N from the /robot_<i>/ namespaces when no pose was recorded
+    for name in FIGURE_NAMES:
+        assert (tmp_path / "rep" / f"{name}.png").is_file()
+
+
+def test_report_from_headless_mission_matches_its_own_summary(tmp_path) -> None:
+    """The real algorithms (HeadlessMission, narrow_corners, N = 10): figures and the summary the
+    report computes from the bag agree with what the mission measured in-process."""
+    from report_fixture import write_headless_bag
+
+    run_rec, mission = write_headless_bag(tmp_path / "run", "narrow_corners", 10, 1)
+    assert mission["reached_target"], mission["failure_reason"]
+    run, figures, md = report.make_report(run_rec.run_dir, tmp_path / "rep")
+    computed = run.computed_summary()
+    for key in ("reached_target", "final_phase", "phase1_time_s", "phase1_forming_time_s", "phase2_time_s",
+                "total_time_s", "regions", "master_id", "agents", "seed", "scenario"):
+        assert computed[key] == pytest.approx(mission[key], abs=1e-9), key
+    for key in ("max_strain", "max_speed_spread", "mean_formation_error_phase2", "mean_shape_error_phase2"):
+        assert computed[key] == pytest.approx(mission[key], rel=1e-6, abs=1e-12), key
+    assert np.allclose([d[-1] for d in figures["distance"].series["distance"]], mission["distance_per_agent"])
+    s = figures["phase2_map"].series
+    assert len(s["trajectories"]) == 10 and len(s["circles"]) == mission["regions"]
+    assert s["master_id"] == mission["master_id"]
+    assert "Mission succeeded" in md.read_text()

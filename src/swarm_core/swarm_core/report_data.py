@@ -285,6 +285,17 @@ class RunData:
         return int(self.positions.shape[1]) if self.positions.ndim == 3 else 0
 
     @property
+    def swarm_size(self) -> int:
+        """N: from the poses, else summary.json's ``agents``, else the number of ``/robot_<i>/`` namespaces."""
+        if self.n_agents:
+            return self.n_agents
+        agents = self.summary.get("agents") if isinstance(self.summary, dict) else None
+        if isinstance(agents, int) and agents > 0:
+            return agents
+        ids = {name.split("/")[1] for name in self.topics if name.startswith("/robot_")}
+        return len(ids)
+
+    @property
     def end_time(self) -> float:
         ends = [a[-1] for a in (self.pose_t, self.status_t, self.object_t) if len(a)]
         return float(max(ends)) if ends else 0.0
@@ -300,7 +311,7 @@ class RunData:
 
     def title(self) -> str:
         """``"narrow_corners, N = 10, seed 1"``: names the run in figure titles."""
-        parts = [self.scenario or "unknown scenario", f"N = {self.n_agents}"]
+        parts = [self.scenario or "unknown scenario", f"N = {self.swarm_size}"]
         if self.seed is not None:
             parts.append(f"seed {self.seed}")
         return ", ".join(parts)
@@ -397,6 +408,14 @@ class RunData:
         om = self.goals_in_force()
         return np.linalg.norm(self.positions - om, axis=2).mean(axis=1) if self.n_agents else np.zeros(0)
 
+    def goal_error_after_step(self) -> np.ndarray:
+        """``mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` per pose sample k but the last, m: the error as
+        ``swarm_core.metrics`` records it (after integrating step k with the goals in force at k)."""
+        if self.pose_t.size < 2:
+            return np.zeros(0)
+        om = self.goals_in_force()
+        return np.linalg.norm(self.positions[1:] - om[:-1], axis=2).mean(axis=1)
+
     def shape_error(self, max_samples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
         """E_s(t) = mean_{i<j} | ||p_i - p_j|| - ||Omega_i - Omega_j|| |, m: ``(t, E_s)``.
 
@@ -443,16 +462,21 @@ class RunData:
         return m
 
     def computed_summary(self) -> dict:
-        """The run's summary figures computed from the bag, with the keys of ``summary.json``
-        (``swarm_core.mission``): phase 1 time counts from t = 0 to the start of transport, total
-        time is the arrival time (``None`` when the target was not reached), formation errors are
-        means over the TRANSPORTING samples."""
+        """The run's summary figures computed from the bag, with the keys and definitions of
+        ``summary.json`` (``swarm_core.mission``): phase 1 time from t = 0 to the first
+        TRANSPORTING step, total time the step that decided the arrival (the last TRANSPORTING
+        step; ``None`` when the target was not reached), ``phase1_forming_time_s`` the last FORMING
+        step, the Phase 2 goal error the mean over TRANSPORTING steps k of
+        ``mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` (see :meth:`goal_error_after_step`)."""
         ok, _ = self.outcome()
         t_tr = self.phase_start(TRANSPORTING)
-        t_load = self.phase_start(LOADING)
+        tr = np.flatnonzero(self.phase == TRANSPORTING)
+        fo = np.flatnonzero(self.phase == FORMING)
+        t_arr = float(self.status_t[tr[-1]]) if (ok and tr.size) else None  # the step that decided arrival
+        t_formed = float(self.status_t[fo[-1]]) if fo.size else None  # k_c, the last FORMING step
         end = self.end_time
-        e = self.goal_error() if self.n_agents else np.zeros(0)
-        in_p2 = (self.phase_at(self.pose_t) == TRANSPORTING) if e.size else np.zeros(0, dtype=bool)
+        e_next = self.goal_error_after_step()
+        in_p2 = (self.phase_at(self.pose_t[:-1]) == TRANSPORTING) if e_next.size else np.zeros(0, dtype=bool)
         ts, es = self.shape_error()
         in_p2_s = self.phase_at(ts) == TRANSPORTING if ts.size else np.zeros(0, dtype=bool)
         dist = self.distance_travelled()
@@ -468,15 +492,15 @@ class RunData:
             "object_broken_reason": self.broken_reason,
             "failure_reason": "" if ok else (self.failure_reason or self.broken_reason),
             "phase1_time_s": t_tr,
-            "phase1_forming_time_s": t_load,
-            "phase2_time_s": (end - t_tr) if (t_tr is not None and ok) else None,
-            "total_time_s": end if ok else None,
+            "phase1_forming_time_s": t_formed,
+            "phase2_time_s": (t_arr - t_tr) if (t_arr is not None and t_tr is not None) else None,
+            "total_time_s": t_arr,
             "sim_time_s": end,
             "max_strain": float(np.nanmax(self.strain[loaded])) if loaded.any() else None,
             "max_speed_spread": float(np.nanmax(self.speed_spread[loaded])) if loaded.any() else None,
             "collisions": int(self.collisions[-1]) if self.collisions.size else None,
             "min_clearance": float(self.min_clearance[-1]) if self.min_clearance.size else None,
-            "mean_formation_error_phase2": float(np.nanmean(e[in_p2])) if in_p2.any() else None,
+            "mean_formation_error_phase2": float(np.nanmean(e_next[in_p2])) if in_p2.any() else None,
             "mean_shape_error_phase2": float(np.nanmean(es[in_p2_s])) if in_p2_s.any() else None,
             "regions": len(self.regions),
             "master_id": self.master_id,
@@ -605,6 +629,8 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
     run.speed_spread = np.asarray(ob["spread"], dtype=float)
     run.clearance = np.asarray(ob["clear"], dtype=float)
     run.regions.sort(key=lambda r: r.seq)
+    if run.masters:
+        run.seed = run.masters[0].seed  # the central node designates with the mission seed; summary.json wins
     return run
 
 
@@ -612,7 +638,9 @@ def load_run(path: str | Path, topics: Sequence[str] = REPORT_TOPICS) -> RunData
     """Read the bag at ``path`` (run dir, bag dir or .mcap) into :class:`RunData`.
 
     ``summary.json`` beside the bag, when present, supplies the seed, scenario and summary figures.
-    Raises :class:`BagError` when the bag is missing, empty, truncated, or has no poses.
+    Raises :class:`BagError` when the bag is missing, empty, truncated or undecodable. A bag without
+    ``/swarm/poses`` (a mission that failed before its first step) still loads: ``n_agents`` is 0
+    and :meth:`RunData.outcome` says why it failed.
     """
     source = open_bag(path)
     present = [t for t in topics if t in source.topics]
@@ -631,8 +659,4 @@ def load_run(path: str | Path, topics: Sequence[str] = REPORT_TOPICS) -> RunData
                 run.seed = None
         if not run.scenario and run.summary.get("scenario"):
             run.scenario = str(run.summary["scenario"])
-    if run.pose_t.size == 0:
-        raise BagError(str(source.path), "has no /swarm/poses messages, so there are no trajectories to plot "
-                       f"(topics: {', '.join(sorted(source.topics)) or 'none'})",
-                       "record with world_sim, which publishes /swarm/poses every step")
     return run
