@@ -69,6 +69,7 @@ EXIT_CONFIG = 2
 EXIT_INTERRUPTED = 130
 
 MODES = ("lockstep", "realtime")
+EXECUTORS = ("events", "single_threaded")
 WORLD_FRAME = "world"
 _NS = 1_000_000_000
 
@@ -165,7 +166,8 @@ class WorldSimNode(Node):
     ``expect_central`` (bool, wait for the central node), ``discovery_timeout`` (s),
     ``step_timeout`` (s without progress before the mission fails naming the silent nodes),
     ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
-    ``markers_period`` (sim s between MarkerArrays, 0 = none). ``use_sim_time`` must stay false.
+    ``markers_period`` (sim s between MarkerArrays, 0 = none), ``executor`` ("events" |
+    "single_threaded"). ``use_sim_time`` must stay false.
     """
 
     def __init__(self, **kwargs: Any) -> None:
@@ -238,6 +240,9 @@ class WorldSimNode(Node):
         self.step_timeout = float(self.declare_parameter("step_timeout", 30.0).value)
         self.scan_grace = float(self.declare_parameter("scan_grace", 0.5).value)
         self.markers_period = float(self.declare_parameter("markers_period", 0.5).value)
+        self.executor_kind = self.declare_parameter("executor", "events").value
+        if self.executor_kind not in EXECUTORS:
+            raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
         if not isinstance(name, str) or not name:
             raise ConfigError("scenario", "is empty", f"use one of: {', '.join(builtin_scenarios())} or a YAML path")
         if n_agents < 0:
@@ -749,6 +754,16 @@ class WorldSimNode(Node):
             self.recorder.close()
 
 
+def make_executor(kind: str) -> Any:
+    """``events``: rclpy's C++ events executor (far less overhead per callback, which bounds the
+    lockstep rate); ``single_threaded``: the classic Python executor."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_sim/world_sim``: spin until the mission ends; exit 0 arrived, 1 failed."""
     try:
@@ -761,7 +776,7 @@ def main(args: list[str] | None = None) -> None:
     code = EXIT_CONFIG
     try:
         node = WorldSimNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor(node.executor_kind)
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
