@@ -1,0 +1,234 @@
+"""world_sim (swarm_sim.world_sim.WorldSimNode) in-process, with fake agents and a fake central node.
+
+Checks the parameters, the discovery gate (no /clock before every node is matched, missing nodes
+named), the lockstep barrier (every cmd_vel of step k, the ack of the planner in charge and every
+plan it names), the integration, phase tracking, failures (blocked region, a node that exits,
+discovery timeout) and that the bag is readable afterwards. Own rclpy context and ROS domain.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
+pytest.importorskip("swarm_sim.world_sim", reason="build the workspace (colcon) and source install/")
+pytest.importorskip("swarm_sim.recorder", reason="build the workspace (colcon) and source install/")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ros_harness import Harness  # noqa: E402
+
+from builtin_interfaces.msg import Time  # noqa: E402
+from geometry_msgs.msg import Point, PoseArray, TwistStamped  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import LaserScan  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from swarm_core.bagio import read_bag  # noqa: E402
+from swarm_core.dynamics import integrate, saturate  # noqa: E402
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+from swarm_msgs.msg import GoalAssignment, MissionStatus, StepAck, VirtualRegion  # noqa: E402
+from swarm_sim.world_sim import WorldSimNode  # noqa: E402
+
+N = 4
+RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _params(tmp: Path | None, **extra) -> list[Parameter]:
+    values = {"scenario": "narrow_corners", "n_agents": N, "seed": 3, "discovery_timeout": 20.0,
+              "step_timeout": 20.0, "scan_grace": 0.0, "markers_period": 0.0}
+    if tmp is not None:
+        values["out_dir"] = str(tmp)
+    else:
+        values["record"] = False
+    values.update(extra)
+    return [Parameter(k, value=v) for k, v in values.items()]
+
+
+class FakeSwarm:
+    """N fake agent nodes (namespace robot_<i>) and a fake central node, as the sim expects them."""
+
+    def __init__(self, h: Harness) -> None:
+        self.h = h
+        self.status: dict[int, MissionStatus] = {}
+        self.poses: dict[int, PoseArray] = {}
+        self.clock: list[Clock] = []
+        self.agents = []
+        self.cmd_pubs = []
+        self.scan_pubs = []
+        for i in range(N):
+            node = h.add(Node("agent", namespace=f"/robot_{i}", context=h.ctx))
+            self.cmd_pubs.append(node.create_publisher(TwistStamped, f"/robot_{i}/cmd_vel", RELIABLE))
+            self.scan_pubs.append(node.create_publisher(LaserScan, f"/robot_{i}/scan", qos_profile_sensor_data))
+            node.create_subscription(MissionStatus, "/swarm/status", lambda m: None, RELIABLE)
+            node.create_subscription(PoseArray, "/swarm/poses", lambda m: None, RELIABLE)
+            self.agents.append(node)
+        c = self.central = h.add(Node("central", context=h.ctx))
+        self.goals_pub = c.create_publisher(GoalAssignment, "/swarm/goals", LATCHED)
+        self.region_pub = c.create_publisher(VirtualRegion, "/swarm/region", LATCHED)
+        self.ack_pub = c.create_publisher(StepAck, "/swarm/step_ack", RELIABLE)
+        c.create_subscription(MissionStatus, "/swarm/status", lambda m: None, RELIABLE)
+        c.create_subscription(PoseArray, "/swarm/poses", lambda m: None, RELIABLE)
+        # the test's own view of the sim's output
+        h.fake.create_subscription(MissionStatus, "/swarm/status", lambda m: self.status.__setitem__(m.step, m),
+                                   RELIABLE)
+        h.fake.create_subscription(PoseArray, "/swarm/poses", self._on_poses, RELIABLE)
+        h.fake.create_subscription(Clock, "/clock", self.clock.append, RELIABLE)
+
+    def _on_poses(self, m: PoseArray) -> None:
+        self.poses[round((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec) / 0.05)] = m
+
+    def act(self, step: int, velocities: np.ndarray, agents=range(N)) -> None:
+        stamp = self.status[step].header.stamp
+        for i in agents:
+            msg = TwistStamped(header=Header(stamp=stamp, frame_id="world"))
+            msg.twist.linear.x, msg.twist.linear.y = float(velocities[i, 0]), float(velocities[i, 1])
+            self.scan_pubs[i].publish(LaserScan(header=Header(stamp=stamp, frame_id=f"robot_{i}/base_link")))
+            self.cmd_pubs[i].publish(msg)
+
+    def ack(self, step: int, **seqs) -> None:
+        self.ack_pub.publish(StepAck(header=Header(stamp=self.status[step].header.stamp), node="central",
+                                     step=step, **seqs))
+
+
+def _positions(m: PoseArray) -> np.ndarray:
+    return np.array([[p.position.x, p.position.y] for p in m.poses])
+
+
+def test_parameters_are_validated():
+    h = Harness(offset=61)
+    try:
+        cases = [([Parameter("mode", value="fast")], "mode"),
+                 ([Parameter("rate", value=-2.0)], "rate"),
+                 ([Parameter("use_sim_time", value=True)], "use_sim_time"),
+                 ([Parameter("record", value=True)], "out_dir"),
+                 ([Parameter("scenario", value="no_such_world")], "no_such_world"),
+                 ([Parameter("executor", value="fancy")], "executor")]
+        for extra, word in cases:
+            with pytest.raises(ConfigError) as err:
+                WorldSimNode(context=h.ctx, parameter_overrides=_params(None) + extra)
+            assert word in str(err.value) and "Fix:" in str(err.value), str(err.value)
+    finally:
+        h.close()
+
+
+def test_discovery_gate_barrier_integration_phases_and_blocked_region(tmp_path):
+    h = Harness(offset=62)
+    sim = None
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(tmp_path)))
+        swarm_view = []
+        h.fake.create_subscription(Clock, "/clock", swarm_view.append, RELIABLE)
+        h.spin_for(0.5)
+        assert not swarm_view, "the clock must not start before every node is matched"
+        missing = " ".join(sim.missing_peers())
+        assert "robot_0" in missing and "central" in missing
+        fake = FakeSwarm(h)
+        h.spin_until(lambda: 0 in fake.status, 20.0, "the step-0 status once every fake node is matched")
+        assert fake.status[0].phase == MissionStatus.PLANNING and fake.clock[0].clock == Time(sec=0, nanosec=0)
+        s = load_scenario("narrow_corners", n_agents=N, seed=3, check_path=False)
+        p0 = _positions(fake.poses[0])
+        np.testing.assert_array_equal(p0, s.starts)
+
+        # step 0: three commands and the ack are not enough; the fourth command releases the step
+        v = np.array([[0.5, 0.0], [0.0, -0.5], [3.0, 4.0], [0.1, 0.2]])  # agent 2 is over v_max
+        fake.act(0, v, agents=[0, 1, 2])
+        fake.ack(0)
+        h.spin_for(0.5)
+        assert 1 not in fake.status, "the sim advanced without robot_3's cmd_vel"
+        fake.act(0, v, agents=[3])
+        h.spin_until(lambda: 1 in fake.status and 1 in fake.poses, 10.0, "step 1")
+        expected = integrate(s.starts, saturate(v, s.params.v_max), s.params.dt)
+        np.testing.assert_allclose(_positions(fake.poses[1]), expected, rtol=0, atol=1e-12)
+
+        # step 1: the ack names goals seq 1, which has not arrived: the barrier waits for it
+        fake.act(1, np.zeros((N, 2)))
+        fake.ack(1, goals_seq=1)
+        h.spin_for(0.5)
+        assert 2 not in fake.status, "the sim advanced before the plan named in the ack arrived"
+        goals = s.starts + 1.0
+        fake.goals_pub.publish(GoalAssignment(seq=1, center=Point(x=1.0, y=1.0), agent_ids=list(range(N)),
+                                              goals=[Point(x=float(x), y=float(y)) for x, y in goals]))
+        h.spin_until(lambda: 2 in fake.status, 10.0, "step 2 after the goals arrived")
+        st2 = fake.status[2]
+        assert st2.phase == MissionStatus.FORMING and st2.goals_seq == 1
+        np.testing.assert_array_equal(sim.world.goals, goals)
+
+        # step 2: a blocked region named in the ack fails the mission without integrating
+        fake.region_pub.publish(VirtualRegion(seq=1, center=Point(x=1.0, y=1.0), radius=8.5,
+                                              mode=VirtualRegion.MODE_BLOCKED))
+        fake.act(2, np.zeros((N, 2)))
+        fake.ack(2, goals_seq=1, region_seq=1)
+        h.spin_until(lambda: sim.done, 10.0, "the mission to fail on the blocked region")
+        assert sim.exit_code == 1 and "no free circle" in sim.failure
+        h.spin_until(lambda: fake.status.get(2) is not None and fake.status[2].phase == MissionStatus.FAILED,
+                     5.0, "the final FAILED status")
+        assert "no free circle" in fake.status[2].failure_reason
+    finally:
+        if sim is not None:
+            sim.close_recording()
+        h.close()
+    counts: dict[str, int] = {}
+    statuses = []
+    for m in read_bag(tmp_path / "bag"):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+        if m.topic == "/swarm/status":
+            statuses.append(m.log_time_ns)
+    assert counts["/robot_3/cmd_vel"] == 3 and counts["/robot_0/cmd_vel"] == 3
+    assert counts["/swarm/goals"] == 1 and counts["/swarm/region"] == 1 and counts["/swarm/step_ack"] == 3
+    assert counts["/swarm/status"] == 4 and counts["/swarm/poses"] == 3 and counts["/world/obstacles"] == 1
+    assert statuses == sorted(statuses) and statuses[-1] == 2 * 50_000_000, "log_time is sim time"
+
+
+def test_central_exit_fails_the_mission_naming_it():
+    h = Harness(offset=63)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
+        fake = FakeSwarm(h)
+        h.spin_until(lambda: 0 in fake.status, 20.0, "step 0")
+        h.executor.remove_node(fake.central)
+        h.nodes.remove(fake.central)
+        fake.central.destroy_node()
+        h.spin_until(lambda: sim.done, 10.0, "the sim to notice that the central node left")
+        assert sim.exit_code == 1 and "central node exited" in sim.failure
+    finally:
+        h.close()
+
+
+def test_agent_exit_fails_the_mission_naming_it():
+    h = Harness(offset=64)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
+        fake = FakeSwarm(h)
+        h.spin_until(lambda: 0 in fake.status, 20.0, "step 0")
+        node = fake.agents[2]
+        h.executor.remove_node(node)
+        h.nodes.remove(node)
+        node.destroy_node()
+        h.spin_until(lambda: sim.done, 10.0, "the sim to notice that robot_2 left")
+        assert sim.exit_code == 1 and "robot_2" in sim.failure and "node died" in sim.failure
+    finally:
+        h.close()
+
+
+def test_discovery_timeout_names_who_is_missing_and_leaves_a_readable_bag(tmp_path):
+    h = Harness(offset=65)
+    sim = None
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(tmp_path, discovery_timeout=1.0)))
+        h.spin_until(lambda: sim.done, 10.0, "the discovery timeout")
+        assert sim.exit_code == 1
+        assert "discovery timeout" in sim.failure and "robot_0" in sim.failure and "central" in sim.failure
+    finally:
+        if sim is not None:
+            sim.close_recording()
+        h.close()
+    topics = [m.topic for m in read_bag(tmp_path / "bag")]
+    assert "/swarm/status" in topics and "/world/obstacles" in topics
