@@ -7,6 +7,7 @@ blind sleeps); discovery between nodes of one process is fast but still asynchro
 from __future__ import annotations
 
 import os
+import socket
 import time
 from typing import Callable
 
@@ -16,19 +17,41 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 
+def _domain_in_use(domain: int) -> bool:
+    """True when some DDS participant of ``domain`` holds its first unicast port (7410 + 250 d)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(("127.0.0.1", 7410 + 250 * domain))
+    except OSError:
+        return True
+    finally:
+        sock.close()
+    return False
+
+
 def domain_id(offset: int) -> int:
-    """A ROS domain id (1..100) for this test process and test."""
+    """A free ROS domain id (1..101) for this test process and test.
+
+    Starts from a value derived from the pid and ``offset`` and skips domains in which another
+    participant (another helper's run, another test) already lives, so tests never cross-talk.
+    """
     base = int(os.environ.get("SWARM_TEST_DOMAIN_BASE", "0"))
-    return 1 + (base * 7 + os.getpid() * 3 + offset) % 100
+    first = (base * 7 + os.getpid() * 3 + offset) % 101
+    for i in range(101):
+        d = 1 + (first + i) % 101
+        if not _domain_in_use(d):
+            return d
+    raise RuntimeError("no free ROS domain id in 1..101")
 
 
 class Harness:
     """A private rclpy context with an executor; ``fake`` is a plain node for fake peers."""
 
-    def __init__(self, offset: int) -> None:
+    def __init__(self, offset: int = 0, domain: int | None = None) -> None:
         os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id(offset))
+        self.domain = domain_id(offset) if domain is None else int(domain)
+        rclpy.init(context=self.ctx, domain_id=self.domain)
         # the nodes' executables default to the events executor; SWARM_TEST_EXECUTOR=single_threaded
         # runs the same tests on the classic one
         if os.environ.get("SWARM_TEST_EXECUTOR", "events") == "events":

@@ -26,7 +26,7 @@ from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
 from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
 from swarm_core.dynamics import eq1_velocity  # noqa: E402
-from swarm_core.roles import CentralPlanner, MasterPlanner, RegionResult  # noqa: E402
+from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, RegionResult  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, StepAck,  # noqa: E402
@@ -128,13 +128,19 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     sim.goals.publish(convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0)))
     sim.region.publish(convert.region_to_msg(central.first_region(), convert.ns_to_stamp(0), -1))
 
-    # step 1: goal in force -> Eq. 1 for its own row, stamped t_1, exactly once
+    # step 1: goal in force -> Eq. 1 for its own row (AgentBrain: Phase 1 synchronised speed
+    # limit, see roles.AgentBrain), stamped t_1, exactly once
+    ref = AgentBrain(AGENT, p)
+    ref.set_goal(plan.goals[AGENT], center=plan.center)
+    ref.on_region(central.first_region())
     pos = pos + 0.01
     sim.step(1, pos, goals_seq=1, region_seq=1)
     h.spin_until(lambda: len(sim.cmds_at(1)) == 1, what="step-1 cmd_vel")
-    want = eq1_velocity(pos, plan.goals, p, rows=[AGENT])[0]
+    want = ref.command(pos)
     np.testing.assert_array_equal(_vel(sim.cmds_at(1)[0]), want)
-    assert np.linalg.norm(want) > 0
+    raw = eq1_velocity(pos, plan.goals, p.replace(v_max=1e9), rows=[AGENT])[0]  # same direction as Eq. 1
+    assert np.linalg.norm(want) > 0 and np.linalg.norm(want) <= p.v_max + 1e-12
+    np.testing.assert_allclose(want / np.linalg.norm(want), raw / np.linalg.norm(raw), atol=1e-12)
 
     # step 2: status names goals seq 2 which has not arrived: the agent must wait for it
     goals2 = plan.goals + np.array([0.5, -0.25])
@@ -144,12 +150,14 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     assert sim.cmds_at(2) == []
     sim.goals.publish(convert.plan_to_goal_msg(plan2, 2, convert.ns_to_stamp(0)))
     h.spin_until(lambda: len(sim.cmds_at(2)) == 1, what="step-2 cmd_vel after goals seq 2")
-    np.testing.assert_array_equal(_vel(sim.cmds_at(2)[0]), eq1_velocity(pos, goals2, p, rows=[AGENT])[0])
+    ref.set_goal(goals2[AGENT], center=plan.center)
+    np.testing.assert_array_equal(_vel(sim.cmds_at(2)[0]), ref.command(pos))
     sim.step(2, pos, goals_seq=2, region_seq=1)  # a duplicate status must not give a second command
     h.spin_for(0.3)
     assert len(sim.cmds_at(2)) == 1
 
-    # step 3: Phase 2 region seq 2 shifts the goal by the change of centre (Eqs. 15-16)
+    # step 3: Phase 2 region seq 2 shifts the goal by the change of centre (Eqs. 15-16); Phase 2
+    # runs at the full top speed, i.e. plain Eq. 1 saturated at v_max
     shift = np.array([0.6, 0.2])
     region2 = RegionResult(center=plan.center + shift, radius=p.r_c, seq=2, mode="direct")
     sim.region.publish(convert.region_to_msg(region2, convert.ns_to_stamp(0), 7))

@@ -315,13 +315,13 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
     ref_pos = ref.trajectories["positions"]
     k_d = int(np.flatnonzero(ref.trajectories["phase"] == int(MissionPhase.TRANSPORTING))[0]) - 1
     max_steps = k_d + 1 + 2 * p.replan_every + 1
-    offset = 29
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id(offset)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    domain = domain_id(29)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     cmds = [[_exe("swarm_central", "central_node"), "--ros-args", "-p", "scenario:=narrow_corners"]]
     cmds += [[_exe("swarm_agent", "agent_node"), "--ros-args", "-p", f"agent_id:={i}"] for i in range(s.n_agents)]
     procs = [subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
                               start_new_session=True) for c in cmds]
-    h = Harness(offset=offset)
+    h = Harness(domain=domain)
     try:
         world = MiniLockstepWorld(h, s)
         world.wait_matched(timeout=60.0)
@@ -367,11 +367,11 @@ def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
     path.write_text(TINY_WORLD)
     s = load_scenario(str(path), check_path=False)
     p, n = s.params, s.n_agents
-    offset = 31
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id(offset)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    domain = domain_id(31)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([_exe("swarm_central", "central_node"), "--ros-args", "-p", f"scenario:={path}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
-    h = Harness(offset=offset)
+    h = Harness(domain=domain)
     try:
         fake = h.fake
         scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
