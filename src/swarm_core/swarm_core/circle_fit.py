@@ -38,6 +38,8 @@ DEDUP_RES = 0.02
 N_HEADINGS = 72
 #: Progress (m) a direct step must make towards T to count as progress.
 MIN_PROGRESS_FRAC = 0.05
+#: Phase 1: the line from the swarm centroid to the circle centre keeps this far from sensed points, m.
+VISIBILITY_CLEARANCE = 0.5
 
 
 @dataclasses.dataclass(frozen=True)
@@ -166,19 +168,35 @@ class CircleFitter:
         ok &= np.all(dseg >= need, axis=0)
         return ok
 
+    def _visible(self, origin: np.ndarray, centers: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """``(C,)`` bool: the segment origin -> centre passes no point closer than VISIBILITY_CLEARANCE."""
+        if points.shape[0] == 0:
+            return np.ones(centers.shape[0], dtype=bool)
+        e = centers - origin
+        w = points - origin
+        ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
+        t = np.clip((w @ e.T) / ee, 0.0, 1.0)
+        dx = w[:, 0:1] - t * e[:, 0]
+        dy = w[:, 1:2] - t * e[:, 1]
+        return np.all(dx * dx + dy * dy >= VISIBILITY_CLEARANCE ** 2, axis=0)
+
     # ---------------------------------------------------------------- Phase 1
     def initial(self, positions: np.ndarray, points: np.ndarray, max_search: float | None = None) -> np.ndarray:
         """First free circle near the swarm: the free centre closest to the swarm centroid, ``(2,)`` m.
 
         Candidates lie on rings every 0.25 m around the centroid (about 0.25 m apart along each
-        ring), out to ``max_search`` (default ``4 r_c``). Raises NoFreeCircle when none is free.
+        ring), out to ``max_search`` (default ``r_c``: the swarm's centroid stays inside the circle,
+        so a circle cannot be fitted behind a wall the agents sensed); the straight line from the
+        centroid to the centre must also pass no sensed point closer than ``VISIBILITY_CLEARANCE``.
+        The best is refined on a 2 cm grid around it (a few rounds, until it stops improving).
+        Raises NoFreeCircle when none is free.
         """
         pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         pts = self.add_points(points) if self.params.accumulate_points else np.asarray(points, float).reshape(-1, 2)
         centroid = pos.mean(axis=0)
         if self.disc_free(centroid[None], pts)[0]:
             return centroid
-        limit = 4.0 * self.params.r_c if max_search is None else max_search
+        limit = self.params.r_c if max_search is None else max_search
         step = 0.25
         radii = np.arange(step, limit + 1e-9, step)
         local = self._local(centroid, limit + self.radius, pts)
@@ -190,11 +208,24 @@ class CircleFitter:
                 a = np.arange(k) * (2 * math.pi / k)
                 cands.append(centroid + r * np.column_stack([np.cos(a), np.sin(a)]))
             cand = np.vstack(cands)
-            ok = self.disc_free(cand, local)
+            ok = self.disc_free(cand, local) & self._visible(centroid, cand, local)
             if np.any(ok):
                 good = cand[ok]
                 d = np.einsum("ij,ij->i", good - centroid, good - centroid)
-                return good[int(np.argmin(d))]
+                best = good[int(np.argmin(d))]
+                # refine on a 2 cm grid around the best candidate until it stops improving
+                g = np.arange(-0.3, 0.3001, 0.02)
+                offsets = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+                for _ in range(6):
+                    fine = best + offsets
+                    ok = self.disc_free(fine, local) & self._visible(centroid, fine, local)
+                    good = np.vstack([fine[ok], best[None]])
+                    d = np.einsum("ij,ij->i", good - centroid, good - centroid)
+                    k = int(np.argmin(d))
+                    if k == good.shape[0] - 1:
+                        break
+                    best = good[k]
+                return best
         raise NoFreeCircle(f"no free circle of radius r_c + margin = {self.radius:.2f} m within {limit:.1f} m of the "
                            f"swarm centroid {np.round(centroid, 2).tolist()}")
 
@@ -214,8 +245,11 @@ class CircleFitter:
             return FitResult(tgt.copy(), "arrived")
         if dist <= p.arrival_tol and self.disc_free(c0[None], local)[0]:
             return FitResult(c0.copy(), "arrived")
-        u_t = to_t / dist
-        direct = c0 + step * u_t
+        if dist > 1e-12:
+            u_t = to_t / dist
+        else:  # on T but T's circle is not free (a point seen only now): step off it
+            u_t = self.heading if self.heading is not None else np.array([1.0, 0.0])
+        direct = c0 + min(step, dist if dist > 1e-12 else step) * u_t
         direct_ok = bool(self.move_safe(c0, direct[None], local)[0])
         cands = c0 + step * self._unit
         ok = self.move_safe(c0, cands, local)
@@ -223,7 +257,7 @@ class CircleFitter:
             raise NoFreeCircle(f"no safe circle within {step} m of {np.round(c0, 2).tolist()} (all "
                                f"{N_HEADINGS} headings blocked)")
         if self.following:
-            if direct_ok and dist < self.d_hit - 1e-6:
+            if direct_ok and (dist < self.d_hit - 1e-6 or not np.any(ok)):
                 self.following = False
             else:
                 return self._follow(c0, cands, ok, u_t)

@@ -443,8 +443,9 @@ def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.
     """Assumption 2: a circle of radius r_c + circle_margin can travel from the start area to T.
 
     Coarse occupancy grid (``PATH_GRID_RES``), Euclidean distance transform of the free space, and
-    connected components of the cells whose clearance exceeds the radius (plus half a cell). The start
-    cell is the feasible cell nearest the starts' centroid (where the Phase 1 circle will be fitted).
+    connected components of the cells whose clearance exceeds the radius (plus a cell). The start
+    cell is the feasible cell nearest the starts' centroid (where the Phase 1 circle will be fitted);
+    it must lie within r_c of that centroid, the Phase 1 fitter's search radius.
     """
     p = s.params
     radius = p.r_c + p.circle_margin
@@ -471,9 +472,9 @@ def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.
     c = s.starts.mean(axis=0)
     d2 = (xs[cells[:, 1]] - c[0]) ** 2 + (ys[cells[:, 0]] - c[1]) ** 2
     start_cell = tuple(cells[int(np.argmin(d2))])
-    if math.sqrt(float(d2.min())) > 4.0 * p.r_c:
+    if math.sqrt(float(d2.min())) > p.r_c:
         raise ConfigError(f"{where}.starts",
-                          f"no room for the Phase 1 circle (radius r_c + margin = {radius:.2f} m) within 4 r_c of the "
+                          f"no room for the Phase 1 circle (radius r_c + margin = {radius:.2f} m) within r_c of the "
                           f"starts' centroid {np.round(c, 2).tolist()}",
                           "move the start area into open space or lower r_c")
     if labels[start_cell] != labels[ti]:

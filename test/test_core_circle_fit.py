@@ -1,0 +1,173 @@
+"""Tests for swarm_core.circle_fit: free circles, safe moves, Bug-style boundary following."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from swarm_core.circle_fit import CircleFitter
+from swarm_core.errors import NoFreeCircle
+from swarm_core.params import Params
+
+P = Params()
+R = P.r_c + P.circle_margin
+
+
+def wall(x0, y0, x1, y1, step=0.1):
+    """Dense obstacle points along a segment."""
+    n = max(2, int(math.hypot(x1 - x0, y1 - y0) / step) + 1)
+    t = np.linspace(0, 1, n)[:, None]
+    return np.array([x0, y0]) + t * np.array([x1 - x0, y1 - y0])
+
+
+def min_dist(c, pts):
+    return float(np.min(np.hypot(*(pts - c).T))) if len(pts) else math.inf
+
+
+def seg_dist(pts, a, b):
+    e = b - a
+    t = np.clip(((pts - a) @ e) / max(e @ e, 1e-300), 0, 1)
+    return np.hypot(*(pts - a - t[:, None] * e).T)
+
+
+def test_initial_is_centroid_when_free():
+    f = CircleFitter(P)
+    pos = np.array([[0.0, 0.0], [2.0, 0.0], [0.0, 2.0], [2.0, 2.0]])
+    c = f.initial(pos, wall(-20, 20, 20, 20))
+    assert np.allclose(c, [1.0, 1.0])
+
+
+def test_initial_moves_off_a_wall_minimally():
+    f = CircleFitter(P)
+    pos = np.array([[0.0, 0.0], [1.0, 0.0]])
+    pts = wall(-30, 5, 30, 5)
+    c = f.initial(pos, pts)
+    assert min_dist(c, pts) >= R - 1e-9
+    assert abs(c[1] - (5 - R)) < 0.05 and abs(c[0] - 0.5) < 0.05
+
+
+def test_initial_raises_when_cluttered():
+    f = CircleFitter(P)
+    g = np.arange(-60.0, 60.0, 4.0)
+    clutter = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)  # no gap fits a 17.6 m disc
+    with pytest.raises(NoFreeCircle):
+        f.initial(np.zeros((1, 2)), clutter)
+
+
+def test_direct_step_towards_target_and_arrival_snaps():
+    f = CircleFitter(P)
+    r = f.next(np.array([0.0, 0.0]), np.array([100.0, 0.0]), np.zeros((0, 2)))
+    assert r.mode == "direct" and np.allclose(r.center, [P.phase2_step, 0.0])
+    r = f.next(np.array([99.7, 0.0]), np.array([100.0, 0.0]), np.zeros((0, 2)))
+    assert r.mode == "arrived" and np.allclose(r.center, [100.0, 0.0])
+
+
+def test_bounds_keep_the_disc_inside():
+    bounds = np.array([[-10.0, -10.0], [10.0, -10.0], [10.0, 10.0], [-10.0, 10.0]])
+    f = CircleFitter(P, bounds=bounds)
+    r = f.next(np.array([0.0, 0.0]), np.array([100.0, 0.0]), np.zeros((0, 2)))
+    assert r.center[0] + R <= 10.0 + 1e-9 or r.mode == "boundary"
+    assert np.all(np.abs(r.center) + R <= 10.0 + 1e-9)
+
+
+def test_slides_along_an_oblique_wall_in_direct_mode():
+    f = CircleFitter(P)
+    pts = wall(-50, 12, 50, 12)  # wall above; target up-right behind it
+    r = f.next(np.array([0.0, 12 - R - 0.01]), np.array([100.0, 100.0]), pts)
+    assert r.mode == "direct" and r.center[0] > 0.3 and min_dist(r.center, pts) >= R
+
+
+def test_boundary_following_round_a_wall_and_leaving_it():
+    """A wall across the way: the fitter follows it Bug-style, goes round its end and reaches T."""
+    f = CircleFitter(P)
+    pts = wall(-25, 20, 25, 20)  # horizontal wall between the start and T
+    c = np.array([0.0, 0.0])
+    target = np.array([0.0, 45.0])
+    modes = []
+    for _ in range(400):
+        r = f.next(c, target, pts)
+        assert min_dist(r.center, pts) >= R - 1e-9
+        assert np.all(seg_dist(pts, c, r.center) >= np.minimum(R, np.hypot(*(pts - c).T)) - 1e-6)
+        assert np.hypot(*(r.center - c)) <= P.phase2_step + 1e-9
+        modes.append(r.mode)
+        c = r.center
+        if r.mode == "arrived":
+            break
+    assert modes[-1] == "arrived"
+    assert "boundary" in modes
+    i = modes.index("boundary")
+    assert "direct" in modes[i:]  # it left the boundary again
+
+
+def test_u_shaped_trap_is_escaped():
+    f = CircleFitter(P)
+    pts = np.vstack([wall(-15, 25, 15, 25), wall(-15, -5, -15, 25), wall(15, -5, 15, 25)])
+    c = np.array([0.0, 10.0])
+    target = np.array([0.0, 70.0])
+    for _ in range(1500):
+        r = f.next(c, target, pts)
+        assert min_dist(r.center, pts) >= R - 1e-9
+        c = r.center
+        if r.mode == "arrived":
+            break
+    assert r.mode == "arrived"
+
+
+def test_no_free_circle_when_boxed_in():
+    f = CircleFitter(P)
+    ang = np.linspace(0, 2 * np.pi, 800)
+    ring = (R + 0.2) * np.column_stack([np.cos(ang), np.sin(ang)])
+    with pytest.raises(NoFreeCircle):
+        f.next(np.zeros(2), np.array([50.0, 0.0]), ring)
+
+
+def test_accumulation_and_dedup():
+    f = CircleFitter(P)
+    f.add_points(np.array([[1.0, 1.0], [1.001, 1.001], [5.0, 5.0]]))
+    f.add_points(np.array([[5.0, 5.0], [7.0, 7.0]]))
+    assert f.points.shape == (3, 2)
+    g = CircleFitter(P.replace(accumulate_points=False))
+    g.add_points(np.array([[1.0, 1.0]]))
+    g.add_points(np.array([[7.0, 7.0]]))
+    assert g.points.tolist() == [[7.0, 7.0]]
+
+
+def test_accumulated_points_still_block():
+    f = CircleFitter(P)
+    pts = wall(-30, 10, 30, 10)
+    f.next(np.array([0.0, 0.0]), np.array([0.0, 50.0]), pts)
+    r = f.next(np.array([0.0, 0.0]), np.array([0.0, 50.0]), np.zeros((0, 2)))  # nothing seen now
+    assert min_dist(r.center, pts) >= R - 1e-9
+
+
+points_strategy = st.lists(st.tuples(st.floats(-30, 30), st.floats(-30, 30)), min_size=0, max_size=60)
+
+
+@settings(max_examples=300, deadline=None)
+@given(pts=points_strategy, tx=st.floats(-80, 80), ty=st.floats(-80, 80), steps=st.integers(1, 6),
+       accumulate=st.booleans())
+def test_fitter_never_returns_a_circle_holding_an_obstacle_point(pts, tx, ty, steps, accumulate):
+    params = P.replace(accumulate_points=accumulate)
+    f = CircleFitter(params)
+    cloud = np.array(pts, dtype=np.float64).reshape(-1, 2)
+    seen = np.zeros((0, 2))
+    try:
+        c = f.initial(np.array([[0.0, 0.0], [1.0, 1.0]]), cloud)
+    except NoFreeCircle:
+        return
+    seen = np.vstack([seen, cloud])
+    assert min_dist(c, cloud) >= R - 1e-9
+    rng = np.random.default_rng(len(pts))
+    for _ in range(steps):
+        new = c + rng.uniform(-20, 20, size=(5, 2))  # fresh returns each plan
+        new = new[np.hypot(*(new - c).T) >= R * 0.5]
+        try:
+            r = f.next(c, np.array([tx, ty]), new)
+        except NoFreeCircle:
+            return
+        known = np.vstack([seen, new]) if accumulate else new
+        seen = np.vstack([seen, new])
+        assert min_dist(r.center, known) >= R - 1e-9
+        assert np.hypot(*(r.center - c)) <= params.phase2_step + 1e-9
+        c = r.center
