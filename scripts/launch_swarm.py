@@ -32,6 +32,7 @@ import json
 import math
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -145,6 +146,28 @@ def find_executable(pkg: str, exe: str) -> Path:
             return cand
     raise ConfigError(f"{pkg}/{exe}", "executable not found (the workspace is not built or not sourced)",
                       "run scripts/bootstrap.sh, then '. scripts/env.sh' (or colcon build and source install/setup.bash)")
+
+
+def _domain_in_use(domain: int) -> bool:
+    """True when a DDS participant of ``domain`` holds its first unicast port (7410 + 250 d)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(("127.0.0.1", 7410 + 250 * domain))
+    except OSError:
+        return True
+    finally:
+        sock.close()
+    return False
+
+
+def free_domain_id(seed: int) -> int:
+    """A ROS_DOMAIN_ID in 1..101 derived from ``seed`` (the PID), skipping domains already in use."""
+    first = seed % 101
+    for i in range(101):
+        d = 1 + (first + i) % 101
+        if not _domain_in_use(d):
+            return d
+    return 1 + first
 
 
 # ------------------------------------------------------------------------------------ processes
@@ -346,7 +369,7 @@ def run(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     log_dir = out / "logs"
     log_dir.mkdir(exist_ok=True)
-    domain = args.domain_id if args.domain_id is not None else 1 + os.getpid() % 100
+    domain = args.domain_id if args.domain_id is not None else free_domain_id(os.getpid())
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     os.environ["ROS_DOMAIN_ID"] = str(domain)

@@ -166,7 +166,8 @@ class WorldSimNode(Node):
     ``expect_central`` (bool, wait for the central node), ``discovery_timeout`` (s),
     ``step_timeout`` (s without progress before the mission fails naming the silent nodes),
     ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
-    ``markers_period`` (sim s between MarkerArrays, 0 = none), ``executor`` ("events" |
+    ``markers_period`` (sim s between MarkerArrays, 0 = none), ``resend_period`` (s a lockstep step
+    may stall before its state is re-sent, for a subscriber matched late), ``executor`` ("events" |
     "single_threaded"). ``use_sim_time`` must stay false.
     """
 
@@ -199,6 +200,8 @@ class WorldSimNode(Node):
         self._goals_region = -1
         self._published_step = -1
         self._last_wait_log = 0.0
+        self.last_publish_wall = time.monotonic()
+        self.resends = 0
         self.started = False
         self.step_started_wall = time.monotonic()
         self.wall_start: float | None = None
@@ -240,6 +243,7 @@ class WorldSimNode(Node):
         self.step_timeout = float(self.declare_parameter("step_timeout", 30.0).value)
         self.scan_grace = float(self.declare_parameter("scan_grace", 0.5).value)
         self.markers_period = float(self.declare_parameter("markers_period", 0.5).value)
+        self.resend_period = float(self.declare_parameter("resend_period", 2.0).value)
         self.executor_kind = self.declare_parameter("executor", "events").value
         if self.executor_kind not in EXECUTORS:
             raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
@@ -253,7 +257,8 @@ class WorldSimNode(Node):
             raise ConfigError("mode", f"unknown mode '{self.mode}'", f"use one of: {', '.join(MODES)}")
         for field, value, fix in (("rate", self.rate, "pass rate:=1.0 (1 = real time, 10 = ten times faster)"),
                                   ("discovery_timeout", self.discovery_timeout, "pass discovery_timeout:=60.0"),
-                                  ("step_timeout", self.step_timeout, "pass step_timeout:=30.0")):
+                                  ("step_timeout", self.step_timeout, "pass step_timeout:=30.0"),
+                                  ("resend_period", self.resend_period, "pass resend_period:=2.0")):
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(field, f"must be a positive number, got {value}", fix)
         for field, value in (("scan_grace", self.scan_grace), ("markers_period", self.markers_period)):
@@ -358,13 +363,15 @@ class WorldSimNode(Node):
                 missing.append("central (no publisher on /swarm/step_ack)")
             need.add("/central")
         for topic, pub in (("/swarm/status", self.status_pub), ("/swarm/poses", self.poses_pub)):
-            present = {_endpoint_owner(e.node_namespace, e.node_name) for e in self.get_subscriptions_info_by_topic(topic)}
+            infos = self.get_subscriptions_info_by_topic(topic)
+            present = {_endpoint_owner(e.node_namespace, e.node_name) for e in infos}
             absent = sorted(need - present, key=lambda x: (len(x), x))
             if absent:
                 missing.append(f"{', '.join(a.strip('/') for a in absent[:5])}{' ...' if len(absent) > 5 else ''} "
                                f"(no subscriber on {topic})")
-            elif pub.get_subscription_count() < len(need):
-                missing.append(f"{len(need) - pub.get_subscription_count()} subscriber(s) of {topic} not matched yet")
+            elif pub.get_subscription_count() < len(infos):
+                # every subscriber the graph knows must be matched by our writer, or it misses step 0
+                missing.append(f"{len(infos) - pub.get_subscription_count()} subscriber(s) of {topic} not matched yet")
         return missing
 
     def _check_discovery(self) -> None:
@@ -601,6 +608,7 @@ class WorldSimNode(Node):
         """Step-k messages in protocol order: /clock, odometry, poses, object, markers, status."""
         stamp = stamp_of_ns(t_ns)
         self._published_step = self.world.step_index
+        self.last_publish_wall = time.monotonic()
         w = self.world
         self._pub(self.clock_pub, ClockMsg(clock=stamp), t_ns)
         pos, vel = w.positions, w.velocities
@@ -698,6 +706,16 @@ class WorldSimNode(Node):
                     self.count_publishers("/swarm/goals") == 0:
                 self._finish_failed("central node exited: Phase 1 planning failed (see its log)")
                 return
+        if self.mode == "lockstep" and now - self.last_publish_wall > self.resend_period and \
+                np.isnan(self.barrier.cmds[:, 0]).any():
+            # a subscriber matched late may have missed this step's state (volatile topics): send it again;
+            # agents ignore a status or poses of a step they have already acted on
+            self.resends += 1
+            missing = [f"robot_{i}" for i in np.flatnonzero(np.isnan(self.barrier.cmds[:, 0]))]
+            self.get_logger().warning(f"step {self.barrier.step}: no cmd_vel from {', '.join(missing[:6])} after "
+                                      f"{self.resend_period:.1f} s; re-sending the step's state",
+                                      throttle_duration_sec=5.0)
+            self._publish_state(self.barrier.stamp_ns)
         if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
             b = self.barrier
             silent = [f"robot_{i}" for i in np.flatnonzero(np.isnan(b.cmds[:, 0]))]

@@ -1,0 +1,227 @@
+"""End to end: scripts/launch_swarm.py runs the full multi-process system (world_sim, central_node,
+N = 10 agent_node processes, lockstep) on the default scenario.
+
+* it reaches the target with the object intact;
+* its mission figures equal the headless runner's (HeadlessMission, same scenario and seed).
+  Tolerance: lockstep ROS and headless follow the same timing model (docs/ARCHITECTURE.md), so the
+  step counts must be identical (times equal to 1e-9 s) and every float figure equal to a relative
+  1e-9 (absolute 1e-9 for the formation error: the bag-side mean adds goals and shifts in another
+  order, a 1e-15 difference); only round-off of the message encoding may differ;
+* the bag is read by the independent ``rosbags`` reader with an empty typestore (only the schemas
+  embedded in the bag): every message decodes, and scans, poses, commands, regions, goals, the
+  master designation and the status are all present;
+* SIGINT mid-run leaves a readable bag, a summary and no process behind (every child PID is gone);
+* bad parameters and a bad scenario fail fast with one clear line and start no process.
+
+Every run gets its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; every process is
+ended by PID (the launcher's own process group) in a finally block.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from swarm_core.mission import HeadlessMission  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+
+LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+EXES = [ROOT / "install" / "swarm_sim" / "lib" / "swarm_sim" / "world_sim",
+        ROOT / "install" / "swarm_central" / "lib" / "swarm_central" / "central_node",
+        ROOT / "install" / "swarm_agent" / "lib" / "swarm_agent" / "agent_node"]
+FLOAT_KEYS = ("max_strain", "min_clearance")
+TIME_KEYS = ("phase1_time_s", "phase2_time_s", "total_time_s")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def built_install():
+    missing = [str(p.relative_to(ROOT)) for p in EXES if not p.is_file()]
+    if missing:
+        pytest.fail(f"the colcon install is not built ({', '.join(missing)} missing). Fix: run scripts/bootstrap.sh "
+                    "(or scripts/test, which builds first)")
+    try:
+        import rclpy  # noqa: F401
+        import swarm_msgs.msg  # noqa: F401
+    except ImportError as exc:
+        pytest.fail(f"ROS 2 is not importable ({exc}). Fix: run through scripts/test, or '. scripts/env.sh' first")
+
+
+def _domain(offset: int) -> int:
+    from ros_harness import domain_id
+    return domain_id(offset)
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env["PYTHONPATH"] = str(ROOT / "src" / "swarm_core") + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _start(args: list[str], stderr_path: Path) -> tuple[subprocess.Popen, object]:
+    err = open(stderr_path, "wb")
+    proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", *args], env=_env(),
+                            stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
+    return proc, err
+
+
+def _kill_group(proc: subprocess.Popen) -> None:
+    """Test clean-up: end the launcher's process group (its PID) if it still runs."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=10)
+
+
+def _child_pids(stderr_text: str) -> list[int]:
+    m = re.search(r"\(PIDs ([0-9, ]+)\)", stderr_text)
+    return [int(x) for x in m.group(1).split(",")] if m else []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie is dead too (its parent has not reaped it yet)
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def _rosbags_decode_all(bag: Path) -> dict[str, int]:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    counts: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.EMPTY)) as reader:
+        for conn, _t, raw in reader.messages():
+            reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    return counts
+
+
+def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_readable_bag(tmp_path):
+    out = tmp_path / "run"
+    proc, err = _start(["--agents", "10", "--seed", "1", "--rate", "0", "--out", str(out),
+                        "--domain-id", str(_domain(71))], tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=600)
+    finally:
+        _kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text()
+    assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
+    pids = _child_pids(text)
+    assert len(pids) == 12, text[-2000:]
+    assert not [p for p in pids if _alive(p)], "child processes left behind"
+
+    ros = json.loads((out / "summary.json").read_text())
+    assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
+    for key in ("wall_time_s", "real_time_factor"):
+        assert ros[key] is not None and ros[key] > 0
+
+    s = load_scenario("narrow_corners", n_agents=10, seed=1)
+    head = HeadlessMission(s, seed=1).run().summary
+    for key in ("scenario", "agents", "seed", "reached_target", "object_broken", "failure_reason", "collisions",
+                "steps", "master_id", "regions"):
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    for key in TIME_KEYS:
+        assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
+    for key in FLOAT_KEYS:
+        assert math.isclose(ros[key], head[key], rel_tol=1e-9, abs_tol=1e-12), (key, ros[key], head[key])
+    assert abs(ros["mean_formation_error_phase2"] - head["mean_formation_error_phase2"]) <= 1e-9
+
+    counts = _rosbags_decode_all(out / "bag")
+    for topic in ("/swarm/poses", "/swarm/status", "/swarm/goals", "/swarm/region", "/swarm/master",
+                  "/swarm/load", "/swarm/object", "/swarm/step_ack", "/clock", "/world/obstacles", "/swarm/markers"):
+        assert counts.get(topic, 0) > 0, f"{topic} missing from the bag"
+    steps = ros["steps"]
+    for i in range(10):
+        # one command per step; agents may also answer the final status before the bag closes
+        assert counts.get(f"/robot_{i}/cmd_vel") in (steps, steps + 1), f"robot_{i}: one command per step"
+        assert counts.get(f"/robot_{i}/scan", 0) >= steps, f"robot_{i}: one scan per step"
+        assert counts.get(f"/robot_{i}/odom") == steps + 1
+    assert counts["/swarm/region"] == ros["regions"] and counts["/swarm/master"] == 1
+    assert counts["/swarm/status"] == steps + 1
+
+
+def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
+    out = tmp_path / "run"
+    proc, err = _start(["--agents", "6", "--out", str(out), "--domain-id", str(_domain(72))],
+                       tmp_path / "stderr.txt")
+    try:
+        log = out / "logs" / "world_sim.log"
+        end = time.monotonic() + 120
+        while time.monotonic() < end and proc.poll() is None:
+            if log.is_file() and "starting the clock" in log.read_text(errors="replace"):
+                break
+            time.sleep(0.1)
+        assert proc.poll() is None, "the launcher ended before the run started"
+        time.sleep(3.0)  # let the mission run for a while (the run takes far longer than this)
+        os.kill(proc.pid, signal.SIGINT)
+        code = proc.wait(timeout=60)
+    finally:
+        _kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text()
+    assert code == 130, text[-2000:]
+    pids = _child_pids(text)
+    assert len(pids) == 8
+    assert not [p for p in pids if _alive(p)], "child processes left behind after SIGINT"
+    counts = _rosbags_decode_all(out / "bag")
+    assert counts.get("/swarm/status", 0) > 10 and counts.get("/robot_0/cmd_vel", 0) > 10
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["reached_target"] is False and "interrupted" in summary["failure_reason"]
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--scenario", "no_such_world"], ["no_such_world", "Fix:"]),
+    (["--agents", "-3"], ["agents", "Fix:"]),
+    (["--rate", "-1"], ["rate", "Fix:"]),
+    (["--set", "v_max=fast"], ["v_max", "Fix:"]),
+    (["--set", "no_such_param=1"], ["no_such_param", "Fix:"]),
+])
+def test_bad_input_fails_fast_with_one_clear_line_and_starts_nothing(tmp_path, args, words):
+    out = tmp_path / "run"
+    t0 = time.monotonic()
+    proc, err = _start([*args, "--out", str(out)], tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=60)
+    finally:
+        _kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text().strip()
+    assert code == 2, text
+    assert time.monotonic() - t0 < 30
+    assert "Traceback" not in text and len(text.splitlines()) == 1, text
+    for w in words:
+        assert w in text, text
+    assert not (out / "logs").exists() and not (out / "bag").exists(), "a process was started"
+
+
+def test_bad_scenario_file_fails_fast(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\nbounds: {min: [0, 0], max: [10, 10]\n")
+    proc, err = _start(["--scenario", str(bad), "--out", str(tmp_path / "run")], tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=60)
+    finally:
+        _kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text().strip()
+    assert code == 2 and "YAML" in text and "Fix:" in text and "Traceback" not in text, text
