@@ -1,0 +1,163 @@
+"""scripts/launch_swarm.py pieces without a full run: configuration, child commands and parameter
+files, shutdown escalation (SIGINT -> SIGTERM -> SIGKILL, no orphans), domain choice, and the
+standard swarm.launch.py (imported with ``launch`` when installed, else compiled and inspected)."""
+
+from __future__ import annotations
+
+import ast
+import importlib.util
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+
+LAUNCH_FILE = ROOT / "src" / "swarm_sim" / "launch" / "swarm.launch.py"
+
+
+@pytest.fixture(scope="module")
+def launcher():
+    spec = importlib.util.spec_from_file_location("launch_swarm", ROOT / "scripts" / "launch_swarm.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _cfg(launcher, argv):
+    return launcher.load_config(launcher.parse_args(argv))
+
+
+def test_config_file_then_command_line(launcher, tmp_path):
+    cfg = _cfg(launcher, [])
+    assert cfg["scenario"] == "narrow_corners" and cfg["agents"] == 10 and cfg["seed"] == 1 and cfg["rate"] == 0
+    cfg = _cfg(launcher, ["--agents", "4", "--seed", "7", "--rate", "2.5", "--set", "v_max=1.0",
+                          "--set", "target=[50, 60]", "--agents-per-process", "2"])
+    assert (cfg["agents"], cfg["seed"], cfg["rate"], cfg["agents_per_process"]) == (4, 7, 2.5, 2)
+    assert cfg["overrides"] == {"v_max": 1.0, "target": [50, 60]}
+    own = tmp_path / "c.yaml"
+    own.write_text("scenario: open_field\nagents: 6\noverrides: {dt: 0.1}\nworld_sim: {step_timeout: 5.0}\n")
+    cfg = _cfg(launcher, ["--config", str(own), "--set", "v_max=2"])
+    assert cfg["scenario"] == "open_field" and cfg["overrides"] == {"dt": 0.1, "v_max": 2}
+    assert cfg["world_sim"]["step_timeout"] == 5.0 and cfg["shutdown"]["sigint_timeout"] == 10.0
+
+
+@pytest.mark.parametrize("text, argv, word", [
+    ("agentz: 3\n", [], "agentz"),
+    ("world_sim: {step_timout: 3}\n", [], "step_timout"),
+    ("shutdown: {sigint_timeout: -1}\n", [], "sigint_timeout"),
+    ("agents: ten\n", [], "agents"),
+    ("scenario: [1, 2\n", [], "YAML"),
+    ("", ["--set", "novalue"], "--set"),
+    ("", ["--agents-per-process", "0"], "agents_per_process"),
+    ("", ["--domain-id", "300"], "domain"),
+])
+def test_bad_configuration_is_one_clear_error(launcher, tmp_path, text, argv, word):
+    own = tmp_path / "c.yaml"
+    own.write_text(text)
+    with pytest.raises(ConfigError) as err:
+        _cfg(launcher, ["--config", str(own), *argv])
+    assert word in str(err.value) and "Fix:" in str(err.value)
+
+
+def test_child_commands_and_parameter_files(launcher, tmp_path):
+    if not (ROOT / "install" / "swarm_sim" / "lib" / "swarm_sim" / "world_sim").is_file():
+        pytest.fail("the colcon install is not built. Fix: run scripts/bootstrap.sh (scripts/test builds first)")
+    cfg = _cfg(launcher, ["--agents", "10", "--set", "v_max=1.0"])
+    s = load_scenario(cfg["scenario"], n_agents=10, seed=cfg["seed"], overrides=cfg["overrides"], check_path=False)
+    cmds = launcher.build_commands(cfg, s, tmp_path)
+    names = [n for n, _ in cmds]
+    assert names[:2] == ["world_sim", "central"] and names[2:] == [f"robot_{i}" for i in range(10)]
+    assert cmds[2][1][0].endswith("lib/swarm_agent/agent_node") and "agent_id:=0" in cmds[2][1]
+    mission = yaml.safe_load((tmp_path / "params" / "mission.yaml").read_text())["/**"]["ros__parameters"]
+    assert mission["scenario"] == "narrow_corners" and mission["n_agents"] == 10 and mission["seed"] == 1
+    assert mission["lockstep"] is True and yaml.safe_load(mission["overrides"]) == {"v_max": 1.0}
+    sim = yaml.safe_load((tmp_path / "params" / "world_sim.yaml").read_text())["/world_sim"]["ros__parameters"]
+    assert sim["mode"] == "lockstep" and sim["out_dir"] == str(tmp_path) and "use_sim_time" not in sim
+
+    cfg = _cfg(launcher, ["--agents", "10", "--agents-per-process", "4", "--rate", "3"])
+    cmds = launcher.build_commands(cfg, s, tmp_path / "g")
+    groups = [c for n, c in cmds[2:]]
+    assert len(groups) == 3 and all(g[0].endswith("lib/swarm_agent/agent_group") for g in groups)
+    assert [(g[g.index("-p") + 1], g[-1]) for g in groups] == [("first_id:=0", "count:=4"), ("first_id:=4", "count:=4"),
+                                                               ("first_id:=8", "count:=2")]
+    sim = yaml.safe_load((tmp_path / "g" / "params" / "world_sim.yaml").read_text())["/world_sim"]["ros__parameters"]
+    assert sim["mode"] == "realtime" and sim["rate"] == 3.0
+
+
+STUBBORN = """
+import signal, subprocess, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+signal.signal(signal.SIGTERM, signal.SIG_IGN)
+kid = subprocess.Popen([sys.executable, "-c", "import signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); time.sleep(600)"])
+print(kid.pid, flush=True)
+time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_stop_all_escalates_and_leaves_no_orphans(launcher, tmp_path):
+    polite = launcher.Child("polite", [sys.executable, "-c", "import time; time.sleep(600)"], dict(os.environ), tmp_path)
+    stubborn = launcher.Child("stubborn", [sys.executable, "-c", STUBBORN], dict(os.environ), tmp_path)
+    grandchild = None
+    try:
+        end = time.monotonic() + 20
+        while time.monotonic() < end and not (tmp_path / "stubborn.log").read_text().strip():
+            time.sleep(0.05)
+        grandchild = int((tmp_path / "stubborn.log").read_text().split()[0])
+        assert _alive(grandchild)
+        t0 = time.monotonic()
+        launcher.stop_all([polite, stubborn], sigint_timeout=0.5, sigterm_timeout=0.5)
+        assert time.monotonic() - t0 < 10
+        assert polite.proc.returncode == -signal.SIGINT, "a well-behaved child ends on the forwarded SIGINT"
+        assert stubborn.proc.returncode == -signal.SIGKILL, "SIGINT and SIGTERM ignored: SIGKILL"
+        end = time.monotonic() + 5
+        while time.monotonic() < end and _alive(grandchild):
+            time.sleep(0.05)
+        assert not _alive(grandchild), "the child's own child was left behind"
+    finally:
+        for c in (polite, stubborn):
+            if c.proc.poll() is None:
+                os.killpg(c.pid, signal.SIGKILL)
+                c.proc.wait()
+        if grandchild and _alive(grandchild):
+            os.kill(grandchild, signal.SIGKILL)
+
+
+def test_free_domain_id_is_in_range(launcher):
+    for seed in (0, 1, 12345, os.getpid()):
+        assert 1 <= launcher.free_domain_id(seed) <= 101
+
+
+def test_standard_launch_file():
+    source = LAUNCH_FILE.read_text()
+    tree = ast.parse(source, filename=str(LAUNCH_FILE))
+    compile(tree, str(LAUNCH_FILE), "exec")
+    funcs = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "generate_launch_description" in funcs
+    for exe in ("world_sim", "central_node", "agent_node"):
+        assert f'executable="{exe}"' in source
+    if importlib.util.find_spec("launch") is None or importlib.util.find_spec("launch_ros") is None:
+        return  # ros2 launch is not installable here: compile-only (users with ROS get the import below)
+    spec = importlib.util.spec_from_file_location("swarm_launch", LAUNCH_FILE)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert mod.generate_launch_description().entities
