@@ -204,3 +204,23 @@ def test_world_model_object_loading(scen):
     st = w.object_status()
     assert st.strain < 1e-12 and st.speed_spread < 1e-12
     assert np.allclose(st.center, plan.center + np.array([1.0, 0.5]) * scen.params.dt)
+
+
+def test_batch_on_region_equals_on_region(scen):
+    from swarm_core.roles import batch_on_region
+
+    goals = np.random.default_rng(3).uniform(-5, 5, size=(5, 2))
+    one = [AgentBrain(i, scen.params) for i in range(5)]
+    many = [AgentBrain(i, scen.params) for i in range(5)]
+    for b1, b2 in zip(one, many):
+        b1.set_goal(goals[b1.agent_id], center=np.zeros(2))
+        b2.set_goal(goals[b2.agent_id], center=np.zeros(2))
+    regions = [RegionResult(np.zeros(2), 8.5, 1, "initial"), RegionResult(np.array([0.6, 0.1]), 8.5, 2, "direct"),
+               RegionResult(np.array([0.6, 0.1]), 8.5, 2, "direct"), RegionResult(np.array([1.0, 0.7]), 8.5, 3, "boundary")]
+    for r in regions:
+        for b in one:
+            b.on_region(r)
+        batch_on_region(many, r)
+    for b1, b2 in zip(one, many):
+        assert np.allclose(b1.goal, b2.goal, atol=1e-12) and b1.region_seq == b2.region_seq
+        assert b1.speed_limit == b2.speed_limit

@@ -28,7 +28,7 @@ import numpy as np
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.metrics import convergence_time, goal_error
 from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, MissionPhase, Phase1Plan, RegionResult,
-                              WorldModel, batch_commands)
+                              WorldModel, batch_commands, batch_on_region)
 from swarm_core.scenario import Scenario, scenario_to_dict
 
 
@@ -122,8 +122,7 @@ class HeadlessMission:
                         b.set_goal(value.goals[b.agent_id], center=value.center)
                     world.goals = value.goals.copy()
                 elif kind == "region":
-                    for b in brains:
-                        b.on_region(value)
+                    batch_on_region(brains, value)
                     region = value
                     world.goals = np.array([b.goal for b in brains])
                 elif kind == "phase":

@@ -38,7 +38,7 @@ from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor, scan_points
 
 __all__ = ["MissionPhase", "Phase1Plan", "RegionResult", "CentralPlanner", "AgentBrain", "MasterPlanner",
-           "WorldModel", "REGION_MODES", "batch_commands", "NoFreeCircle"]
+           "WorldModel", "REGION_MODES", "batch_commands", "batch_on_region", "NoFreeCircle"]
 
 #: Region modes in the order of the swarm_msgs/VirtualRegion MODE_* constants.
 REGION_MODES = ("initial", "direct", "boundary", "arrived", "blocked")
@@ -257,6 +257,28 @@ def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.nd
     out = np.zeros_like(pos)
     out[rows] = _limit_rows(eq1_velocity(pos, goals, fast, rows=rows), limits[rows])
     return out
+
+
+def batch_on_region(brains: Sequence[AgentBrain], region: RegionResult) -> None:
+    """``AgentBrain.on_region`` for many brains with one validation of the region (headless runner)."""
+    center = np.asarray(region.center, dtype=np.float64).reshape(2)
+    if not np.all(np.isfinite(center)):
+        raise ConfigError("region.center", f"must be finite, got {center.tolist()}", "send a finite [x, y] centre")
+    seq = int(region.seq)
+    v_max = None
+    for b in brains:
+        if seq <= b.region_seq:
+            continue
+        b.region_seq = seq
+        if seq >= 2:
+            v_max = b.params.v_max if v_max is None else v_max
+            b.speed_limit = float(v_max)
+            b._sync_pending = False
+        if b.ref_center is None or b.goal is None:
+            b.ref_center = center.copy()
+            continue
+        b.goal = b.goal + (center - b.ref_center)  # Eqs. 15-16 as a pure translation
+        b.ref_center = center
 
 
 # --------------------------------------------------------------------------------- master agent
