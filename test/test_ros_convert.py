@@ -150,3 +150,32 @@ def test_poses_points_and_obstacles_round_trip(scenario):
     for a, b in zip(obstacles, scenario.obstacles):
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-4)  # Point32 is float32
     np.testing.assert_allclose(bounds, scenario.bounds, rtol=1e-6)
+
+
+@pytest.mark.parametrize("n,frame", [(0, "world"), (1, ""), (10, "world"), (100, "world"), (7, "")])
+def test_raw_pose_array_decoding_equals_deserialisation(n, frame):
+    rng = np.random.default_rng(n)
+    pos = rng.normal(size=(n, 2)) * 50.0
+    msg = convert.array_to_pose_array(pos, convert.ns_to_stamp(3_141_592_653))
+    msg.header.frame_id = frame
+    msg.poses = list(msg.poses)
+    for pose in msg.poses:
+        pose.position.z = 1.5  # other fields must not leak into x, y
+        pose.orientation.z = 0.25
+    data = serialize_message(msg)
+    stamp_ns, got = convert.pose_array_cdr_to_array(data, n)
+    assert stamp_ns == 3_141_592_653
+    np.testing.assert_array_equal(got.reshape(-1, 2), pos.reshape(-1, 2))
+    np.testing.assert_array_equal(got.reshape(-1, 2), convert.poses_to_array(deserialize_message(data, PoseArray)))
+
+
+def test_raw_pose_array_rejects_wrong_frame_count_and_truncation():
+    msg = convert.array_to_pose_array(np.zeros((3, 2)), convert.ns_to_stamp(0))
+    msg.header.frame_id = "map"
+    with pytest.raises(ConfigError, match="world"):
+        convert.pose_array_cdr_to_array(serialize_message(msg))
+    data = serialize_message(convert.array_to_pose_array(np.zeros((3, 2)), convert.ns_to_stamp(0)))
+    with pytest.raises(ConfigError, match="expected 4 poses"):
+        convert.pose_array_cdr_to_array(data, 4)
+    with pytest.raises(ConfigError, match="truncated"):
+        convert.pose_array_cdr_to_array(data[:-8], 3)

@@ -120,7 +120,7 @@ class AgentNode(Node):
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
-        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS)
+        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
         self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
         self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS)
         self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS)
@@ -147,13 +147,13 @@ class AgentNode(Node):
         p = msg.pose.pose.position
         self._own_odom = np.array([p.x, p.y])
 
-    def _on_poses(self, msg: PoseArray) -> None:
+    def _on_poses(self, data: bytes) -> None:
         try:
-            pos = convert.poses_to_array(msg, self.n_agents)
+            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
             return
-        self._poses[convert.stamp_to_ns(msg.header.stamp)] = pos
+        self._poses[stamp_ns] = pos
         _trim(self._poses)
         self._try_step()
 

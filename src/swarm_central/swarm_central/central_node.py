@@ -118,7 +118,7 @@ class CentralNode(Node):
         self._subscribe_world()
 
     def _subscribe_world(self) -> None:
-        self._poses_sub = self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
         self._status_sub = self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
 
     # --- inputs -------------------------------------------------------------------------------------
@@ -129,9 +129,10 @@ class CentralNode(Node):
             del self._scans[min(self._scans)]
         self._try_step()
 
-    def _on_poses(self, msg: PoseArray) -> None:
+    def _on_poses(self, data: bytes) -> None:
         try:
-            self._poses[convert.stamp_to_ns(msg.header.stamp)] = convert.poses_to_array(msg, self.n_agents)
+            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
+            self._poses[stamp_ns] = pos
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
             return
