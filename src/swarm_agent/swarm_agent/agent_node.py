@@ -383,7 +383,7 @@ def _trim(cache: dict) -> None:
 
 def probe_agent_id() -> int | None:
     """Read the ``agent_id`` parameter from the command line before the node is built (for naming)."""
-    probe = rclpy.create_node("agent_probe", start_parameter_services=False, enable_rosout=False)
+    probe = rclpy.create_node("_agent_probe", start_parameter_services=False, enable_rosout=False)  # hidden name
     try:
         value = probe.declare_parameter("agent_id", -1).value
     finally:
