@@ -1,0 +1,171 @@
+#!/usr/bin/env python3
+"""Benchmark of the full multi-process ROS 2 system (prints figures; not a test).
+
+    scripts/benchmark_ros.py [--runs 10:1,30:5,100:10] [--scenario narrow_corners] [--seed 1] [--out DIR]
+
+Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``) with N agents and K agent nodes
+per process (``N:K``; K = 1 is one ``agent_node`` process per agent, K > 1 uses ``agent_group``).
+Figures per run:
+
+* real-time factor: sim time / wall time of the stepping (first to last ``/swarm/status`` the
+  launcher saw; discovery and start-up are reported separately) - target >= 10x at N = 10;
+* memory of every child process, sampled every 0.25 s from ``/proc/<pid>/status`` (VmRSS, the
+  peak is reported) and ``/proc/<pid>/smaps_rollup`` (Pss: shared library pages split between the
+  processes that map them) - target <= 100 MB RSS per agent process;
+* CPU seconds (user + system) of the sim, the central node and the agent processes.
+
+Run it through the built workspace (``. scripts/env.sh`` first, or ``scripts/run``'s environment).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+_TICK = os.sysconf("SC_CLK_TCK")
+
+
+def _children(ppid: int) -> list[int]:
+    out = []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            stat = Path(f"/proc/{d}/stat").read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[1].split()
+        if int(fields[1]) == ppid:
+            out.append(int(d))
+    return out
+
+
+def _kb(path: str, key: str) -> int | None:
+    try:
+        for line in Path(path).read_text().splitlines():
+            if line.startswith(key + ":"):
+                return int(line.split()[1])
+    except OSError:
+        return None
+    return None
+
+
+def _cpu_s(pid: int) -> float | None:
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / _TICK
+
+
+def _kind(pid: int) -> str:
+    try:
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+    except OSError:
+        return "?"
+    for exe in ("world_sim", "central_node", "agent_group", "agent_node"):
+        if f"lib/swarm_{'sim' if exe == 'world_sim' else 'central' if exe == 'central_node' else 'agent'}/{exe}" in cmd:
+            return exe
+    return "?"
+
+
+def run_one(n: int, k: int, scenario: str, seed: int, out: Path) -> dict:
+    cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", scenario, "--agents", str(n),
+           "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out)]
+    t0 = time.monotonic()
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    peak_rss: dict[int, int] = {}
+    peak_pss: dict[int, int] = {}
+    cpu: dict[int, float] = {}
+    kinds: dict[int, str] = {}
+    try:
+        while proc.poll() is None:
+            for pid in _children(proc.pid):
+                if pid not in kinds:
+                    kinds[pid] = _kind(pid)
+                rss = _kb(f"/proc/{pid}/status", "VmRSS")
+                pss = _kb(f"/proc/{pid}/smaps_rollup", "Pss")
+                c = _cpu_s(pid)
+                if rss:
+                    peak_rss[pid] = max(peak_rss.get(pid, 0), rss)
+                if pss:
+                    peak_pss[pid] = max(peak_pss.get(pid, 0), pss)
+                if c is not None:
+                    cpu[pid] = c
+            time.sleep(0.25)
+        err = proc.stderr.read()
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+            proc.wait()
+    wall = time.monotonic() - t0
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
+
+    def by_kind(d: dict[int, float], kind: str) -> list[float]:
+        return [v for pid, v in d.items() if kinds.get(pid) == kind]
+
+    agent_kind = "agent_node" if k <= 1 else "agent_group"
+    mb = 1024.0
+    return {
+        "agents": n, "per_process": k, "exit": proc.returncode, "outcome": summary.get("final_phase"),
+        "failure": summary.get("failure_reason"), "sim_time_s": summary.get("sim_time_s"),
+        "steps": summary.get("steps"), "stepping_wall_s": summary.get("stepping_wall_time_s"),
+        "wall_s": wall, "rtf": summary.get("real_time_factor"),
+        "startup_s": (wall - summary["stepping_wall_time_s"]) if summary.get("stepping_wall_time_s") else None,
+        "agent_processes": len(by_kind(peak_rss, agent_kind)),
+        "agent_rss_mb": [v / mb for v in by_kind(peak_rss, agent_kind)],
+        "agent_pss_mb": [v / mb for v in by_kind(peak_pss, agent_kind)],
+        "sim_rss_mb": max(by_kind(peak_rss, "world_sim"), default=0) / mb,
+        "central_rss_mb": max(by_kind(peak_rss, "central_node"), default=0) / mb,
+        "cpu_sim_s": sum(by_kind(cpu, "world_sim")), "cpu_central_s": sum(by_kind(cpu, "central_node")),
+        "cpu_agents_s": sum(by_kind(cpu, agent_kind)),
+        "stderr_tail": err.strip().splitlines()[-2:],
+    }
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--runs", default="10:1,30:5,100:10", help="comma-separated N:K (agents : agents per process)")
+    ap.add_argument("--scenario", default="narrow_corners")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", help="keep the runs here (default: a temporary directory)")
+    args = ap.parse_args()
+    base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="benchmark_ros_"))
+    print(f"benchmark_ros: scenario {args.scenario}, seed {args.seed}, lockstep; machine: {os.cpu_count()} CPUs; "
+          f"runs in {base}")
+    results = []
+    for item in args.runs.split(","):
+        n, k = (int(x) for x in item.split(":"))
+        r = run_one(n, k, args.scenario, args.seed, base / f"n{n}_k{k}")
+        results.append(r)
+        rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]
+        print(f"\nN = {n:3d}, {k} agent(s)/process ({r['agent_processes']} agent processes): {r['outcome']} "
+              f"{('(' + r['failure'] + ')') if r['failure'] else ''}")
+        if r["rtf"]:
+            print(f"  sim {r['sim_time_s']:.1f} s in {r['steps']} steps, stepping wall {r['stepping_wall_s']:.1f} s "
+                  f"-> real-time factor {r['rtf']:.1f}x; start-up and shutdown {r['startup_s']:.1f} s")
+        if rss:
+            print(f"  agent process RSS peak: median {statistics.median(rss):.0f} MB, max {max(rss):.0f} MB; "
+                  f"PSS median {statistics.median(pss):.0f} MB; world_sim RSS {r['sim_rss_mb']:.0f} MB, "
+                  f"central RSS {r['central_rss_mb']:.0f} MB")
+        print(f"  CPU s: world_sim {r['cpu_sim_s']:.1f}, central {r['cpu_central_s']:.1f}, "
+              f"agents {r['cpu_agents_s']:.1f} in total")
+        if r["exit"] not in (0,):
+            print(f"  launcher exit {r['exit']}: {' / '.join(r['stderr_tail'])}")
+    (base / "benchmark_ros.json").write_text(json.dumps(results, indent=2))
+    print(f"\nfigures also in {base / 'benchmark_ros.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
