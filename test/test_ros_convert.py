@@ -179,3 +179,19 @@ def test_raw_pose_array_rejects_wrong_frame_count_and_truncation():
         convert.pose_array_cdr_to_array(data, 4)
     with pytest.raises(ConfigError, match="truncated"):
         convert.pose_array_cdr_to_array(data[:-8], 3)
+
+
+@pytest.mark.parametrize("agent_id", [0, 7, 123])
+def test_raw_scan_decoding_gives_the_same_world_points(scenario, agent_id):
+    p = scenario.params
+    pos, ranges = _scans(scenario, beta=0.2)
+    msg = convert.ranges_to_scan(ranges[1], convert.ns_to_stamp(987_654_321), agent_id, 0.2, p.sensor_range)
+    data = serialize_message(msg)
+    fast = convert.scan_cdr_to_data(data)
+    slow = deserialize_message(data, LaserScan)
+    assert fast.stamp_ns == 987_654_321 and fast.frame_id == f"robot_{agent_id}/base_link"
+    assert convert.scan_stamp_ns(slow) == fast.stamp_ns
+    np.testing.assert_array_equal(convert.scan_ranges(fast), convert.scan_ranges(slow))
+    np.testing.assert_array_equal(convert.scan_to_world_points(fast, pos[1]), convert.scan_to_world_points(slow, pos[1]))
+    with pytest.raises(ConfigError, match="truncated"):
+        convert.scan_cdr_to_data(data[:-12])

@@ -169,6 +169,7 @@ class AgentNode(Node):
             self.get_logger().error(f"ignoring /swarm/goals seq {msg.seq}: {exc}")
             return
         self._goal_plans[int(msg.seq)] = plan
+        _trim(self._goal_plans)
         self._try_step()
 
     def _on_region(self, msg: VirtualRegion) -> None:
@@ -177,6 +178,8 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/region: {exc}")
             return
+        for old in [q for q in self._regions if q < self._applied_region_seq]:
+            del self._regions[old]  # applied already; keep the one in force and newer ones
         self._try_step()
 
     def _on_master(self, msg: MasterDesignation) -> None:

@@ -13,6 +13,7 @@ precision (about 1e-7 relative) against the headless run.
 from __future__ import annotations
 
 import array
+import dataclasses
 import math
 import struct
 from typing import Sequence
@@ -160,6 +161,54 @@ def ranges_to_scan(ranges: np.ndarray, stamp: Time, agent_id: int, beta: float, 
     msg.range_max = float(max_range)
     msg.ranges = array.array("f", out.astype(np.float32).tobytes())
     return msg
+
+
+@dataclasses.dataclass(frozen=True)
+class ScanData:
+    """The LaserScan fields the planners use, decoded straight from CDR (see :func:`scan_cdr_to_data`).
+
+    Duck-types with sensor_msgs/LaserScan for :func:`scan_ranges` / :func:`scan_to_world_points`.
+    """
+
+    stamp_ns: int
+    frame_id: str
+    angle_min: float  # rad
+    angle_increment: float  # rad
+    range_min: float  # m
+    range_max: float  # m
+    ranges: np.ndarray  # (m,) float32, m
+
+
+def scan_stamp_ns(msg: "LaserScan | ScanData") -> int:
+    """Stamp of a LaserScan or ScanData, integer ns."""
+    return msg.stamp_ns if isinstance(msg, ScanData) else stamp_to_ns(msg.header.stamp)
+
+
+def scan_cdr_to_data(data: bytes) -> "ScanData | LaserScan":
+    """Serialized (CDR) sensor_msgs/LaserScan -> :class:`ScanData` without Python message objects.
+
+    Classic little-endian CDR (rmw_fastrtps, encapsulation 0x0001); anything else is deserialised
+    normally and returned as a LaserScan. Raises ConfigError for a truncated message.
+    """
+    buf = memoryview(data)
+    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
+        from rclpy.serialization import deserialize_message
+
+        return deserialize_message(bytes(data), LaserScan)
+    body = buf[4:]
+    sec, nsec, slen = struct.unpack_from("<iII", body, 0)
+    frame = bytes(body[12:12 + max(slen - 1, 0)]).decode("utf-8", "replace")
+    off = (12 + slen + 3) & ~3
+    if off + 32 > len(body):
+        raise ConfigError("scan", "truncated LaserScan", "publish a valid sensor_msgs/LaserScan")
+    a_min, _a_max, a_inc, _t_inc, _scan_t, r_min, r_max, count = struct.unpack_from("<7fI", body, off)
+    off += 32
+    if off + 4 * count > len(body):
+        raise ConfigError("scan.ranges", f"truncated: {count} ranges do not fit in {len(body)} bytes",
+                          "publish a valid sensor_msgs/LaserScan")
+    ranges = np.frombuffer(body, dtype="<f4", count=count, offset=off).copy()
+    return ScanData(stamp_ns=int(sec) * _NS_PER_S + int(nsec), frame_id=frame, angle_min=a_min,
+                    angle_increment=a_inc, range_min=r_min, range_max=r_max, ranges=ranges)
 
 
 def scan_ranges(msg: LaserScan, field: str = "scan") -> np.ndarray:

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
+from swarm_core.errors import ConfigError
 from swarm_core.params import Params
 from swarm_core.roles import MasterPlanner, RegionResult
 from swarm_msgs.msg import StepAck, VirtualRegion
@@ -54,7 +55,7 @@ class MasterRole:
         self._acked_step = -1
         self._last_plan_ns: int | None = None
         self._subs = [node.create_subscription(LaserScan, convert.scan_topic(j),
-                                               lambda msg, j=j: self.add_scan(j, msg), SENSOR_QOS)
+                                               lambda data, j=j: self._on_scan_cdr(j, data), SENSOR_QOS, raw=True)
                       for j in range(self.n_agents) if j != self.agent_id]
         self._region_pub = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
         self._ack_pub = node.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
@@ -92,9 +93,17 @@ class MasterRole:
 
     # --- data -------------------------------------------------------------------------------
 
-    def add_scan(self, agent_id: int, msg: LaserScan) -> None:
+    def _on_scan_cdr(self, agent_id: int, data: bytes) -> None:
+        try:
+            scan = convert.scan_cdr_to_data(data)
+        except ConfigError as exc:
+            self.node.get_logger().error(f"ignoring {convert.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
+            return
+        self.add_scan(agent_id, scan)
+
+    def add_scan(self, agent_id: int, msg: "LaserScan | convert.ScanData") -> None:
         """Store agent ``agent_id``'s scan under its stamp; finish the pending step when complete."""
-        stamp = convert.stamp_to_ns(msg.header.stamp)
+        stamp = convert.scan_stamp_ns(msg)
         if self._pending is not None and stamp < self._pending[1]:
             return
         self._scans.setdefault(stamp, {})[agent_id] = msg
@@ -134,7 +143,7 @@ class MasterRole:
 
     def add_own_scan(self, msg: LaserScan) -> None:
         """Real-time mode: keep the master's own latest scan beside the others'."""
-        self._scans.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[self.agent_id] = msg
+        self._scans.setdefault(convert.scan_stamp_ns(msg), {})[self.agent_id] = msg
 
     def plan_latest(self, positions: np.ndarray, now_ns: int, step: int) -> None:
         """Real-time mode: every ``replan_period`` (node clock) fuse each agent's latest scan and plan.

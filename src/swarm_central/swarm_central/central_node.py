@@ -73,7 +73,7 @@ class CentralNode(Node):
         self.last_step = -1
         self.stepped_back = False
 
-        self._scans: dict[int, dict[int, LaserScan]] = {}  # stamp ns -> agent id -> scan
+        self._scans: dict[int, dict[int, convert.ScanData]] = {}  # stamp ns -> agent id -> scan
         self._poses: dict[int, np.ndarray] = {}
         self._statuses: dict[int, MissionStatus] = {}
         self._status_sub = None
@@ -86,7 +86,7 @@ class CentralNode(Node):
         self._ack_pub = self.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
         self._points_pub = self.create_publisher(PointCloud2, "/swarm/map_points", LATCHED_QOS)
         self._scan_subs = [self.create_subscription(LaserScan, convert.scan_topic(i),
-                                                    lambda msg, i=i: self._on_scan(i, msg), SENSOR_QOS)
+                                                    lambda data, i=i: self._on_scan(i, data), SENSOR_QOS, raw=True)
                            for i in range(self.n_agents)]
         self._started = time.monotonic()
         self._last_wait_log = 0.0
@@ -123,8 +123,13 @@ class CentralNode(Node):
 
     # --- inputs -------------------------------------------------------------------------------------
 
-    def _on_scan(self, agent_id: int, msg: LaserScan) -> None:
-        self._scans.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[agent_id] = msg
+    def _on_scan(self, agent_id: int, data: bytes) -> None:
+        try:
+            msg = convert.scan_cdr_to_data(data)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring {convert.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
+            return
+        self._scans.setdefault(convert.scan_stamp_ns(msg), {})[agent_id] = msg
         while len(self._scans) > _KEEP:
             del self._scans[min(self._scans)]
         self._try_step()
@@ -269,7 +274,7 @@ class CentralNode(Node):
         now = self.get_clock().now()
         step = int(self._statuses[max(self._statuses)].step) if self._statuses else 0
         if self.plan is None:
-            latest: dict[int, LaserScan] = {}
+            latest: dict[int, convert.ScanData] = {}
             for s in sorted(self._scans):
                 latest.update(self._scans[s])
             if len(latest) < self.n_agents:
