@@ -102,6 +102,44 @@ def _positions(m: PoseArray) -> np.ndarray:
     return np.array([[p.position.x, p.position.y] for p in m.poses])
 
 
+def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
+    from geometry_msgs.msg import Pose, Quaternion
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import deserialize_message, serialize_message
+    from swarm_sim.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
+
+    rng = np.random.default_rng(0)
+    q = Quaternion(z=0.2, w=0.98)
+    for child in ("robot_0/base_link", "robot_12/base_link", "r"):
+        o = Odometry()
+        o.header.frame_id, o.child_frame_id, o.pose.pose.orientation = "world", child, q
+        tpl = OdometryTemplate(o)
+        for _ in range(3):
+            x, y, vx, vy = rng.normal(size=4) * 50
+            ns = int(rng.integers(0, 10**12))
+            o.header.stamp = Time(sec=ns // 10**9, nanosec=ns % 10**9)
+            o.pose.pose.position.x, o.pose.pose.position.y = x, y
+            o.twist.twist.linear.x, o.twist.twist.linear.y = vx, vy
+            # equal as messages (CDR padding bytes are unspecified, so bytes may differ there)
+            data = tpl.serialize(ns, x, y, vx, vy)
+            assert len(data) == len(serialize_message(o)) and deserialize_message(data, Odometry) == o
+    for n in (1, 2, 7):
+        pa = PoseArray(header=Header(frame_id="world"), poses=[Pose(orientation=q) for _ in range(n)])
+        tpl = PoseArrayTemplate(pa)
+        pos = rng.normal(size=(n, 2)) * 30
+        for i, p in enumerate(pa.poses):
+            p.position.x, p.position.y = pos[i]
+        pa.header.stamp = Time(sec=12, nanosec=50_000_000)
+        data = tpl.serialize(12_050_000_000, pos)
+        assert len(data) == len(serialize_message(pa)) and deserialize_message(data, PoseArray) == pa
+    for frame in ("", "w", "world", "robot_3/base_link", "abcdefg"):
+        m = TwistStamped(header=Header(stamp=Time(sec=3, nanosec=7), frame_id=frame))
+        m.twist.linear.x, m.twist.linear.y = 0.125, -2.5
+        data = serialize_message(m)
+        assert read_twist_stamped(data) == (3_000_000_007, 0.125, -2.5)
+        assert read_stamp(data, TwistStamped) == 3_000_000_007
+
+
 def test_parameters_are_validated():
     h = Harness(offset=61)
     try:

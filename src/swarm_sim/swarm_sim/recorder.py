@@ -130,12 +130,13 @@ class TopicRecorder:
 
     def record(self, topic_or_publisher: str | Publisher, msg: Any,
                log_time_ns: int | None = None) -> None:
-        """Write ``msg`` (a message object published by this node) on a topic from :meth:`add_published`."""
+        """Write ``msg`` (a message object published by this node, or its CDR bytes when the node
+        serialised it once to publish it) on a topic from :meth:`add_published`."""
         topic = topic_or_publisher if isinstance(topic_or_publisher, str) else topic_or_publisher.topic_name
         entry = self._entries.get(topic)
         if entry is None:
             raise ConfigError(topic, "is not recorded", "call add_published(publisher) first")
-        self._write(entry, serialize_message(msg), log_time_ns)
+        self._write(entry, msg if isinstance(msg, (bytes, bytearray)) else serialize_message(msg), log_time_ns)
 
     # -- barrier hooks --------------------------------------------------------------------------
 

@@ -43,7 +43,7 @@ import numpy as np
 import rclpy
 import yaml
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion, TwistStamped
+from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -51,7 +51,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
@@ -62,6 +62,8 @@ from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             StepAck, VirtualRegion)
 from visualization_msgs.msg import MarkerArray
+
+from swarm_sim.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 
 EXIT_ARRIVED = 0
 EXIT_FAILED = 1
@@ -92,11 +94,6 @@ SENSOR_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliabili
 def stamp_of_ns(ns: int) -> Time:
     """Integer nanoseconds -> builtin_interfaces/Time (exact)."""
     return Time(sec=int(ns) // _NS, nanosec=int(ns) % _NS)
-
-
-def ns_of_stamp(stamp: Time) -> int:
-    """builtin_interfaces/Time -> integer nanoseconds (exact)."""
-    return int(stamp.sec) * _NS + int(stamp.nanosec)
 
 
 def yaw_quaternion(yaw: float) -> Quaternion:
@@ -296,6 +293,8 @@ class WorldSimNode(Node):
         self._poses = PoseArray(header=Header(frame_id=WORLD_FRAME),
                                 poses=[Pose(orientation=q) for _ in range(self.n)])
         self._cos_b, self._sin_b = math.cos(self.params.beta), math.sin(self.params.beta)
+        self._odom_tpl = [OdometryTemplate(o) for o in self._odoms]
+        self._poses_tpl = PoseArrayTemplate(self._poses)
 
     def _build_recorder(self) -> None:
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
@@ -342,9 +341,11 @@ class WorldSimNode(Node):
         self._pub(self.obstacles_pub, msg, 0)
 
     def _pub(self, pub: Any, msg: Any, t_ns: int) -> None:
-        pub.publish(msg)
+        """Publish ``msg`` (a message or its CDR bytes) and record the same bytes (serialised once)."""
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
+        pub.publish(data)
         if self.recorder is not None:
-            self.recorder.record(pub, msg, t_ns)
+            self.recorder.record(pub, data, t_ns)
 
     # ------------------------------------------------------------------------------ discovery
     def missing_peers(self) -> list[str]:
@@ -400,22 +401,21 @@ class WorldSimNode(Node):
 
     # ------------------------------------------------------------------------------ inputs
     def _on_cmd(self, i: int, data: bytes) -> None:
-        msg = deserialize_message(data, TwistStamped)
-        v = (msg.twist.linear.x, msg.twist.linear.y)
+        stamp_ns, vx, vy = read_twist_stamped(data)
+        v = (vx, vy)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
             self.get_logger().error(f"robot_{i}: non-finite cmd_vel ({v[0]}, {v[1]}) ignored, using zero",
                                     throttle_duration_sec=5.0)
             v = (0.0, 0.0)
         self.latest_cmds[i] = v
-        if self.mode == "lockstep" and ns_of_stamp(msg.header.stamp) == self.barrier.stamp_ns:
+        if self.mode == "lockstep" and stamp_ns == self.barrier.stamp_ns:
             self.barrier.cmds[i] = v
             self._try_advance()
 
     def _on_scan(self, i: int, data: bytes) -> None:
         if self.mode != "lockstep" or self.barrier.scans[i]:
             return
-        msg = deserialize_message(data, LaserScan)
-        if ns_of_stamp(msg.header.stamp) == self.barrier.stamp_ns:
+        if read_stamp(data, LaserScan) == self.barrier.stamp_ns:
             self.barrier.scans[i] = True
             self._try_advance()
 
@@ -611,21 +611,13 @@ class WorldSimNode(Node):
         self.last_publish_wall = time.monotonic()
         w = self.world
         self._pub(self.clock_pub, ClockMsg(clock=stamp), t_ns)
-        pos, vel = w.positions, w.velocities
+        pos = w.positions.tolist()
         c, s = self._cos_b, self._sin_b
-        for i in range(self.n):
-            o = self._odoms[i]
-            o.header.stamp = stamp
-            pp = o.pose.pose.position
-            pp.x, pp.y = float(pos[i, 0]), float(pos[i, 1])
-            vx, vy = float(vel[i, 0]), float(vel[i, 1])
-            tl = o.twist.twist.linear  # body frame robot_<i>/base_link (rotated by beta)
-            tl.x, tl.y = c * vx + s * vy, -s * vx + c * vy
-            self._pub(self.odom_pubs[i], o, t_ns)
-        self._poses.header.stamp = stamp
-        for i, pose in enumerate(self._poses.poses):
-            pose.position.x, pose.position.y = float(pos[i, 0]), float(pos[i, 1])
-        self._pub(self.poses_pub, self._poses, t_ns)
+        vel = w.velocities
+        body = np.column_stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1]]).tolist()
+        for i in range(self.n):  # twist in the body frame robot_<i>/base_link (rotated by beta)
+            self._pub(self.odom_pubs[i], self._odom_tpl[i].serialize(t_ns, pos[i][0], pos[i][1], *body[i]), t_ns)
+        self._pub(self.poses_pub, self._poses_tpl.serialize(t_ns, w.positions), t_ns)
         st = w.object_status()
         self._pub(self.object_pub, self._object_msg(st, stamp), t_ns)
         if self.markers_period > 0 and t_ns >= self.next_marker_ns:
