@@ -14,6 +14,16 @@ P = Params()
 R = P.r_c + P.circle_margin
 
 
+def test_recovery_backs_away_from_a_point_seen_inside_the_margin():
+    f = CircleFitter(P)
+    q = np.array([[R - 0.1, 0.0]])  # seen only now, inside the margin band
+    r = f.next(np.zeros(2), np.array([50.0, 0.0]), q)
+    assert np.hypot(*(q[0] - r.center)) > R - 0.1 and np.hypot(*(q[0] - r.center)) >= P.r_c
+    g = CircleFitter(P)
+    with pytest.raises(NoFreeCircle):  # a point inside r_c itself: no circle may be returned near it
+        g.next(np.zeros(2), np.array([50.0, 0.0]), np.array([[P.r_c - 1.0, 0.0]]))
+
+
 def wall(x0, y0, x1, y1, step=0.1):
     """Dense obstacle points along a segment."""
     n = max(2, int(math.hypot(x1 - x0, y1 - y0) / step) + 1)
@@ -168,6 +178,11 @@ def test_fitter_never_returns_a_circle_holding_an_obstacle_point(pts, tx, ty, st
             return
         known = np.vstack([seen, new]) if accumulate else new
         seen = np.vstack([seen, new])
-        assert min_dist(r.center, known) >= R - 1e-9
+        # never a point inside the circle of radius r_c; the margin band only holds points that
+        # were already inside it at the previous centre, and those got farther away
+        assert min_dist(r.center, known) >= P.r_c - 1e-9
+        d0 = np.hypot(*(known - c).T)
+        d1 = np.hypot(*(known - r.center).T)
+        assert np.all((d1 >= R - 1e-9) | ((d0 < R) & (d1 > d0)))
         assert np.hypot(*(r.center - c)) <= params.phase2_step + 1e-9
         c = r.center

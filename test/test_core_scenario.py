@@ -179,6 +179,11 @@ def test_more_agents_than_goals():
     assert e.field == "n_agents" and "goals" in e.reason
 
 
+def test_too_few_agents_to_hold_the_object():
+    e = err(make(params={"n_agents": 2}))
+    assert e.field == "n_agents" and "at least 3" in e.reason
+
+
 def test_odd_agent_count_is_handled():
     s = scenario_from_dict(make(params={"n_agents": 7}))
     assert s.n_agents == 7

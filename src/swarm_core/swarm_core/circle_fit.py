@@ -4,7 +4,8 @@ A circle of radius r_c centred at c is *free* when every known obstacle point li
 ``R = r_c + circle_margin`` from c and, if ``bounds`` are given, the disc of radius R lies inside
 them. A move c0 -> c1 is *safe* when the capsule swept by the disc of radius R along the segment
 holds no point either; a point that is already nearer than R to c0 (seen only now) only has to get
-no nearer during the move.
+no nearer during the move and end farther than before (and beyond r_c), so the circle can back away
+from it instead of being stuck. A returned circle never holds a point within r_c.
 
 * :meth:`CircleFitter.initial` (Phase 1): the free circle nearest the swarm's centroid, searched on
   rings of candidates around it (least travel for the swarm).
@@ -151,9 +152,15 @@ class CircleFitter:
         return ok
 
     def move_safe(self, c0: np.ndarray, c1: np.ndarray, points: np.ndarray) -> np.ndarray:
-        """``(C,)`` bool: the disc sweeping from ``c0`` to each ``c1`` row meets no point (see module doc)."""
+        """``(C,)`` bool: the move from ``c0`` to each ``c1`` row is safe (see the module docstring).
+
+        Every point must end at least ``r_c + circle_margin`` from ``c1``, except a point already
+        inside that margin at ``c0`` (seen only now): it may stay in the margin band if it ends
+        farther than it was (the circle backs away from it) and outside ``r_c``. The disc never
+        sweeps nearer than ``min(r_c + margin, d0)`` to any point.
+        """
         c1 = np.asarray(c1, dtype=np.float64).reshape(-1, 2)
-        ok = self.disc_free(c1, points)
+        ok = self._inside_bounds(c1)
         if points.shape[0] == 0:
             return ok
         e = c1 - c0  # (C, 2)
@@ -163,9 +170,12 @@ class CircleFitter:
         dx = w[:, 0:1] - t * e[:, 0]
         dy = w[:, 1:2] - t * e[:, 1]
         dseg = np.sqrt(dx * dx + dy * dy)
-        d0 = np.sqrt(np.einsum("ij,ij->i", w, w))
-        need = np.minimum(self.radius, d0)[:, None] - 1e-9
-        ok &= np.all(dseg >= need, axis=0)
+        d0 = np.sqrt(np.einsum("ij,ij->i", w, w))[:, None]
+        ex = w[:, 0:1] - e[:, 0]
+        ey = w[:, 1:2] - e[:, 1]
+        d1 = np.sqrt(ex * ex + ey * ey)  # (P, C) point to new centre
+        end_ok = (d1 >= self.radius) | ((d0 < self.radius) & (d1 >= self.params.r_c) & (d1 > d0 + 1e-6))
+        ok &= np.all(end_ok & (dseg >= np.minimum(self.radius, d0) - 1e-9), axis=0)
         return ok
 
     def _visible(self, origin: np.ndarray, centers: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -397,6 +397,11 @@ def validate_scenario(s: Scenario, where: str = "scenario", bounds_geom: shapely
                           f"Assumption 1 violated: the object reaches {reach:.2f} m from its centre, beyond r_c = {p.r_c} m "
                           f"(largest dimension must fit in 2 r_c = {2 * p.r_c} m)",
                           f"shrink the object or raise params.r_c to >= {reach:.2f}")
+    from swarm_core.object_model import MIN_SUPPORTERS
+
+    if p.n_agents < MIN_SUPPORTERS:
+        raise ConfigError("n_agents", f"N = {p.n_agents} agents cannot hold the object (at least {MIN_SUPPORTERS} "
+                          "must support it)", f"use {MIN_SUPPORTERS} or more agents")
     cap, counts = footprint_goal_capacity(s.footprint_local, p)
     need = (p.n_agents + 1) // 2
     if need > cap:
