@@ -2,7 +2,7 @@
 """Replay a recorded run onto live ROS 2 topics, like ``ros2 bag play --clock``.
 
     scripts/replay.py BAG [--rate R] [--loop] [--topics T [T ...]] [--start S]
-                          [--clock-hz HZ] [--no-clock] [--delay D] [--wait-for TOPIC ...]
+                          [--clock-hz HZ] [--no-clock] [--delay D] [--wait-for TOPIC ...] [--min-depth N]
 
 ``BAG`` is a run directory (holding ``bag/``), a rosbag2 bag directory or its ``.mcap`` file.
 
@@ -20,6 +20,9 @@
   start, and the clock jumps back; ``--topics`` limits the replay to those topics.
 * ``--wait-for TOPIC`` waits (up to ``--wait-timeout`` s) until a subscriber of TOPIC is matched
   before playing, so no early message is lost to DDS discovery; ``--delay D`` waits D s.
+* ``--min-depth N`` raises the history depth of every replayed topic (depth plays no part in QoS
+  matching): a reliable publisher keeping the last 10 messages drops what a slow subscriber has
+  not acknowledged yet, which shows when replaying far faster than recorded.
 * Ctrl-C (SIGINT) or SIGTERM stops cleanly with exit status 0. A missing, empty, truncated or
   unreadable bag, or a message type that is not installed, gives a one-line error and status 2.
 
@@ -127,7 +130,7 @@ class Player:
     """Publishes a bag's messages in log-time order, paced against the wall clock, with /clock."""
 
     def __init__(self, source: BagSource, node: Any, topics: Sequence[str], rate: float, start_s: float,
-                 clock: bool, clock_hz: float, stop: threading.Event) -> None:
+                 clock: bool, clock_hz: float, stop: threading.Event, min_depth: int = 0) -> None:
         from rosgraph_msgs.msg import Clock
 
         self.source, self.node, self.rate, self.stop = source, node, rate, stop
@@ -137,8 +140,10 @@ class Player:
         self.publishers: dict[str, Any] = {}
         for name in self.topics:
             info = source.topics[name]
-            self.publishers[name] = node.create_publisher(message_class(info.msgtype), name,
-                                                          qos_from_recorded(info.qos_profiles, name))
+            qos = qos_from_recorded(info.qos_profiles, name)
+            if min_depth > qos.depth:
+                qos.depth = min_depth  # history depth plays no part in QoS matching
+            self.publishers[name] = node.create_publisher(message_class(info.msgtype), name, qos)
         self.clock_pub = None
         if clock:
             from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -244,6 +249,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--wait-for", nargs="+", default=[], metavar="TOPIC",
                    help="wait until each TOPIC has a matched subscriber before playing")
     p.add_argument("--wait-timeout", type=float, default=30.0, help="limit for --wait-for, s (default 30)")
+    p.add_argument("--min-depth", type=int, default=0, metavar="N",
+                   help="raise every replayed topic's history depth to at least N (default: as recorded); a "
+                        "reliable publisher with a short history drops what a slow subscriber has not yet "
+                        "acknowledged, which matters when replaying much faster than recorded")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p.parse_args(argv)
 
@@ -255,6 +264,8 @@ def _validate(args: argparse.Namespace, source: BagSource) -> list[str]:
         raise ConfigError("--start", f"must be >= 0 s, got {args.start}", "give the seconds to skip, e.g. --start 20")
     if not args.clock_hz > 0:
         raise ConfigError("--clock-hz", f"must be > 0, got {args.clock_hz}", "use e.g. --clock-hz 100")
+    if not 0 <= args.min_depth <= 1_000_000:
+        raise ConfigError("--min-depth", f"must be 0..1000000, got {args.min_depth}", "use e.g. --min-depth 1000")
     if not args.delay >= 0:
         raise ConfigError("--delay", f"must be >= 0 s, got {args.delay}", "use e.g. --delay 2")
     duration_s = source.info.duration_ns * 1e-9
@@ -296,7 +307,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     node = None
     try:
         node = rclpy.create_node("swarm_replay")
-        player = Player(source, node, topics, args.rate, args.start, not args.no_clock, args.clock_hz, stop)
+        player = Player(source, node, topics, args.rate, args.start, not args.no_clock, args.clock_hz, stop,
+                        min_depth=args.min_depth)
         if args.wait_for:
             player.wait_for(args.wait_for, args.wait_timeout)
         if args.delay:

@@ -45,8 +45,10 @@ replay = _load_replay_module()
 
 
 def _domain_id(offset: int) -> int:
-    base = int(os.environ.get("SWARM_TEST_DOMAIN_BASE", str(os.getpid() % 50 + 1)))
-    return 1 + (base + 40 + offset) % 100
+    """A free ROS domain id (ros_harness probes the DDS ports, so no cross-talk with other runs)."""
+    from ros_harness import domain_id
+
+    return domain_id(60 + offset)
 
 
 @pytest.fixture(scope="module")
@@ -135,7 +137,7 @@ def test_subscriber_gets_recorded_messages_in_order_with_types_and_clock(bag_run
     try:
         proc = _start(dom, str(bag_run.run_dir), "--rate", "10", "--topics", "/swarm/status", "/swarm/poses",
                       "/world/obstacles", "/robot_0/scan", "--wait-for", "/swarm/status", "/swarm/poses",
-                      "/robot_0/scan", "/clock", "/world/obstacles")
+                      "/robot_0/scan", "/clock", "/world/obstacles", "--min-depth", "5000")
         out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err
         n_status = bag_run.counts["/swarm/status"]
