@@ -137,8 +137,8 @@ def test_start_inside_obstacle():
 
 
 def test_start_outside_bounds_and_too_close():
-    assert err(make(starts=[[1, 1], [-20, 0]], params={"n_agents": 2})).field == "t.yaml.starts[1]"
-    e = err(make(starts=[[1, 1], [1.01, 1.0]], params={"n_agents": 2}))
+    assert err(make(starts=[[1, 1], [-20, 0], [2, 2]], params={"n_agents": 3})).field == "t.yaml.starts[1]"
+    e = err(make(starts=[[1, 1], [1.01, 1.0], [3, 3]], params={"n_agents": 3}))
     assert e.field.startswith("t.yaml.starts[") and "apart" in e.reason
 
 
