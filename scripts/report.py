@@ -59,6 +59,7 @@ from swarm_core.report_data import (  # noqa: E402
 PHASE_COLORS = {"planning": "#dddddd", "forming": "#dbe9f6", "loading": "#fde9c9", "transporting": "#e2f2df",
                 "arrived": "#c7e9c0", "failed": "#fcbba1"}
 OUTLINE_SNAPSHOTS = 8
+LOG_FLOOR = 1e-9  # smallest value drawn on the fragility figure's log axes
 MAX_SVG_TRIANGLES = 20000
 
 
@@ -463,35 +464,36 @@ def plot_fragility(run: RunData) -> Figure:
     ax = axes[0]
     _shade_phases(ax, run)
     if len(tv):
-        ax.plot(tv, spread_poses, color="0.6", lw=0.8, label="all agents, from /swarm/poses")
+        ax.plot(tv, np.maximum(spread_poses, LOG_FLOOR), color="0.6", lw=0.8, label="all agents, from /swarm/poses")
     loaded = run.loaded
     if run.object_t.size:
-        ax.plot(run.object_t[loaded], run.speed_spread[loaded], ".", color="tab:blue", ms=2.5,
-                label="supporting agents while loaded (/swarm/object)")
+        peak = f", max {np.nanmax(run.speed_spread[loaded]):.3g} m/s" if loaded.any() else ""
+        ax.plot(run.object_t[loaded], np.maximum(run.speed_spread[loaded], LOG_FLOOR), ".", color="tab:blue", ms=2.5,
+                label=f"supporting agents while loaded (/swarm/object{peak})")
     if math.isfinite(run.speed_spread_tolerance):
         ax.axhline(run.speed_spread_tolerance, color="red", ls="--", lw=1.2,
                    label=f"tolerance {run.speed_spread_tolerance:g} m/s")
-    ax.set_ylabel("speed spread max-min (m/s)")
+    ax.set_yscale("log")
+    ax.set_ylabel("speed spread max-min (m/s, log)")
     ax.grid(True, lw=0.3)
     _legend_outside(ax)
     ax = axes[1]
     _shade_phases(ax, run, label=False)
     if run.object_t.size:
-        ax.plot(run.object_t[loaded], run.strain[loaded], "-", color="tab:purple", lw=1.3, label="object strain")
+        peak = f" (max {np.nanmax(run.strain[loaded]):.3g})" if loaded.any() else ""
+        ax.plot(run.object_t[loaded], np.maximum(run.strain[loaded], LOG_FLOOR), "-", color="tab:purple", lw=1.3,
+                label=f"object strain{peak}")
     if math.isfinite(run.strain_tolerance):
         ax.axhline(run.strain_tolerance, color="red", ls="--", lw=1.2, label=f"tolerance {run.strain_tolerance:g}")
     broke = np.flatnonzero(run.broken)
     t_broken = float(run.object_t[broke[0]]) if broke.size else None
     for a in axes:
         if t_broken is not None:
-            a.axvline(t_broken, color="red", lw=1.5, label="object broke" if a is axes[1] else None)
-    if run.object_t.size and loaded.any():
-        axes[0].text(0.99, 0.97, f"max while loaded: {np.nanmax(run.speed_spread[loaded]):.3g} m/s",
-                     transform=axes[0].transAxes, va="top", ha="right", fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
-        ax.text(0.99, 0.97, f"max strain: {np.nanmax(run.strain[loaded]):.3g}", transform=ax.transAxes, va="top",
-                ha="right",
-                fontsize=8, bbox=dict(fc="white", alpha=0.8, lw=0))
-    ax.set_ylabel("strain (1, relative)")
+            why = run.broken_reason if len(run.broken_reason) <= 60 else run.broken_reason[:57] + "..."
+            a.axvline(t_broken, color="red", lw=1.5,
+                      label=f"object broke at {t_broken:.1f} s: {why}" if a is axes[1] else None)
+    ax.set_yscale("log")
+    ax.set_ylabel("strain (1, relative, log)")
     ax.set_xlabel("sim time t (s)")
     ax.grid(True, lw=0.3)
     _legend_outside(ax)
@@ -501,7 +503,8 @@ def plot_fragility(run: RunData) -> Figure:
     caption = ("Top: spread (max minus min) of agent speeds, from the recorded poses for all agents (grey) and as "
                "the fragility model measured it over the supporting agents while loaded (blue). Bottom: the object's "
                "strain (largest relative change of supporter distances since loading). Red dashed lines: the "
-               f"tolerances that break the object.{why}")
+               f"tolerances that break the object. Log scales, so the margin below each tolerance shows; values "
+               f"below {LOG_FLOOR:g} are drawn at {LOG_FLOOR:g}.{why}")
     return Figure("fragility", fig, caption,
                   {"speed_spread": (run.object_t[loaded].copy(), run.speed_spread[loaded].copy()),
                    "speed_spread_poses": (tv, spread_poses), "strain": (run.object_t[loaded].copy(),
