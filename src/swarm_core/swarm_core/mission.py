@@ -26,7 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 from swarm_core.errors import ConfigError, NoFreeCircle
-from swarm_core.metrics import convergence_time, goal_error
+from swarm_core.metrics import convergence_time
 from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, MissionPhase, Phase1Plan, RegionResult,
                               WorldModel, batch_commands, batch_on_region)
 from swarm_core.scenario import Scenario, scenario_to_dict

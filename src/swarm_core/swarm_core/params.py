@@ -53,7 +53,7 @@ class Params:
     strain_tol: float = 0.02  # object breaks above this relative change of support distances, 1
     speed_spread_tol: float = 0.25  # object breaks above this max-min agent speed spread, m/s
     segment_pair: str = "opposite_max_min"  # how the two segments are chosen (NOTES.md, Eq. 10)
-    matching: str = "index"  # agent-to-goal matching: "index" (paper), "total", "bottleneck" or "squared" (min sum of squared distances)
+    matching: str = "squared"  # agent-to-goal matching: "index" (paper's Eqs. 11-12 order), "total", "bottleneck" or "squared" (min sum of squared distances: with phase1_sync collision-free forming, CAPT)
     phase1_sync: bool = True  # Phase 1: each agent's speed limit is scaled so all arrive together (Eq. 1's synchronous convergence under v_max)
     max_time: float = 900.0  # mission fails past this sim time, s
 
