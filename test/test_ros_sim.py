@@ -270,3 +270,25 @@ def test_discovery_timeout_names_who_is_missing_and_leaves_a_readable_bag(tmp_pa
         h.close()
     topics = [m.topic for m in read_bag(tmp_path / "bag")]
     assert "/swarm/status" in topics and "/world/obstacles" in topics
+
+
+def test_realtime_mode_steps_on_the_wall_clock_with_the_latest_commands():
+    h = Harness(offset=66)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None, mode="realtime", rate=20.0)))
+        fake = FakeSwarm(h)
+        h.spin_until(lambda: 0 in fake.status, 20.0, "step 0")
+        # no command and no ack: the world still advances on the wall clock (20 x real time: 1 step / 2.5 ms)
+        h.spin_until(lambda: len(fake.status) >= 5, 10.0, "steps without any ack")
+        s = load_scenario("narrow_corners", n_agents=N, seed=3, check_path=False)
+        v = np.tile([0.4, -0.2], (N, 1))
+        fake.act(max(fake.status), v)
+        h.spin_until(lambda: sim.latest_cmds[N - 1, 0] == 0.4, 10.0, "the commands to reach the sim")
+        k0 = sim.world.step_index
+        p0 = sim.world.positions.copy()
+        h.spin_until(lambda: sim.world.step_index >= k0 + 10, 10.0, "ten more steps")
+        steps = sim.world.step_index - k0
+        np.testing.assert_allclose(sim.world.positions - p0, np.tile(v * s.params.dt * steps, (1, 1)), atol=1e-9)
+        assert fake.clock[-1].clock.sec * 10**9 + fake.clock[-1].clock.nanosec >= (k0 + 5) * 50_000_000
+    finally:
+        h.close()
