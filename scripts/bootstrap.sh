@@ -77,9 +77,9 @@ if [ "$mode" = venv ]; then
   req_stamp="$VENV/.swarm_requirements.sha256"
   if [ "$force" = 1 ] || [ ! -f "$req_stamp" ] || [ "$(cat "$req_stamp")" != "$req_hash" ]; then
     say "installing requirements into .venv (pinned by requirements/constraints.txt)"
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --upgrade pip \
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore --upgrade pip \
       || die "pip upgrade failed (network or proxy?). Fix: check 'pip download pip' works, then rerun"
-    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check \
+    "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check --root-user-action=ignore \
       -r requirements/requirements.txt -c requirements/constraints.txt \
       || die "pip install of requirements/requirements.txt failed (see above). Fix the network or the pins, then rerun"
     echo "$req_hash" > "$req_stamp"
