@@ -2,7 +2,8 @@
 
 Recipe: (1) carve a corridor from the start area to T along a random poly-line, wide enough for
 the circle of radius ``r_c + circle_margin`` plus some play; (2) scatter random obstacles
-(rectangles, L-shapes and star-shaped non-convex polygons) that stay clear of that corridor;
+(rectangles, L-shapes and star-shaped non-convex polygons), half of them drawn near the straight line
+to T, that stay clear of that corridor;
 (3) verify the world with the same occupancy-grid path check the scenario loader uses. Since
 obstacles never touch the carved corridor the check always passes; it is still run, and a world
 that failed it would be redrawn.
@@ -54,7 +55,10 @@ def random_world(seed: int, n_obstacles: int = 30, size: float = 130.0, target: 
     tries = 0
     while len(obstacles) < n_obstacles and tries < 50 * n_obstacles:
         tries += 1
-        c = rng.uniform(lo + 2.0, hi - 2.0, size=2)
+        if tries % 2:  # every other draw near the straight line start -> T, so the way is rarely straight
+            c = start + rng.uniform(0.1, 0.95) * (tgt - start) + rng.normal(0.0, 12.0, size=2)
+        else:
+            c = rng.uniform(lo + 2.0, hi - 2.0, size=2)
         poly = _random_polygon(rng, c)
         if not poly.is_valid or not bounds.contains(poly) or poly.intersects(keep_out):
             continue
