@@ -133,3 +133,10 @@ def test_no_free_circle_failure():
     r = HeadlessMission(s).run()
     assert not r.arrived and r.summary["failure_reason"].startswith("no free circle")
     assert r.trajectories["phase"][-1] == MissionPhase.FAILED
+
+
+@pytest.mark.parametrize("seed", [2, 6])
+def test_random_world_with_detour_completes(seed):
+    s = load_scenario(f"random:{seed}", n_agents=5)
+    r = HeadlessMission(s).run()
+    assert r.arrived and r.summary["collisions"] == 0 and not r.summary["object_broken"], r.summary["failure_reason"]
