@@ -339,7 +339,6 @@ class WorldModel:
         self.distance = np.zeros(n)
         self.phase = MissionPhase.PLANNING
         self.goals: np.ndarray | None = None
-        self._record_every = 1
 
     def sense(self) -> tuple[np.ndarray, np.ndarray]:
         """Every agent's ranges ``(N, m)`` (Eq. 2) at the current positions and the fused points ``(K, 2)`` (Eq. 5)."""
