@@ -46,14 +46,13 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.collections import LineCollection, PolyCollection  # noqa: E402
+from matplotlib.collections import PolyCollection  # noqa: E402
 from matplotlib.patches import Circle, Polygon as MplPolygon, Wedge  # noqa: E402
 
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.packing import triangle_vertices  # noqa: E402
 from swarm_core.report_data import (  # noqa: E402
-    ARRIVED, FAILED, FORMING, LOADING, PHASE_NAMES, TRANSPORTING, BagError, RunData, load_run,
-    resolve_bag_path,
+    LOADING, PHASE_NAMES, TRANSPORTING, BagError, RunData, load_run, resolve_bag_path,
 )
 
 PHASE_COLORS = {"planning": "#dddddd", "forming": "#dbe9f6", "loading": "#fde9c9", "transporting": "#e2f2df",

@@ -6,16 +6,14 @@ No skip: if the launcher or the nodes are missing or broken, these tests fail.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from test_replay_topics import KEEP_ALL, Listener, _env, _start, _stop, _wait_until
+from test_replay_topics import Listener, _env, _start, _stop, _wait_until
 from test_report_figures import FIGURE_NAMES, report
 
 ROOT = Path(__file__).resolve().parents[1]
