@@ -13,7 +13,8 @@
   message the clock is set to its log time, and during gaps it advances at ``--clock-hz``. Start
   your nodes with ``use_sim_time:=true``. The bag's own ``/clock`` topic is not republished (the
   generated clock replaces it, as ``ros2 bag play --clock`` users usually do with
-  ``--exclude-topics /clock``).
+  ``--exclude-topics /clock``); with ``--no-clock`` the recorded ``/clock`` messages are replayed
+  like any other topic instead.
 * ``--rate R`` plays R times faster than recorded; ``--start S`` skips the first S seconds of the
   recording (transient-local topics such as ``/world/obstacles`` and ``/swarm/goals`` still get
   their latest message from before S, so late state is right); ``--loop`` plays again from the
@@ -274,7 +275,7 @@ def _validate(args: argparse.Namespace, source: BagSource) -> list[str]:
                           f"use a value between 0 and {duration_s:.2f}")
     available = sorted(source.topics)
     if args.topics is None:
-        topics = [t for t in available if t != CLOCK_TOPIC]
+        topics = [t for t in available if t != CLOCK_TOPIC or args.no_clock]
     else:
         unknown = [t for t in args.topics if t not in source.topics]
         if unknown:

@@ -257,3 +257,22 @@ def test_bad_input_one_line_error_exit_2(case: str, bag_run, tmp_path) -> None:
     assert res.returncode == 2, (res.stdout, res.stderr)
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("replay: error: ") and "Fix:" in lines[0]
+
+
+def test_no_clock_replays_the_recorded_clock_topic(bag_run) -> None:
+    dom = _domain_id(5)
+    listener = Listener(dom)
+    proc = None
+    try:
+        proc = _start(dom, str(bag_run.run_dir), "--rate", "20", "--no-clock", "--wait-for", "/clock", "/swarm/status",
+                      "--min-depth", "5000", "--quiet")
+        _out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, err
+        assert _wait_until(lambda: listener.count("/clock") >= bag_run.counts["/clock"], 10)
+        with listener.lock:
+            clock_ns = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in listener.got["/clock"]]
+    finally:
+        if proc is not None:
+            _stop(proc)
+        listener.close()
+    assert clock_ns == bag_run.clock_ns  # exactly the recorded /clock messages, no generated ones
