@@ -230,18 +230,6 @@ def test_agent_group_builds_members():
         assert sorted(m.get_namespace() for m in group.members) == ["/robot_2", "/robot_3", "/robot_4"]
         h.spin_until(lambda: len(h.fake.get_publishers_info_by_topic("/robot_4/cmd_vel")) == 1,
                      what="member topics")
-        # one poses/status subscription for the group, fanned out: every member acts on step 0
-        s = load_scenario("narrow_corners", check_path=False)
-        sim = FakeSim(h, s)
-        got: dict[int, list] = {i: [] for i in (2, 3, 4)}
-        for i in got:
-            h.fake.create_subscription(TwistStamped, f"/robot_{i}/cmd_vel", got[i].append, COMMAND_QOS)
-        h.spin_until(lambda: sim.status.get_subscription_count() == 1 and sim.poses.get_subscription_count() == 1
-                     and all(h.fake.count_subscribers(f"/robot_{i}/cmd_vel") >= 1 for i in got), what="matched")
-        sim.publish_map()
-        sim.step(0, np.asarray(s.starts, dtype=np.float64))
-        h.spin_until(lambda: all(len(v) == 1 for v in got.values()), what="every member's step-0 cmd_vel")
-        assert [m.steps_done for m in group.members] == [1, 1, 1]
     finally:
         h.close()
 

@@ -2,9 +2,8 @@
 
 Each member is a full :class:`~swarm_agent.agent_node.AgentNode` (node ``agent`` in namespace
 ``robot_<i>``) with the same topics and behaviour as a single-agent process; they share one
-process, one DDS participant and one executor, which saves memory and discovery traffic. The
-per-step inputs ``/swarm/poses`` and ``/swarm/status`` are subscribed once by the group node and
-handed to every member (one decode instead of one per member). Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
+process, one DDS participant and one single-threaded executor, which saves memory and discovery
+traffic. Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
 other parameter (scenario, n_agents, seed, overrides, sensing_source, lockstep, use_sim_time ...)
 applies to all members. ``sensing_source`` "topic" needs one input topic per robot, so groups
 support simulated sensing only.
@@ -14,17 +13,12 @@ from __future__ import annotations
 
 import sys
 
-from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
 
-from swarm_msgs.msg import MissionStatus
-
-from swarm_agent import convert
 from swarm_agent.agent_node import AgentNode
 from swarm_agent.node_common import run_node_main
-from swarm_agent.qos import STATE_QOS
 
 
 class AgentGroupNode(Node):
@@ -53,27 +47,9 @@ class AgentGroupNode(Node):
         self.agent_ids: list[int] = [int(i) for i in ids]
         self.members: list[AgentNode] = []
         for i in self.agent_ids:
-            self.members.append(AgentNode(i, shared_inputs=True, context=self.context,
+            self.members.append(AgentNode(i, context=self.context,
                                           parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
-        # the per-step inputs are the same for every member: one subscription each, fanned out
-        self.n_agents = self.members[0].n_agents
-        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
-        self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
         self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}")
-
-    def _on_poses(self, data: bytes) -> None:
-        try:
-            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
-        except ConfigError as exc:
-            self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
-            return
-        pos.setflags(write=False)  # shared by every member
-        for m in self.members:
-            m.feed_poses(stamp_ns, pos)
-
-    def _on_status(self, msg: MissionStatus) -> None:
-        for m in self.members:
-            m.feed_status(msg)
 
     @property
     def exit_code(self) -> int:

@@ -63,12 +63,7 @@ class AgentNode(Node):
     value); in real time ``/robot_<i>/odom`` (pose in ``world``) when it arrives, else the poses row.
     """
 
-    def __init__(self, agent_id: int | None = None, shared_inputs: bool = False, **kwargs) -> None:
-        """``agent_id`` names the node ``/robot_<i>/agent`` (else the parameter decides, node ``agent``).
-
-        ``shared_inputs``: do not subscribe to ``/swarm/poses`` and ``/swarm/status``; an owner (the
-        agent group) feeds them through :meth:`feed_poses` / :meth:`feed_status` instead.
-        """
+    def __init__(self, agent_id: int | None = None, **kwargs) -> None:
         namespace = kwargs.pop("namespace", None)
         if namespace is None and agent_id is not None:
             namespace = "/" + convert.robot_ns(agent_id)
@@ -125,9 +120,8 @@ class AgentNode(Node):
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
-        if not shared_inputs:
-            self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
-            self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
+        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
+        self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
         self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS)
         self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS)
         self.create_subscription(MasterDesignation, "/swarm/master", self._on_master, LATCHED_SUB_QOS)
@@ -159,19 +153,11 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
             return
-        self.feed_poses(stamp_ns, pos)
-
-    def feed_poses(self, stamp_ns: int, positions: np.ndarray) -> None:
-        """Step-k poses ``(N, 2)`` (m, world) stamped ``stamp_ns`` (t_k, ns); read-only array."""
-        self._poses[stamp_ns] = positions
+        self._poses[stamp_ns] = pos
         _trim(self._poses)
         self._try_step()
 
     def _on_status(self, msg: MissionStatus) -> None:
-        self.feed_status(msg)
-
-    def feed_status(self, msg: MissionStatus) -> None:
-        """The sim's step-k status (which plans are in force)."""
         self._statuses[int(msg.step)] = msg
         _trim(self._statuses)
         self._try_step()
