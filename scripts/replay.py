@@ -168,7 +168,7 @@ class Player:
         """Block until every topic in ``topics`` has a matched subscriber; ConfigError on timeout."""
         pubs = []
         for name in topics:
-            pub = self.clock_pub if name == CLOCK_TOPIC else self.publishers.get(name)
+            pub = self.publishers.get(name) or (self.clock_pub if name == CLOCK_TOPIC else None)
             if pub is None:
                 raise ConfigError("--wait-for", f"{name} is not replayed", "name one of the replayed topics or /clock")
             pubs.append((name, pub))
