@@ -269,3 +269,35 @@ def test_bad_parameters_exit_2_with_one_line(exe, args, needle):
     lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
     assert lines[0].startswith(f"{exe}: ") and needle in lines[0] and "Fix:" in lines[0], lines[0]
+
+
+def test_topic_sensing_waits_for_the_lidar_and_republishes_it():
+    """sensing_source:=topic (a real robot's lidar): the step waits for the lidar scan stamped t_k and
+    the agent republishes it as /robot_<i>/scan for the planners."""
+    from rclpy.parameter import Parameter
+
+    h = Harness(offset=43)
+    try:
+        s = load_scenario("narrow_corners", check_path=False)
+        sim = FakeSim(h, s)
+        lidar = h.fake.create_publisher(LaserScan, "/lidar_front", SENSOR_QOS)
+        agent = h.add(AgentNode(AGENT, context=h.ctx, parameter_overrides=[
+            Parameter("sensing_source", Parameter.Type.STRING, "topic"),
+            Parameter("scan_input_topic", Parameter.Type.STRING, "/lidar_front")]))
+        h.spin_until(lambda: sim.status.get_subscription_count() >= 1 and lidar.get_subscription_count() >= 1
+                     and h.fake.count_publishers(f"/robot_{AGENT}/scan") == 1, what="agent matched")
+        pos = np.asarray(s.starts, dtype=np.float64)
+        sim.step(0, pos)
+        h.spin_for(0.4)
+        assert sim.cmds_at(0) == [] and agent.steps_done == 0  # no lidar scan for t_0 yet
+        scan = LaserScan(header=convert.header(convert.ns_to_stamp(0), "robot_3/lidar"), angle_min=-1.0,
+                         angle_increment=0.5, range_min=0.1, range_max=12.0)
+        scan.ranges = [1.0, 2.0, float("inf"), 3.0, 4.0]
+        lidar.publish(scan)
+        h.spin_until(lambda: len(sim.cmds_at(0)) == 1 and sim.scans, what="step-0 cmd_vel and republished scan")
+        got = sim.scans[-1]
+        assert got.header.frame_id == "robot_3/lidar" and len(got.ranges) == 5
+        np.testing.assert_allclose(convert.scan_to_world_points(got, pos[AGENT]),
+                                   convert.scan_to_world_points(scan, pos[AGENT]), atol=1e-6)
+    finally:
+        h.close()
