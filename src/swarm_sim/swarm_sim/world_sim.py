@@ -707,6 +707,9 @@ class WorldSimNode(Node):
             self.get_logger().warning(f"step {self.barrier.step}: no cmd_vel from {', '.join(missing[:6])} after "
                                       f"{self.resend_period:.1f} s; re-sending the step's state",
                                       throttle_duration_sec=5.0)
+            if self.barrier.step == 0:
+                # a node whose executor was attached after the latched map arrived may not have taken it
+                self._publish_obstacles()
             self._publish_state(self.barrier.stamp_ns)
         if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
             b = self.barrier
