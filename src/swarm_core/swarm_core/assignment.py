@@ -28,9 +28,6 @@ import dataclasses
 
 import numpy as np
 import shapely
-from scipy.optimize import linear_sum_assignment
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from swarm_core.errors import ConfigError
 from swarm_core.geometry import as_points, as_polygon
@@ -170,6 +167,8 @@ def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str) -> np
     if cost.shape[0] != cost.shape[1]:
         raise ConfigError("start_positions", f"{cost.shape[0]} agents for {cost.shape[1]} goals",
                           "pass one start position per goal")
+    from scipy.optimize import linear_sum_assignment  # lazy: keeps scipy out of agent processes (RSS)
+
     if criterion == "total":
         rows, cols = linear_sum_assignment(cost)
     elif criterion == "bottleneck":
@@ -201,6 +200,9 @@ def bottleneck_value(cost: np.ndarray) -> float:
 
 
 def _perfect(adj: np.ndarray, n: int) -> bool:
+    from scipy.sparse import csr_matrix  # lazy: keeps scipy out of agent processes (RSS)
+    from scipy.sparse.csgraph import maximum_bipartite_matching
+
     match = maximum_bipartite_matching(csr_matrix(adj), perm_type="column")
     return bool(np.all(match >= 0)) and match.size == n
 

@@ -17,7 +17,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from swarm_core.errors import ConfigError
 from swarm_core.geometry import as_points
@@ -90,6 +89,8 @@ def _repulsion_dense(pos: np.ndarray, rows: np.ndarray | None, r_s: float, form:
 
 def _repulsion_tree(pos: np.ndarray, r_s: float, form: str, cutoff: float) -> np.ndarray:
     """Sum of Eq. 1 repulsion terms for all agents using k-d tree neighbour pairs, ``(N, 2)``."""
+    from scipy.spatial import cKDTree  # lazy: keeps scipy out of agent processes (RSS)
+
     pairs = cKDTree(pos).query_pairs(cutoff, output_type="ndarray")
     out = np.zeros_like(pos)
     if pairs.shape[0] == 0:

@@ -12,8 +12,6 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
-from scipy.spatial.distance import pdist
 
 from swarm_core.errors import ConfigError
 
@@ -81,6 +79,8 @@ def pair_distances(points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, dtype=np.float64)
     n = p.shape[0]
     if n > _PAIR_GATHER_MAX:
+        from scipy.spatial.distance import pdist  # lazy: keeps scipy out of agent processes (RSS)
+
         return pdist(p)
     i, j = triu_pairs(n)
     x, y = p[:, 0], p[:, 1]
@@ -141,6 +141,8 @@ def _kd_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
     sx = segments[seg_of_sample, 0] + frac * (segments[seg_of_sample, 2] - segments[seg_of_sample, 0])
     sy = segments[seg_of_sample, 1] + frac * (segments[seg_of_sample, 3] - segments[seg_of_sample, 1])
     h_eff = float(np.max(lengths / (counts - 1)))
+    from scipy.spatial import cKDTree  # lazy: keeps scipy out of agent processes (RSS)
+
     tree = cKDTree(np.column_stack([sx, sy]))
     k = min(_KD_NEIGHBOURS, seg_of_sample.size)
     out = np.empty(points.shape[0])

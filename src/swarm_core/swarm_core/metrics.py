@@ -12,7 +12,6 @@ from typing import Sequence
 
 import numpy as np
 import shapely
-from scipy.spatial import cKDTree
 
 from swarm_core.geometry import (SegmentSet, as_points, pair_distances, point_segment_distance, points_in_polygons,
                                  to_shapely, triu_pairs)
@@ -83,6 +82,8 @@ def agent_agent_collisions(positions: np.ndarray, agent_radius: float) -> np.nda
         close = pair_distances(p) < lim
         pairs = np.column_stack([i[close], j[close]])
     else:
+        from scipy.spatial import cKDTree  # lazy: keeps scipy out of agent processes (RSS)
+
         pairs = cKDTree(p).query_pairs(lim, output_type="ndarray")
         if pairs.size:
             d = np.hypot(*(p[pairs[:, 0]] - p[pairs[:, 1]]).T)

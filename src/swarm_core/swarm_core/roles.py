@@ -23,7 +23,6 @@ import functools
 from typing import Sequence
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from swarm_core.assignment import assign_goals
 from swarm_core.circle_fit import CircleFitter
@@ -144,6 +143,8 @@ def _squared_matching(start: np.ndarray, goals: np.ndarray, goal_segments: np.nd
     an agent already seated on a neighbouring goal).
     """
     d = start[:, None, :] - goals[None, :, :]
+    from scipy.optimize import linear_sum_assignment  # lazy: keeps scipy out of agent processes (RSS)
+
     _, cols = linear_sum_assignment(np.einsum("ijk,ijk->ij", d, d))
     return {"goals": goals[cols].copy(), "goal_segments": np.asarray(goal_segments)[cols].copy()}
 

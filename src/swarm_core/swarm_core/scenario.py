@@ -34,7 +34,6 @@ from typing import Any, Mapping
 import numpy as np
 import shapely
 import yaml
-from scipy import ndimage
 
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
@@ -462,6 +461,8 @@ def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.
     free = shapely.contains_xy(bounds_geom, gx, gy)
     if not walls.is_empty:
         free &= ~shapely.intersects_xy(walls, gx, gy)
+    from scipy import ndimage  # lazy: keeps scipy out of agent processes (RSS)
+
     clearance = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1] * res  # outside the grid is wall
     ok = clearance > radius + res
     field = f"{where}: path"
