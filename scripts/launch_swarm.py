@@ -431,6 +431,8 @@ def run(argv: list[str] | None = None) -> int:
         summary["failure_reason"] = summary.get("failure_reason") or "interrupted"
     stepping_wall = (watcher.last_wall - watcher.first_wall) if (watcher and watcher.first_wall is not None) else None
     sim_time = float(summary.get("sim_time_s") or 0.0)
+    summary["outcome"] = "arrived" if summary.get("reached_target") else ("interrupted" if interrupted else "failed")
+    summary["object_intact"] = not summary.get("object_broken", False)
     summary["mode"] = "lockstep" if float(cfg["rate"]) == 0 else "realtime"
     summary["wall_time_s"] = wall
     summary["stepping_wall_time_s"] = stepping_wall
