@@ -426,13 +426,11 @@ def validate_scenario(s: Scenario, where: str = "scenario", bounds_geom: shapely
             raise ConfigError(f"{where}.starts[{k}]", f"start {s.starts[k].tolist()} is inside or touching an obstacle",
                               "move the start (or start region) into free space")
     if s.starts.shape[0] > 1:
-        from scipy.spatial import cKDTree
-
-        d, _ = cKDTree(s.starts).query(s.starts, k=2)
-        k = int(np.argmin(d[:, 1]))
-        if d[k, 1] <= 2 * p.agent_radius:
+        d1 = _nearest_distances(s.starts)
+        k = int(np.argmin(d1))
+        if d1[k] <= 2 * p.agent_radius:
             raise ConfigError(f"{where}.starts[{k}]",
-                              f"agents start {d[k, 1]:.3f} m apart, overlapping (agent radius {p.agent_radius} m)",
+                              f"agents start {d1[k]:.3f} m apart, overlapping (agent radius {p.agent_radius} m)",
                               f"space the starts more than {2 * p.agent_radius} m apart")
     t = s.target
     if not shapely.contains_xy(bounds_geom, t[0], t[1]):
@@ -441,6 +439,23 @@ def validate_scenario(s: Scenario, where: str = "scenario", bounds_geom: shapely
         raise ConfigError(f"{where}.target", f"target {t.tolist()} is inside an obstacle", "move the target into free space")
     if check_path:
         check_path_exists(s, bounds_geom, walls, where)
+
+
+def _nearest_distances(points: np.ndarray) -> np.ndarray:
+    """Distance (m) from each point to its nearest other point.
+
+    Dense numpy up to 500 points, so loading a scenario (every node does) needs no scipy (it would
+    add about 35 MB to each agent process); a k-d tree above.
+    """
+    n = points.shape[0]
+    if n <= 500:
+        diff = points[:, None, :] - points[None, :, :]
+        d = np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+        np.fill_diagonal(d, np.inf)
+        return d.min(axis=1)
+    from scipy.spatial import cKDTree
+
+    return cKDTree(points).query(points, k=2)[0][:, 1]
 
 
 def check_path_exists(s: Scenario, bounds_geom: shapely.Polygon, walls: shapely.Geometry, where: str = "scenario") -> None:
