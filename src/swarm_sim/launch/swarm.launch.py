@@ -5,11 +5,13 @@ robot (namespace ``robot_<i>``), all with the same mission parameters. Arguments
 
 ``scenario`` (built-in name or YAML path, default narrow_corners), ``n_agents`` (default 10),
 ``seed`` (default 1), ``mode`` (lockstep | realtime), ``rate`` (realtime factor), ``out_dir``
-(bag directory parent, default runs/launch), ``overrides`` (YAML mapping of Params fields).
+(bag directory parent, default runs/launch-<UTC time>), ``overrides`` (YAML mapping of Params fields).
 
 The Python launcher ``scripts/launch_swarm.py`` does the same with progress, clean shutdown and a
 summary.json; this file is for users with a full ROS install (``ros2 launch``).
 """
+
+import time
 
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
@@ -23,9 +25,10 @@ def _nodes(context, *args, **kwargs):
     n = int(get("n_agents"))
     mission = {"scenario": get("scenario"), "n_agents": n, "seed": int(get("seed")), "overrides": get("overrides")}
     lockstep = get("mode") == "lockstep"
+    out_dir = get("out_dir") or time.strftime("runs/launch-%Y%m%d-%H%M%S", time.gmtime())
     actions = [
         Node(package="swarm_sim", executable="world_sim", name="world_sim", output="screen",
-             parameters=[{**mission, "mode": get("mode"), "rate": float(get("rate")), "out_dir": get("out_dir")}]),
+             parameters=[{**mission, "mode": get("mode"), "rate": float(get("rate")), "out_dir": out_dir}]),
         Node(package="swarm_central", executable="central_node", name="central", output="screen",
              parameters=[{**mission, "lockstep": lockstep, "use_sim_time": True}]),
     ]
@@ -44,7 +47,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("seed", default_value="1", description="mission seed"),
         DeclareLaunchArgument("mode", default_value="lockstep", description="lockstep | realtime"),
         DeclareLaunchArgument("rate", default_value="1.0", description="real-time factor (realtime mode)"),
-        DeclareLaunchArgument("out_dir", default_value="runs/launch", description="the bag goes to <out_dir>/bag"),
+        DeclareLaunchArgument("out_dir", default_value="", description="the bag goes to <out_dir>/bag "
+                              "(default runs/launch-<UTC time>; must be new)"),
         DeclareLaunchArgument("overrides", default_value="", description="YAML mapping of Params fields"),
         OpaqueFunction(function=_nodes),
     ])
