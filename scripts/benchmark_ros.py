@@ -144,9 +144,9 @@ def main() -> int:
     print(f"benchmark_ros: scenario {args.scenario}, seed {args.seed}, lockstep; machine: {os.cpu_count()} CPUs; "
           f"runs in {base}")
     results = []
-    for item in args.runs.split(","):
+    for idx, item in enumerate(args.runs.split(",")):
         n, k = (int(x) for x in item.split(":"))
-        r = run_one(n, k, args.scenario, args.seed, base / f"n{n}_k{k}")
+        r = run_one(n, k, args.scenario, args.seed, base / f"{idx}_n{n}_k{k}")
         results.append(r)
         rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]
         print(f"\nN = {n:3d}, {k} agent(s)/process ({r['agent_processes']} agent processes): {r['outcome']} "
