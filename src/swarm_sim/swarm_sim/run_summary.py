@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from swarm_core.report_data import ARRIVED, FAILED, FORMING, PHASE_NAMES, TRANSPORTING, RunData, load_run
+from swarm_core.report_data import (ARRIVED, FAILED, FORMING, PHASE_NAMES, REPORT_TOPICS, TRANSPORTING, RunData,
+                                   open_bag, run_data_from_messages)
 
 #: The keys every summary.json has (the headless runner's), in order.
 HEADLESS_KEYS = ("scenario", "agents", "seed", "reached_target", "object_broken", "failure_reason", "phase1_time_s",
@@ -103,5 +104,12 @@ def _formation_error_phase2(run: RunData, steps: np.ndarray, dt: float) -> float
 
 
 def summary_from_bag(path: str | Path, dt: float) -> dict[str, Any]:
-    """Read the bag at ``path`` (run dir, bag dir or .mcap) and summarise it; raises BagError."""
-    return summary_from_run(load_run(path), dt)
+    """Read the bag at ``path`` (run dir, bag dir or .mcap) and summarise it; raises BagError.
+
+    A bag without poses (the mission failed before the clock started, e.g. a discovery timeout)
+    still gives its final status and failure reason.
+    """
+    source = open_bag(path)
+    present = [t for t in REPORT_TOPICS if t in source.topics]
+    msgs = ((raw.topic, raw.log_time_ns * 1e-9, dec) for raw, dec in source.iter_decoded(present))
+    return summary_from_run(run_data_from_messages(msgs, source=str(source.path)), dt)
