@@ -12,8 +12,9 @@ status names (goals, region, master designation), then
 4. if it is the master (highest-term ``/swarm/master`` naming it, in force), hands the step to its
    :class:`~swarm_agent.master_role.MasterRole`, which fuses all scans, plans and acks.
 
-Outside lockstep (real robots, ``lockstep:=false``) a control timer at 1/dt on the node clock acts
-on the latest data instead, and the master plans every ``replan_period`` on that clock.
+Outside lockstep (real robots, ``lockstep:=false``) the node acts on each new ``/swarm/poses``
+sample (at most once per dt of sample time) with the latest data instead; plans switch over at their
+stamp + ``plan_latency`` on the sample clock, and the master plans every ``replan_period``.
 
 Frames: positions and velocities in ``world`` (m, m/s); scans in ``robot_<i>/base_link`` whose
 axes stay parallel to ``world`` (heading beta constant).
@@ -56,7 +57,8 @@ class AgentNode(Node):
     ``agent_id`` (int, 0..N-1), ``sensing_source`` ("simulated" | "topic"), ``scan_input_topic``
     (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
     ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
-    because scans are best effort), ``executor`` ("events" | "single_threaded", see
+    because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
+    time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent), ``executor`` ("events" | "single_threaded", see
     :func:`~swarm_agent.node_common.make_executor`). ``use_sim_time`` defaults to true.
 
     Own position: in lockstep the step's ``/swarm/poses`` row (the sim's odometry is the same
@@ -89,6 +91,11 @@ class AgentNode(Node):
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
         self.resend_period = check_positive("resend_period", self.declare_parameter("resend_period", 1.0).value,
                                             "pass resend_period:=1.0 (wall seconds)")
+        latency = float(self.declare_parameter("plan_latency", -1.0).value)
+        if latency < 0 and latency != -1.0:
+            raise ConfigError("plan_latency", f"must be >= 0 s or -1 (= 2 dt), got {latency}", "pass plan_latency:=0.1")
+        #: real time: a plan stamped t is applied at the first control tick at or after t + plan_latency
+        self.plan_latency_ns = int(round((2 * self.params.dt if latency == -1.0 else latency) * 1e9))
 
         self.brain = AgentBrain(self.agent_id, self.params)
         self.own_scan_topic = convert.scan_topic(self.agent_id)
@@ -103,6 +110,9 @@ class AgentNode(Node):
         self._regions: dict[int, RegionResult] = {}
         self._designations: dict[int, MasterDesignation] = {}
         self._resends = 0
+        self._plan_stamps: dict[tuple[str, int], int] = {}  # (kind, seq) -> header stamp ns (real time)
+        self._last_tick_ns: int | None = None
+        self._min_tick_ns = int(round(self.params.dt * 1e9 * 0.999))
         self._own_odom: np.ndarray | None = None
         self._sensor: RangeSensor | None = None
         self._applied_goals_seq = 0
@@ -135,7 +145,6 @@ class AgentNode(Node):
         else:
             # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
             self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
-            self.create_timer(self.params.dt, self._control_tick)
         self.get_logger().info(
             f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
             f"{self.sensing_source}{' ' + self.scan_input_topic if self.sensing_source == 'topic' else ''}, "
@@ -155,7 +164,10 @@ class AgentNode(Node):
             return
         self._poses[stamp_ns] = pos
         _trim(self._poses)
-        self._try_step()
+        if self.lockstep:
+            self._try_step()
+        elif stamp_ns == max(self._poses):
+            self._control_tick(stamp_ns)
 
     def _on_status(self, msg: MissionStatus) -> None:
         self._statuses[int(msg.step)] = msg
@@ -169,17 +181,20 @@ class AgentNode(Node):
             self.get_logger().error(f"ignoring /swarm/goals seq {msg.seq}: {exc}")
             return
         self._goal_plans[int(msg.seq)] = plan
+        self._plan_stamps[("goals", int(msg.seq))] = convert.stamp_to_ns(msg.header.stamp)
         _trim(self._goal_plans)
         self._try_step()
 
     def _on_region(self, msg: VirtualRegion) -> None:
         try:
             self._regions[int(msg.seq)] = convert.msg_to_region(msg)
+            self._plan_stamps[("region", int(msg.seq))] = convert.stamp_to_ns(msg.header.stamp)
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/region: {exc}")
             return
         for old in [q for q in self._regions if q < self._applied_region_seq]:
             del self._regions[old]  # applied already; keep the one in force and newer ones
+            self._plan_stamps.pop(("region", old), None)
         self._try_step()
 
     def _on_master(self, msg: MasterDesignation) -> None:
@@ -353,29 +368,35 @@ class AgentNode(Node):
 
     # --- real time --------------------------------------------------------------------------------
 
-    def _control_tick(self) -> None:
-        """Real-time mode: act on the latest poses, plans and scan at 1/dt (node clock)."""
-        if not self._poses:
+    def _control_tick(self, stamp_ns: int) -> None:
+        """Real-time mode: act on the poses sample stamped ``stamp_ns`` (ns), the latest plans and scan.
+
+        Driven by the arrival of ``/swarm/poses`` (at most once per dt of sample time), so every
+        agent computes from the same pose sample; the sample's stamp is the tick's time, used for the
+        output stamps and for the plan switch-over (stamp + plan_latency), which thereby happens on
+        the same sample on every agent whatever the delivery delays (the object is fragile).
+        """
+        if self._last_tick_ns is not None and stamp_ns - self._last_tick_ns < self._min_tick_ns:
             return
-        stamp_ns = max(self._poses)
+        self._last_tick_ns = stamp_ns
         positions = self._poses[stamp_ns].copy()
         if self._own_odom is not None:
             positions[self.agent_id] = self._own_odom
         status = self._statuses[max(self._statuses)] if self._statuses else None
-        goals_seq = max(self._goal_plans, default=0)
-        region_seq = max(self._regions, default=0)
+        due = stamp_ns - self.plan_latency_ns
+        goals_seq = max((q for q in self._goal_plans if self._plan_stamps.get(("goals", q), 0) <= due), default=0)
+        region_seq = max((q for q in self._regions if self._plan_stamps.get(("region", q), 0) <= due), default=0)
         term = max(self._designations, default=0)
         self._apply_plans(goals_seq, region_seq, term, int(status.step) if status else 0)
-        now_ns = self.get_clock().now().nanoseconds
         scan = None
         if self.sensing_source == "topic" or self._sensor is not None:
-            scan = self._sense(positions, now_ns)
-        self._command(positions, now_ns)
+            scan = self._sense(positions, stamp_ns)
+        self._command(positions, stamp_ns)
         self.steps_done += 1
         if self.master is not None and self.master.active:
             if scan is not None:
                 self.master.add_own_scan(scan)
-            self.master.plan_latest(positions, now_ns, int(status.step) if status else self.steps_done)
+            self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
 
 
 def _trim(cache: dict) -> None:
