@@ -458,5 +458,8 @@ def test_real_time_mode_forms_loads_designates_and_moves_on():
         refs = np.array([a.brain.ref_center - first.center for a in agents])
         np.testing.assert_allclose(shifts, refs, atol=1e-9)
         assert np.linalg.norm(convert.msg_to_region(world.regions[last_seq]).center - first.center) > 0.5
+        # every agent switched regions on the same pose sample: the object moved whole
+        assert w.object_status().loaded and not w.object_status().broken
+        assert w.object.max_strain <= p.strain_tol, w.object.max_strain
     finally:
         h.close()
