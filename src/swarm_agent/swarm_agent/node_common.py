@@ -138,9 +138,12 @@ def make_executor(node: Node) -> rclpy.executors.Executor:
     if choice not in EXECUTORS:
         raise ConfigError("executor", f"unknown executor '{choice}'", f"use one of: {', '.join(EXECUTORS)}")
     if choice == "events":
-        from rclpy.experimental import EventsExecutor
-
-        return EventsExecutor(context=node.context)
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # older rclpy (a stock install before the backport): the classic one
+            node.get_logger().warning("rclpy.experimental.EventsExecutor is not available; using single_threaded")
+        else:
+            return EventsExecutor(context=node.context)
     return rclpy.executors.SingleThreadedExecutor(context=node.context)
 
 
