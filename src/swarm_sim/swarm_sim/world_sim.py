@@ -595,6 +595,12 @@ class WorldSimNode(Node):
                 return
         self._decide_arrival()
         self._advance(self.latest_cmds.copy(), named)
+        behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
+        if behind > 1.0:
+            self.get_logger().warning(
+                f"real time x{self.rate:g} is not sustained: the sim is {behind:.1f} sim s behind the wall clock "
+                "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep",
+                throttle_duration_sec=10.0)
 
     def _collision_reason(self) -> str:
         m, t = self.world.metrics, self.world.t
