@@ -171,6 +171,16 @@ def free_domain_id(seed: int) -> int:
 
 
 # ------------------------------------------------------------------------------------ processes
+def _die_with_parent() -> None:
+    """In the child before exec (Linux): get SIGTERM if the launcher dies, even by SIGKILL (no orphans)."""
+    try:
+        import ctypes  # noqa: PLC0415
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+
 class Child:
     """One child process in its own process group, its log file and how it ended."""
 
@@ -179,7 +189,7 @@ class Child:
         self.log_path = log_dir / f"{name}.log"
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
         self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
         self.pid = self.proc.pid
 
     def poll(self) -> int | None:
@@ -388,9 +398,9 @@ def run(argv: list[str] | None = None) -> int:
     try:
         cmds = build_commands(cfg, scenario, out)
         total = float(math.hypot(*(scenario.starts.mean(axis=0) - scenario.target)))
-        watcher = StatusWatcher(domain, label, total, show=not args.no_progress)
-        for name, cmd in cmds:
+        for name, cmd in cmds:  # before any DDS thread exists here (preexec_fn after fork must stay simple)
             children.append(Child(name, cmd, env, log_dir))
+        watcher = StatusWatcher(domain, label, total, show=not args.no_progress)
         sim = children[0]
         print(f"launch_swarm: started {len(children)} processes (PIDs {', '.join(str(c.pid) for c in children)}); "
               f"logs in {log_dir}", file=sys.stderr)

@@ -161,3 +161,35 @@ def test_standard_launch_file():
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert mod.generate_launch_description().entities
+
+
+def test_children_die_with_a_killed_launcher(tmp_path):
+    """Even when the launcher itself is SIGKILLed its children get SIGTERM (PR_SET_PDEATHSIG)."""
+    script = tmp_path / "mini_launcher.py"
+    script.write_text(f"""
+import importlib.util, os, sys, time
+spec = importlib.util.spec_from_file_location("launch_swarm", {str(ROOT / 'scripts' / 'launch_swarm.py')!r})
+mod = importlib.util.module_from_spec(spec); spec.loader.exec_module(mod)
+from pathlib import Path
+c = mod.Child("sleeper", [sys.executable, "-c", "import time; time.sleep(600)"], dict(os.environ), Path({str(tmp_path)!r}))
+print(c.pid, flush=True)
+time.sleep(600)
+""")
+    import subprocess
+    proc = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.PIPE, text=True, start_new_session=True)
+    child = None
+    try:
+        child = int(proc.stdout.readline())
+        assert _alive(child)
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+        end = time.monotonic() + 10
+        while time.monotonic() < end and _alive(child):
+            time.sleep(0.05)
+        assert not _alive(child), "the child outlived its killed launcher"
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+        if child and _alive(child):
+            os.kill(child, signal.SIGKILL)
