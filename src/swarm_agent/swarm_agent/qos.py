@@ -9,6 +9,16 @@
   depth 1, so a late joiner still receives the plan in force. ``LATCHED_SUB_QOS`` is the matching
   subscriber side with a deeper queue, so two plans published back to back are both delivered.
 * ``ACK_QOS`` step acks: reliable, volatile, depth 100.
+
+Recorder side (``world_sim``'s raw subscriptions, deep queues so a burst loses nothing):
+
+* ``RECORD_LATCHED_QOS`` latched topics: reliable, transient local (gets what was sent before it
+  joined), depth 50.
+* ``RECORD_RELIABLE_QOS`` commands and acks: reliable, volatile, depth 100.
+* ``RECORD_SENSOR_QOS`` scans: best effort (a reliable reader would not match sensor data),
+  volatile, depth 50.
+
+This module is the single source of the swarm's QoS: ``swarm_central`` and ``swarm_sim`` import it.
 """
 
 from __future__ import annotations
@@ -16,14 +26,23 @@ from __future__ import annotations
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
+_RELIABLE = ReliabilityPolicy.RELIABLE
+_BEST_EFFORT = ReliabilityPolicy.BEST_EFFORT
+_VOLATILE = DurabilityPolicy.VOLATILE
+_TRANSIENT_LOCAL = DurabilityPolicy.TRANSIENT_LOCAL
+
+
+def _keep_last(depth: int, reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> QoSProfile:
+    """A keep-last profile of ``depth`` messages."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth, reliability=reliability, durability=durability)
+
+
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
-COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LATCHED_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-ACK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.VOLATILE)
+COMMAND_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
+STATE_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
+LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
+LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
+ACK_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
+RECORD_LATCHED_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
+RECORD_RELIABLE_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
+RECORD_SENSOR_QOS = _keep_last(50, _BEST_EFFORT, _VOLATILE)

@@ -41,7 +41,6 @@ from typing import Any
 
 import numpy as np
 import rclpy
-import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion
 from nav_msgs.msg import Odometry
@@ -50,15 +49,17 @@ from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
+from swarm_agent.node_common import declare_mission
+from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
 from swarm_core.phase2 import translate_goals
 from swarm_core.roles import REGION_MODES, MissionPhase, WorldModel
-from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
+from swarm_core.scenario import Scenario
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             StepAck, VirtualRegion)
 from visualization_msgs.msg import MarkerArray
@@ -75,21 +76,6 @@ EXECUTORS = ("events", "single_threaded")
 WORLD_FRAME = "world"
 _NS = 1_000_000_000
 
-# QoS, chosen on purpose (docs/ARCHITECTURE.md "ROS names").
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Recorder side of latched topics: transient local (gets what was sent before it joined), deep queue.
-LATCHED_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: Recorder side of commands and acks: reliable, deep enough that nothing is dropped in a burst.
-RELIABLE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.VOLATILE)
-#: Recorder side of scans (sensor data is best effort; a reliable reader would not match).
-SENSOR_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
-                            durability=DurabilityPolicy.VOLATILE)
-
 
 def stamp_of_ns(ns: int) -> Time:
     """Integer nanoseconds -> builtin_interfaces/Time (exact)."""
@@ -104,23 +90,6 @@ def yaw_quaternion(yaw: float) -> Quaternion:
 def polygon_msg(vertices: np.ndarray) -> Polygon:
     """``(K, 2)`` vertices (m) -> geometry_msgs/Polygon (float32 on the wire)."""
     return Polygon(points=[Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(vertices, dtype=np.float64)])
-
-
-def parse_overrides(text: str) -> dict[str, Any]:
-    """The ``overrides`` parameter: empty, or a YAML mapping of Params fields."""
-    if not text.strip():
-        return {}
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError("overrides", f"not valid YAML ({str(exc).splitlines()[0]})",
-                          "pass a mapping such as overrides:=\"{v_max: 1.0, dt: 0.05}\"") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError("overrides", f"expected a YAML mapping of parameter names to values, got {type(data).__name__}",
-                          "pass a mapping such as overrides:=\"{v_max: 1.0}\"")
-    return data
 
 
 def _endpoint_owner(namespace: str, name: str) -> str:
@@ -227,10 +196,7 @@ class WorldSimNode(Node):
         if self.get_parameter("use_sim_time").value:
             raise ConfigError("use_sim_time", "world_sim publishes /clock itself and must run on wall time",
                               "do not set use_sim_time for world_sim (only for the agents and the central node)")
-        name = self.declare_parameter("scenario", "narrow_corners").value
-        n_agents = self.declare_parameter("n_agents", 0).value
-        seed = self.declare_parameter("seed", -1).value
-        overrides = parse_overrides(self.declare_parameter("overrides", "").value)
+        self.scenario: Scenario = declare_mission(self)
         self.mode = self.declare_parameter("mode", "lockstep").value
         self.rate = float(self.declare_parameter("rate", 1.0).value)
         out_dir = self.declare_parameter("out_dir", "").value
@@ -244,12 +210,6 @@ class WorldSimNode(Node):
         self.executor_kind = self.declare_parameter("executor", "events").value
         if self.executor_kind not in EXECUTORS:
             raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
-        if not isinstance(name, str) or not name:
-            raise ConfigError("scenario", "is empty", f"use one of: {', '.join(builtin_scenarios())} or a YAML path")
-        if n_agents < 0:
-            raise ConfigError("n_agents", f"must be >= 0, got {n_agents}", "pass n_agents:=10 (0 = the scenario's N)")
-        if seed < -1:
-            raise ConfigError("seed", f"must be >= 0 or -1, got {seed}", "pass seed:=0 (-1 = the scenario's seed)")
         if self.mode not in MODES:
             raise ConfigError("mode", f"unknown mode '{self.mode}'", f"use one of: {', '.join(MODES)}")
         for field, value, fix in (("rate", self.rate, "pass rate:=1.0 (1 = real time, 10 = ten times faster)"),
@@ -263,8 +223,6 @@ class WorldSimNode(Node):
                 raise ConfigError(field, f"must be >= 0, got {value}", f"pass {field}:=0.5 (0 disables)")
         if self.record and not out_dir:
             raise ConfigError("out_dir", "is empty but record is true", "pass out_dir:=runs/my_run or record:=false")
-        self.scenario: Scenario = load_scenario(name, n_agents=n_agents or None, seed=None if seed == -1 else seed,
-                                                overrides=overrides, check_path=False)
         self.params = self.scenario.params
         self.seed = int(self.scenario.seed)
         self.out_dir = out_dir
@@ -300,17 +258,17 @@ class WorldSimNode(Node):
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
         subs: list[tuple[str, str, QoSProfile, Any]] = []
         for i in range(self.n):
-            subs.append((f"/robot_{i}/cmd_vel", "geometry_msgs/msg/TwistStamped", RELIABLE_SUB_QOS,
+            subs.append((f"/robot_{i}/cmd_vel", "geometry_msgs/msg/TwistStamped", RECORD_RELIABLE_QOS,
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
-            subs.append((f"/robot_{i}/scan", "sensor_msgs/msg/LaserScan", SENSOR_SUB_QOS,
+            subs.append((f"/robot_{i}/scan", "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
         subs += [
-            ("/swarm/goals", "swarm_msgs/msg/GoalAssignment", LATCHED_SUB_QOS, self._on_goals),
-            ("/swarm/region", "swarm_msgs/msg/VirtualRegion", LATCHED_SUB_QOS, self._on_region),
-            ("/swarm/load", "swarm_msgs/msg/ObjectLoad", LATCHED_SUB_QOS, self._on_load),
-            ("/swarm/master", "swarm_msgs/msg/MasterDesignation", LATCHED_SUB_QOS, self._on_master),
-            ("/swarm/map_points", "sensor_msgs/msg/PointCloud2", LATCHED_SUB_QOS, None),
-            ("/swarm/step_ack", "swarm_msgs/msg/StepAck", RELIABLE_SUB_QOS, self._on_ack),
+            ("/swarm/goals", "swarm_msgs/msg/GoalAssignment", RECORD_LATCHED_QOS, self._on_goals),
+            ("/swarm/region", "swarm_msgs/msg/VirtualRegion", RECORD_LATCHED_QOS, self._on_region),
+            ("/swarm/load", "swarm_msgs/msg/ObjectLoad", RECORD_LATCHED_QOS, self._on_load),
+            ("/swarm/master", "swarm_msgs/msg/MasterDesignation", RECORD_LATCHED_QOS, self._on_master),
+            ("/swarm/map_points", "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS, None),
+            ("/swarm/step_ack", "swarm_msgs/msg/StepAck", RECORD_RELIABLE_QOS, self._on_ack),
         ]
         own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
                self.status_pub, self.markers_pub]
