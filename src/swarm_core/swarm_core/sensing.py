@@ -11,7 +11,7 @@ points (NOTES.md).
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -112,45 +112,36 @@ class RangeSensor:
             u = (wx[:, None, :] * dy - wy[:, None, :] * dx) * inv
             valid = (t >= 0.0) & (u >= 0.0) & (u <= 1.0)
             return np.where(valid, t, np.inf).min(axis=2)
-        r = self.max_range
-        px, py = pos[:, 0:1], pos[:, 1:2]
-        near = ((self._xmax >= px - r) & (self._xmin <= px + r) & (self._ymax >= py - r) & (self._ymin <= py + r))
-        agent_idx, seg_idx = np.nonzero(near)
         best = np.full((n_agents, self.m), np.inf)
-        step = max(1, _CHUNK // self.m)
         inv_t, pen_t, dx_r, dy_r = inv.T, pen.T, dx.reshape(1, -1), dy.reshape(1, -1)
-        for lo in range(0, agent_idx.size, step):
-            ai, si = agent_idx[lo:lo + step], seg_idx[lo:lo + step]
+        for ai, si in self._near_pair_chunks(pos):
             wx = (self._ax[si] - pos[ai, 0])[:, None]
             wy = (self._ay[si] - pos[ai, 1])[:, None]
             ivs = inv_t[si]  # (P, m)
             t = (wx * self._ey[si, None] - wy * self._ex[si, None]) * ivs + pen_t[si]
             u = (wx * dy_r - wy * dx_r) * ivs
             t = np.where((t >= 0.0) & (u >= 0.0) & (u <= 1.0), t, np.inf)
-            starts = np.flatnonzero(np.r_[True, ai[1:] != ai[:-1]])
-            block_min = np.minimum.reduceat(t, starts, axis=0)
-            rows = ai[starts]
-            best[rows] = np.minimum(best[rows], block_min)
+            _min_into_rows(best, ai, t)
         return best
 
-    def _scan_culled(self, pos: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np.ndarray:
-        """Nearest hit per beam, ``(N, m)``, intersecting only segments near each agent."""
-        n_agents = pos.shape[0]
+    def _near_pair_chunks(self, pos: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """(agent, segment) index pairs whose segment's bounding box lies within ``max_range`` of the
+        agent, in chunks of at most ``_CHUNK // m`` pairs, sorted by agent (row-major nonzero)."""
         r = self.max_range
         px, py = pos[:, 0:1], pos[:, 1:2]
         near = ((self._xmax >= px - r) & (self._xmin <= px + r) & (self._ymax >= py - r) & (self._ymin <= py + r))
         agent_idx, seg_idx = np.nonzero(near)
-        best = np.full((n_agents, self.m), np.inf)
         step = max(1, _CHUNK // self.m)
         for lo in range(0, agent_idx.size, step):
-            ai, si = agent_idx[lo:lo + step], seg_idx[lo:lo + step]
+            yield agent_idx[lo:lo + step], seg_idx[lo:lo + step]
+
+    def _scan_culled(self, pos: np.ndarray, cos_a: np.ndarray, sin_a: np.ndarray) -> np.ndarray:
+        """Nearest hit per beam, ``(N, m)``, intersecting only segments near each agent."""
+        best = np.full((pos.shape[0], self.m), np.inf)
+        for ai, si in self._near_pair_chunks(pos):
             t = _ray_segment_t(pos[ai, 0:1], pos[ai, 1:2], cos_a[ai], sin_a[ai],
                                self._ax[si, None], self._ay[si, None], self._ex[si, None], self._ey[si, None])
-            # pairs come sorted by agent (row-major nonzero): reduce each agent's block
-            starts = np.flatnonzero(np.r_[True, ai[1:] != ai[:-1]])
-            block_min = np.minimum.reduceat(t, starts, axis=0)
-            rows = ai[starts]
-            best[rows] = np.minimum(best[rows], block_min)
+            _min_into_rows(best, ai, t)
         return best
 
     def scan(self, positions: np.ndarray, beta: float | np.ndarray = 0.0) -> np.ndarray:
@@ -184,6 +175,14 @@ class RangeSensor:
             noisy = best[hit] + self.rng.normal(0.0, self.noise_std, size=int(hit.sum()))
             best[hit] = np.clip(noisy, 0.0, r)
         return np.where(hit, best, r)
+
+
+def _min_into_rows(best: np.ndarray, ai: np.ndarray, t: np.ndarray) -> None:
+    """``best[a] = min(best[a], min of t's rows of agent a)`` in place; ``ai`` (P,) is sorted by agent."""
+    starts = np.flatnonzero(np.r_[True, ai[1:] != ai[:-1]])
+    block_min = np.minimum.reduceat(t, starts, axis=0)
+    rows = ai[starts]
+    best[rows] = np.minimum(best[rows], block_min)
 
 
 def _ray_segment_t(px, py, dx, dy, ax, ay, ex, ey) -> np.ndarray:
