@@ -270,7 +270,7 @@ def test_discovery_timeout_names_who_is_missing_and_leaves_a_readable_bag(tmp_pa
         h.close()
     topics = [m.topic for m in read_bag(tmp_path / "bag")]
     assert "/swarm/status" in topics and "/world/obstacles" in topics
-    from swarm_sim.run_summary import summary_from_bag
+    from swarm_core.run_summary import summary_from_bag
     summary = summary_from_bag(tmp_path / "bag", 0.05)
     assert summary["reached_target"] is False and "discovery timeout" in summary["failure_reason"]
 

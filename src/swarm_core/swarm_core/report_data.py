@@ -408,14 +408,6 @@ class RunData:
         om = self.goals_in_force()
         return np.linalg.norm(self.positions - om, axis=2).mean(axis=1) if self.n_agents else np.zeros(0)
 
-    def goal_error_after_step(self) -> np.ndarray:
-        """``mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` per pose sample k but the last, m: the error as
-        ``swarm_core.metrics`` records it (after integrating step k with the goals in force at k)."""
-        if self.pose_t.size < 2:
-            return np.zeros(0)
-        om = self.goals_in_force()
-        return np.linalg.norm(self.positions[1:] - om[:-1], axis=2).mean(axis=1)
-
     def shape_error(self, max_samples: int = 2000) -> tuple[np.ndarray, np.ndarray]:
         """E_s(t) = mean_{i<j} | ||p_i - p_j|| - ||Omega_i - Omega_j|| |, m: ``(t, E_s)``.
 
@@ -461,52 +453,14 @@ class RunData:
             m &= self.pose_t <= t1 + 1e-9
         return m
 
-    def computed_summary(self) -> dict:
+    def computed_summary(self, dt: float | None = None) -> dict:
         """The run's summary figures computed from the bag, with the keys and definitions of
-        ``summary.json`` (``swarm_core.mission``): phase 1 time from t = 0 to the first
-        TRANSPORTING step, total time the step that decided the arrival (the last TRANSPORTING
-        step; ``None`` when the target was not reached), ``phase1_forming_time_s`` the last FORMING
-        step, the Phase 2 goal error the mean over TRANSPORTING steps k of
-        ``mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` (see :meth:`goal_error_after_step`)."""
-        ok, _ = self.outcome()
-        t_tr = self.phase_start(TRANSPORTING)
-        tr = np.flatnonzero(self.phase == TRANSPORTING)
-        fo = np.flatnonzero(self.phase == FORMING)
-        t_arr = float(self.status_t[tr[-1]]) if (ok and tr.size) else None  # the step that decided arrival
-        t_formed = float(self.status_t[fo[-1]]) if fo.size else None  # k_c, the last FORMING step
-        end = self.end_time
-        e_next = self.goal_error_after_step()
-        in_p2 = (self.phase_at(self.pose_t[:-1]) == TRANSPORTING) if e_next.size else np.zeros(0, dtype=bool)
-        ts, es = self.shape_error()
-        in_p2_s = self.phase_at(ts) == TRANSPORTING if ts.size else np.zeros(0, dtype=bool)
-        dist = self.distance_travelled()
-        loaded = self.loaded if self.loaded.size else np.zeros(0, dtype=bool)
-        final = PHASE_NAMES[self.final_phase] if 0 <= self.final_phase < len(PHASE_NAMES) else "unknown"
-        return {
-            "scenario": self.scenario,
-            "agents": self.n_agents,
-            "seed": self.seed,
-            "reached_target": bool(ok),
-            "final_phase": final,
-            "object_broken": bool(self.broken.any()) if self.broken.size else False,
-            "object_broken_reason": self.broken_reason,
-            "failure_reason": "" if ok else (self.failure_reason or self.broken_reason),
-            "phase1_time_s": t_tr,
-            "phase1_forming_time_s": t_formed,
-            "phase2_time_s": (t_arr - t_tr) if (t_arr is not None and t_tr is not None) else None,
-            "total_time_s": t_arr,
-            "sim_time_s": end,
-            "max_strain": float(np.nanmax(self.strain[loaded])) if loaded.any() else None,
-            "max_speed_spread": float(np.nanmax(self.speed_spread[loaded])) if loaded.any() else None,
-            "collisions": int(self.collisions[-1]) if self.collisions.size else None,
-            "min_clearance": float(self.min_clearance[-1]) if self.min_clearance.size else None,
-            "mean_formation_error_phase2": float(np.nanmean(e_next[in_p2])) if in_p2.any() else None,
-            "mean_shape_error_phase2": float(np.nanmean(es[in_p2_s])) if in_p2_s.any() else None,
-            "regions": len(self.regions),
-            "master_id": self.master_id,
-            "path_length_min": float(dist[-1].min()) if dist.size else None,
-            "path_length_max": float(dist[-1].max()) if dist.size else None,
-        }
+        ``summary.json`` (:class:`swarm_core.mission.HeadlessMission`): the same function the
+        launcher writes ``summary.json`` with, :func:`swarm_core.run_summary.summary_from_run`
+        (``dt`` in s, inferred from the status stamps when ``None``)."""
+        from swarm_core.run_summary import summary_from_run  # noqa: PLC0415 - run_summary imports this module
+
+        return summary_from_run(self, dt)
 
 
 def _xy(point: Any) -> np.ndarray:

@@ -1,17 +1,26 @@
-"""summary.json of a ROS run, computed from its recorded bag (ROS-free: numpy + swarm_core.report_data).
+"""The mission summary of a recorded run, computed from its bag (ROS-free: numpy + swarm_core.report_data).
 
-The figures use the definitions of :class:`swarm_core.mission.HeadlessMission` so a lockstep ROS
-run and a headless run of the same seed can be compared key by key:
+The one implementation behind the launcher's ``summary.json`` (``scripts/launch_swarm.py``) and the
+report's "from the bag" column (``scripts/report.py``, :meth:`RunData.computed_summary`), so the
+two agree by construction. The figures use the definitions of
+:class:`swarm_core.mission.HeadlessMission`, so a lockstep ROS run and a headless run of the same
+seed can be compared key by key. Step ``k`` is the status stamp divided by ``dt`` (rounded):
 
 * ``phase1_time_s``: sim time of the first step whose status is TRANSPORTING (k_d + 1);
 * ``total_time_s``: the step in which the sim decided the arrival = the last TRANSPORTING status
-  (the final ARRIVED status is one step later, after that step was integrated);
+  (the final ARRIVED status is one step later, after that step was integrated); ``None`` unless
+  the target was reached;
 * ``phase2_time_s``: their difference; ``phase1_forming_time_s``: the last FORMING step (k_c);
-* ``max_strain`` / ``max_speed_spread``: maxima over every ``/swarm/object`` message;
+* ``max_strain`` / ``max_speed_spread``: maxima over the ``/swarm/object`` messages with the object
+  loaded (0 when it never was);
 * ``collisions`` / ``min_clearance``: from the final ``/swarm/status``;
-* ``mean_formation_error_phase2``: mean over the integrated TRANSPORTING steps k of
-  ``E = mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` (poses after the step, goals in force during it),
-  as ``swarm_core.metrics`` records it.
+* ``mean_formation_error_phase2`` / ``mean_shape_error_phase2``: means over the integrated
+  TRANSPORTING steps k of ``E = mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` and of E_s with the same
+  poses and goals (poses after the step, goals in force during it), as ``swarm_core.metrics``
+  records them; E_s over at most ``max_shape_steps`` evenly spaced steps (pairs grow as N^2).
+
+``dt`` (s) is the scenario's step; when it is not given it is the smallest gap between distinct
+status stamps (every lockstep or real-time step publishes one status).
 
 Units: metres, seconds (sim time); frame ``world``.
 """
@@ -40,19 +49,41 @@ def _finite(x: float | None) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def summary_from_run(run: RunData, dt: float) -> dict[str, Any]:
+def infer_dt(status_t: np.ndarray) -> float | None:
+    """The smallest gap (s) between distinct status stamps, ``None`` with fewer than two.
+
+    Stamps are whole nanoseconds, so the gap is rounded to one: a scenario ``dt`` of 0.05 s comes
+    back as exactly ``0.05``."""
+    gaps = np.diff(np.unique(np.rint(np.asarray(status_t, dtype=np.float64) * 1e9)))
+    gaps = gaps[gaps > 0]
+    return float(gaps.min()) / 1e9 if gaps.size else None
+
+
+def summary_from_run(run: RunData, dt: float | None = None, max_shape_steps: int = 2000) -> dict[str, Any]:
     """The headless runner's summary keys (plus a few more) from a recorded run; ``dt`` in s."""
-    steps = np.rint(run.status_t / dt).astype(np.int64) if run.status_t.size else np.zeros(0, dtype=np.int64)
+    if dt is None:
+        dt = infer_dt(run.status_t)
+    if dt is not None and run.status_t.size:
+        steps = np.rint(run.status_t / dt).astype(np.int64)
+        times = steps * dt
+    else:  # at most one distinct status stamp: no step was integrated
+        steps = np.zeros(run.status_t.size, dtype=np.int64)
+        times = np.asarray(run.status_t, dtype=np.float64)
     final = int(run.phase[-1]) if run.phase.size else -1
     arrived = final == ARRIVED
     tr = np.flatnonzero(run.phase == TRANSPORTING)
     fo = np.flatnonzero(run.phase == FORMING)
-    t_transport = float(steps[tr[0]] * dt) if tr.size else None
-    t_arrived = float(steps[tr[-1]] * dt) if (tr.size and arrived) else None
-    t_formed = float(steps[fo[-1]] * dt) if fo.size else None
+    t_transport = float(times[tr[0]]) if tr.size else None
+    t_arrived = float(times[tr[-1]]) if (tr.size and arrived) else None
+    t_formed = float(times[fo[-1]]) if fo.size else None
     loaded = run.loaded
     strain = run.strain[loaded] if loaded.size else np.zeros(0)
     spread = run.speed_spread[loaded] if loaded.size else np.zeros(0)
+    reason = ""
+    if not arrived:
+        reason = run.failure_reason or run.broken_reason or ("" if final == FAILED else "mission did not end")
+    e_p2, es_p2 = _formation_errors_phase2(run, steps, dt, max_shape_steps)
+    dist = run.distance_travelled()
     return {
         "scenario": run.scenario,
         "agents": run.n_agents,
@@ -61,35 +92,38 @@ def summary_from_run(run: RunData, dt: float) -> dict[str, Any]:
         "final_phase": PHASE_NAMES[final] if 0 <= final < len(PHASE_NAMES) else "unknown",
         "object_broken": bool(run.broken.any()) if run.broken.size else False,
         "object_broken_reason": run.broken_reason,
-        "failure_reason": run.failure_reason if final == FAILED else ("" if arrived else
-                                                                      (run.failure_reason or "mission did not end")),
+        "failure_reason": reason,
         "phase1_time_s": t_transport,
         "phase1_forming_time_s": t_formed,
         "phase2_time_s": (t_arrived - t_transport) if (t_arrived is not None and t_transport is not None) else None,
         "total_time_s": t_arrived,
-        "sim_time_s": float(steps[-1] * dt) if steps.size else 0.0,
+        "sim_time_s": float(times[-1]) if times.size else run.end_time,
         "steps": int(steps[-1]) if steps.size else 0,
         "max_strain": float(strain.max()) if strain.size else 0.0,
         "max_speed_spread": float(spread.max()) if spread.size else 0.0,
         "collisions": int(run.collisions[-1]) if run.collisions.size else 0,
         "min_clearance": _finite(run.min_clearance[-1]) if run.min_clearance.size else None,
-        "mean_formation_error_phase2": _formation_error_phase2(run, steps, dt),
+        "mean_formation_error_phase2": e_p2,
+        "mean_shape_error_phase2": es_p2,
         "master_id": run.master_id,
         "regions": len(run.regions),
+        "path_length_min": float(dist[-1].min()) if dist.size else None,
+        "path_length_max": float(dist[-1].max()) if dist.size else None,
     }
 
 
-def _formation_error_phase2(run: RunData, steps: np.ndarray, dt: float) -> float | None:
-    """Mean of E over the TRANSPORTING steps that were integrated (see the module docstring)."""
-    if not run.goal_plans or run.pose_t.size == 0 or steps.size == 0:
-        return None
+def _formation_errors_phase2(run: RunData, steps: np.ndarray, dt: float | None,
+                             max_shape_steps: int) -> tuple[float | None, float | None]:
+    """Means of E and E_s over the TRANSPORTING steps that were integrated (see the module docstring)."""
+    if dt is None or not run.goal_plans or run.pose_t.size == 0 or steps.size == 0:
+        return None, None
     pose_step = {int(s): i for i, s in enumerate(np.rint(run.pose_t / dt).astype(np.int64))}
     plans = {p.seq: p for p in run.goal_plans}
     regions = run.region_by_seq()
     last: dict[int, int] = {}
     for i, s in enumerate(steps):
         last[int(s)] = i  # the last status of a step (a failure may repeat a step's stamp)
-    errors = []
+    pairs: list[tuple[np.ndarray, np.ndarray]] = []  # (p(t_{k+1}), Omega(k)) per TRANSPORTING step k
     for k, i in sorted(last.items()):
         if run.phase[i] != TRANSPORTING or (k + 1) not in pose_step:
             continue
@@ -98,12 +132,28 @@ def _formation_error_phase2(run: RunData, steps: np.ndarray, dt: float) -> float
             continue
         r = int(run.region_seq[i])
         shift = regions[r].center - plan.center if r in regions else np.zeros(2)
-        d = run.positions[pose_step[k + 1]] - (plan.goals + shift)
-        errors.append(float(np.mean(np.hypot(d[:, 0], d[:, 1]))))
-    return float(np.mean(errors)) if errors else None
+        pairs.append((run.positions[pose_step[k + 1]], plan.goals + shift))
+    if not pairs:
+        return None, None
+    errors = [float(np.mean(np.hypot(*(p - g).T))) for p, g in pairs]
+    n = pairs[0][0].shape[0]
+    shape = None
+    if n >= 2:
+        iu = np.triu_indices(n, 1)
+        pick = np.unique(np.linspace(0, len(pairs) - 1, min(max_shape_steps, len(pairs))).round().astype(int))
+        vals = []
+        for j in pick:
+            p, g = pairs[j]
+            dp = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)[iu]
+            dg = np.linalg.norm(g[:, None, :] - g[None, :, :], axis=2)[iu]
+            vals.append(float(np.mean(np.abs(dp - dg))))
+        shape = float(np.mean(vals))
+    elif n == 1:
+        shape = 0.0
+    return float(np.mean(errors)), shape
 
 
-def summary_from_bag(path: str | Path, dt: float) -> dict[str, Any]:
+def summary_from_bag(path: str | Path, dt: float | None = None) -> dict[str, Any]:
     """Read the bag at ``path`` (run dir, bag dir or .mcap) and summarise it; raises BagError.
 
     A bag without poses (the mission failed before the clock started, e.g. a discovery timeout)
