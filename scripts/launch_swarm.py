@@ -160,14 +160,20 @@ def _domain_in_use(domain: int) -> bool:
     return False
 
 
-def free_domain_id(seed: int) -> int:
-    """A ROS_DOMAIN_ID in 1..101 derived from ``seed`` (the PID), skipping domains already in use."""
-    first = seed % 101
+def first_free_domain(first: int) -> int | None:
+    """The first ROS_DOMAIN_ID not in use among ``1 + (first + i) % 101``, i = 0..100; ``None`` if all are."""
     for i in range(101):
         d = 1 + (first + i) % 101
         if not _domain_in_use(d):
             return d
-    return 1 + first
+    return None
+
+
+def free_domain_id(seed: int) -> int:
+    """A ROS_DOMAIN_ID in 1..101 derived from ``seed`` (the PID), skipping domains already in use."""
+    first = seed % 101
+    found = first_free_domain(first)
+    return found if found is not None else 1 + first
 
 
 # ------------------------------------------------------------------------------------ processes

@@ -6,9 +6,12 @@ blind sleeps); discovery between nodes of one process is fast but still asynchro
 
 from __future__ import annotations
 
+import importlib.util
 import os
-import socket
+import sys
 import time
+from pathlib import Path
+from types import ModuleType
 from typing import Callable
 
 import rclpy
@@ -16,17 +19,18 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+_ROOT = Path(__file__).resolve().parents[1]
 
-def _domain_in_use(domain: int) -> bool:
-    """True when some DDS participant of ``domain`` holds its first unicast port (7410 + 250 d)."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    try:
-        sock.bind(("127.0.0.1", 7410 + 250 * domain))
-    except OSError:
-        return True
-    finally:
-        sock.close()
-    return False
+
+def _launcher() -> ModuleType:
+    """scripts/launch_swarm.py as a module: its free-domain probe is the one the tests use too."""
+    mod = sys.modules.get("launch_swarm")
+    if mod is None:
+        spec = importlib.util.spec_from_file_location("launch_swarm", _ROOT / "scripts" / "launch_swarm.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["launch_swarm"] = mod
+        spec.loader.exec_module(mod)
+    return mod
 
 
 def domain_id(offset: int) -> int:
@@ -37,11 +41,10 @@ def domain_id(offset: int) -> int:
     """
     base = int(os.environ.get("SWARM_TEST_DOMAIN_BASE", "0"))
     first = (base * 7 + os.getpid() * 3 + offset) % 101
-    for i in range(101):
-        d = 1 + (first + i) % 101
-        if not _domain_in_use(d):
-            return d
-    raise RuntimeError("no free ROS domain id in 1..101")
+    found = _launcher().first_free_domain(first)
+    if found is None:
+        raise RuntimeError("no free ROS domain id in 1..101")
+    return found
 
 
 class Harness:
