@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from swarm_core.errors import NoFreeCircle
+from swarm_core.geometry import polygon_segments
 from swarm_core.params import Params
 
 #: Accumulated points are merged on a grid of this cell size, m.
@@ -49,11 +50,6 @@ class FitResult:
 
     center: np.ndarray
     mode: str  # "direct" | "boundary" | "arrived"
-
-
-def _segments_of(poly: np.ndarray) -> np.ndarray:
-    v = np.asarray(poly, dtype=np.float64)
-    return np.hstack([v, np.roll(v, -1, axis=0)])
 
 
 def _point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
@@ -90,7 +86,7 @@ class CircleFitter:
         self.params = params
         self.radius = float(params.r_c + params.circle_margin)
         self.bounds = None if bounds is None else np.asarray(bounds, dtype=np.float64)
-        self._bound_segs = None if self.bounds is None else _segments_of(self.bounds)
+        self._bound_segs = None if self.bounds is None else polygon_segments([self.bounds])
         self._points = np.zeros((0, 2))
         self._keys: set[int] = set()
         self.following = False
