@@ -133,6 +133,15 @@ def _box_around(points: np.ndarray, pad: float) -> tuple[tuple[float, float], tu
     return (mid[0] - span / 2, mid[0] + span / 2), (mid[1] - span / 2, mid[1] + span / 2)
 
 
+def _finish_map(fig: Any, ax: Any, points: np.ndarray, pad: float, title: str) -> None:
+    """A map panel's last touches: equal axes around ``points`` (m) plus ``pad``, title, legend, layout."""
+    xlim, ylim = _box_around(points, pad)
+    _equal_map(ax, xlim, ylim)
+    ax.set_title(title, fontsize=11)
+    _legend_outside(ax)
+    fig.tight_layout()
+
+
 def _no_data(name: str, title: str, why: str) -> Figure:
     fig, ax = plt.subplots(figsize=(7, 3))
     ax.axis("off")
@@ -261,11 +270,7 @@ def plot_phase1_trajectories(run: RunData) -> Figure:
     foot = _load_footprint(run)
     if foot is not None and run.loaded.any():
         ax.add_patch(MplPolygon(foot, closed=True, fill=False, edgecolor="#e7298a", lw=1.5, label="object as loaded"))
-    xlim, ylim = _box_around(np.vstack(pts), 1.0)
-    _equal_map(ax, xlim, ylim)
-    ax.set_title(title, fontsize=11)
-    _legend_outside(ax)
-    fig.tight_layout()
+    _finish_map(fig, ax, np.vstack(pts), 1.0, title)
     caption = (f"Every agent's path (one line per agent, {n} agents) from its starting position (blue star) to its "
                f"Phase 1 goal (green cross) inside the virtual circle, from t = 0 to t = {t_end:.1f} s "
                "(end of forming and loading). Paper Fig. 5.")
@@ -347,11 +352,7 @@ def plot_phase2_map(run: RunData) -> Figure:
         pts.append(run.bounds)
     if run.target is not None:
         pts.append(run.target[None])
-    xlim, ylim = _box_around(np.vstack(pts), 2.0)
-    _equal_map(ax, xlim, ylim)
-    ax.set_title(title, fontsize=11)
-    _legend_outside(ax)
-    fig.tight_layout()
+    _finish_map(fig, ax, np.vstack(pts), 2.0, title)
     caption = (f"The world ({len(run.obstacles)} obstacles, grey), all {n} agents' trajectories, the {len(circles)} "
                "successive virtual circles fitted by the planners (blue), the master agent's path (cyan stars, "
                f"robot_{master}), the object's outline at {len(outlines)} moments (magenta, numbered; red once "
