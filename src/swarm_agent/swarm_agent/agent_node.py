@@ -31,6 +31,7 @@ from geometry_msgs.msg import PoseArray, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError
 from swarm_core.roles import AgentBrain, Phase1Plan, RegionResult
@@ -48,6 +49,8 @@ SENSING_SOURCES = ("simulated", "topic")
 _KEEP = 16
 #: Scan re-sends per stalled step (lockstep), every ``resend_period`` wall seconds.
 MAX_RESENDS = 30
+#: Wall s between start-up checks (lockstep, until the first step is done).
+STARTUP_PERIOD = 0.02
 
 
 class AgentNode(Node):
@@ -132,16 +135,24 @@ class AgentNode(Node):
         self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
         self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
         self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
-        self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS)
-        self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS)
-        self.create_subscription(MasterDesignation, "/swarm/master", self._on_master, LATCHED_SUB_QOS)
-        self.create_subscription(PointCloud2, "/swarm/map_points", self._on_map_points, LATCHED_SUB_QOS)
+        self._latched_subs: list[Subscription] = [
+            self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS),
+            self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS),
+            self.create_subscription(MasterDesignation, "/swarm/master", self._on_master, LATCHED_SUB_QOS),
+            self.create_subscription(PointCloud2, "/swarm/map_points", self._on_map_points, LATCHED_SUB_QOS)]
         if self.sensing_source == "simulated":
-            self.create_subscription(ObstacleMap, "/world/obstacles", self._on_obstacles, LATCHED_SUB_QOS)
+            self._latched_subs.append(
+                self.create_subscription(ObstacleMap, "/world/obstacles", self._on_obstacles, LATCHED_SUB_QOS))
         else:
             self.create_subscription(LaserScan, self.scan_input_topic, self._on_input_scan, SENSOR_QOS)
+        #: lockstep: the first step waits until cmd_vel's writer has matched its subscribers (see _outputs_matched)
+        self._outputs_ready = not self.lockstep
+        self._startup_timer = None
+        self._last_drain = -float("inf")
         if self.lockstep:
             self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self._startup_timer = self.create_timer(STARTUP_PERIOD, self._startup_tick,
+                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
             self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
@@ -317,6 +328,8 @@ class AgentNode(Node):
         if (self.master is not None and not self.master.active and status.master_term >= self.master.term
                 and self._map_points is None):
             return False
+        if not self._outputs_matched():
+            return False
         if self.sensing_source == "simulated":
             return self._sensor is not None
         return stamp in self._input_scans
@@ -352,6 +365,52 @@ class AgentNode(Node):
         if status.phase in (MissionStatus.ARRIVED, MissionStatus.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _outputs_matched(self) -> bool:
+        """True once ``cmd_vel``'s writer has matched every subscriber the graph knows (at least one).
+
+        ``cmd_vel`` is reliable but volatile: a command published before our writer has matched the
+        sim's reader is delivered to nobody and never re-sent, and the sim waits for it forever. The
+        sim starts the clock when *its* reader has matched our writer, which says nothing about the
+        other direction (discovery is asymmetric), so the first step checks our side. Once matched,
+        later steps do not check again.
+        """
+        if self._outputs_ready:
+            return True
+        matched = self._cmd_pub.get_subscription_count()
+        self._outputs_ready = matched >= max(1, self.count_subscribers(self._cmd_pub.topic_name))
+        return self._outputs_ready
+
+    def take_queued_latched(self) -> int:
+        """Take every sample already queued on the latched subscriptions and handle it; returns the count.
+
+        rclpy's events executor takes a subscription's messages only when the middleware reports a
+        "new message" event; a transient-local sample whose event was missed (it arrived while the
+        subscription was being attached to the executor) then sits in the reader's queue for good,
+        and the agent never holds the obstacle map or a plan. Taking the queue directly is harmless
+        when there is nothing to take and works with every executor.
+        """
+        taken = 0
+        for sub in self._latched_subs:
+            with sub.handle:
+                while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    sub.callback(info[0])
+                    taken += 1
+        return taken
+
+    def _startup_tick(self) -> None:
+        """Lockstep, until the first step is done: retry the step (waiting on the cmd_vel match) and, once
+        the executor runs and then every ``resend_period`` while stalled, take queued latched samples."""
+        if self.last_step >= 0:
+            self.destroy_timer(self._startup_timer)
+            self._startup_timer = None
+            return
+        now = time.monotonic()
+        if now - self._last_drain >= self.resend_period:
+            self._last_drain = now
+            if self.take_queued_latched():
+                self.get_logger().debug("took latched samples the executor had not delivered")
+        self._try_step()
 
     def _resend(self) -> None:
         """Re-send the current step's scan while the step stalls (scans are best effort).
