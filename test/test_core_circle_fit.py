@@ -132,11 +132,11 @@ def test_no_free_circle_when_boxed_in():
         f.next(np.zeros(2), np.array([50.0, 0.0]), ring)
 
 
-def test_accumulation_and_dedup():
+def test_accumulation_keeps_every_distinct_point_exactly():
     f = CircleFitter(P)
-    f.add_points(np.array([[1.0, 1.0], [1.001, 1.001], [5.0, 5.0]]))
-    f.add_points(np.array([[5.0, 5.0], [7.0, 7.0]]))
-    assert f.points.shape == (3, 2)
+    f.add_points(np.array([[1.0, 1.0], [1.001, 1.001], [5.0, 5.0], [5.0, 5.0]]))
+    f.add_points(np.array([[5.0, 5.0], [7.0, 7.0], [0.0, 0.015625]]))
+    assert f.points.tolist() == [[1.0, 1.0], [1.001, 1.001], [5.0, 5.0], [7.0, 7.0], [0.0, 0.015625]]
     g = CircleFitter(P.replace(accumulate_points=False))
     g.add_points(np.array([[1.0, 1.0]]))
     g.add_points(np.array([[7.0, 7.0]]))

@@ -18,8 +18,9 @@ from it instead of being stuck. A returned circle never holds a point within r_c
   snaps to T when that circle is free). :class:`~swarm_core.errors.NoFreeCircle` when no safe
   candidate exists at all (Assumption 2 fails).
 
-Obstacle points may be accumulated over time (``params.accumulate_points``); they are de-duplicated
-on a 2 cm grid. Candidate evaluation is vectorised: only points within reach of the candidates are
+Obstacle points may be accumulated over time (``params.accumulate_points``); they are stored
+exactly (only bit-identical repeats are dropped), so every guarantee above holds for every point
+ever seen, not for a grid representative of it. Candidate evaluation is vectorised: only points within reach of the candidates are
 considered, found by one distance pass over the stored points.
 """
 
@@ -34,8 +35,6 @@ from swarm_core.errors import NoFreeCircle
 from swarm_core.geometry import polygon_segments
 from swarm_core.params import Params
 
-#: Accumulated points are merged on a grid of this cell size, m.
-DEDUP_RES = 0.02
 #: Candidate headings per Phase 2 fit (every 5 degrees).
 N_HEADINGS = 72
 #: Progress (m) a direct step must make towards T to count as progress.
@@ -88,7 +87,7 @@ class CircleFitter:
         self.bounds = None if bounds is None else np.asarray(bounds, dtype=np.float64)
         self._bound_segs = None if self.bounds is None else polygon_segments([self.bounds])
         self._points = np.zeros((0, 2))
-        self._keys: set[int] = set()
+        self._known: set[bytes] = set()
         self.following = False
         self.side = 0  # +1: turn left around the obstacle (obstacle on the right), -1: turn right
         self.d_hit = math.inf
@@ -111,13 +110,14 @@ class CircleFitter:
             return pts
         if pts.shape[0] == 0:
             return self._points
-        q = np.floor(pts / DEDUP_RES).astype(np.int64)
-        keys = (q[:, 0] << 32) ^ (q[:, 1] & 0xFFFFFFFF)
-        keys, first = np.unique(keys, return_index=True)
-        known = self._keys
-        new = [i for i, k in zip(first.tolist(), keys.tolist()) if k not in known]
+        pts = np.ascontiguousarray(pts)
+        rows = pts.view(np.dtype((np.void, 16))).ravel().tolist()  # the 16 bytes of each (x, y)
+        new = []
+        for i, row in enumerate(rows):
+            if row not in self._known:
+                self._known.add(row)
+                new.append(i)
         if new:
-            known.update(keys.tolist())
             self._points = np.vstack([self._points, pts[new]])
         return self._points
 
