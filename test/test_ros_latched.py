@@ -92,3 +92,42 @@ def test_queued_latched_samples_are_taken_without_an_event():
         if agent is not None:
             agent.destroy_node()
         h.close()
+
+
+def test_central_holds_its_first_ack_until_a_subscriber_matched():
+    """Same loss for the central node's step-0 ack (volatile): the sim's ack reader joins after the
+    central node has planned step 0; the ack must still arrive, exactly once."""
+    from sensor_msgs.msg import LaserScan
+    from swarm_agent.qos import ACK_QOS, SENSOR_QOS
+    from swarm_central.central_node import CentralNode
+    from swarm_core.roles import WorldModel
+    from swarm_msgs.msg import StepAck
+
+    h = Harness(offset=73)
+    try:
+        s = load_scenario("narrow_corners", check_path=False)
+        p, n = s.params, s.n_agents
+        fake = h.fake
+        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        poses = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        status = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        central = h.add(CentralNode(context=h.ctx))
+        h.spin_until(lambda: status.get_subscription_count() >= 1 and poses.get_subscription_count() >= 1,
+                     what="central subscribed to the step")
+        world = WorldModel(s, s.seed)
+        ranges, _ = world.sense()
+        stamp = convert.ns_to_stamp(0)
+        poses.publish(convert.array_to_pose_array(world.positions, stamp))
+        status.publish(MissionStatus(header=convert.header(stamp), step=0))
+        for i in range(n):
+            scan_pubs[i].publish(convert.ranges_to_scan(ranges[i], stamp, i, p.beta, p.sensor_range))
+        h.spin_until(lambda: central.plan is not None, what="the step-0 plan")
+        h.spin_for(0.5)  # time to ack, if the node did not wait for an ack subscriber
+        acks: list[StepAck] = []
+        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
+        h.spin_until(lambda: len(acks) >= 1, timeout=5.0, what="the step-0 ack at a late subscriber")
+        h.spin_for(0.3)
+        assert [(a.step, a.goals_seq, a.region_seq) for a in acks] == [(0, 1, 1)]
+        assert central.last_step == 0
+    finally:
+        h.close()

@@ -411,6 +411,10 @@ class AgentNode(Node):
             if self.take_queued_latched():
                 self.get_logger().debug("took latched samples the executor had not delivered")
         self._try_step()
+        if (self.last_step < 0 and not self._outputs_ready and self._statuses
+                and now - self._last_progress > self.resend_period):
+            self.get_logger().info(f"step 0 waits for {self._cmd_pub.topic_name}'s subscribers (the world sim) "
+                                   "to match", throttle_duration_sec=5.0)
 
     def _resend(self) -> None:
         """Re-send the current step's scan while the step stalls (scans are best effort).

@@ -15,6 +15,7 @@ another agent simply destroys it here and creates it there: master failover need
 from __future__ import annotations
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_core.errors import ConfigError
@@ -24,6 +25,10 @@ from swarm_msgs.msg import StepAck, VirtualRegion
 
 from swarm_agent import convert
 from swarm_agent.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS
+
+
+#: Wall s between checks that the ack writer has matched (until it has).
+MATCH_POLL_PERIOD = 0.02
 
 
 def is_replan_step(step: int, first_step: int, every: int) -> bool:
@@ -59,6 +64,10 @@ class MasterRole:
                       for j in range(self.n_agents) if j != self.agent_id]
         self._region_pub = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
         self._ack_pub = node.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
+        # the ack is volatile: hold the first one until our writer has matched the sim's reader
+        self._ack_matched = False
+        self._match_timer = node.create_timer(MATCH_POLL_PERIOD, self._poll_ack_match,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     # --- life cycle ---------------------------------------------------------------------------
 
@@ -82,8 +91,31 @@ class MasterRole:
             f"master (term {self.term}) active from step {first_step}, first region seq {first_region.seq} "
             f"at ({first_region.center[0]:.2f}, {first_region.center[1]:.2f})")
 
+    def ack_writer_matched(self) -> bool:
+        """True once the ack writer has matched every ``/swarm/step_ack`` subscriber the graph knows (>= 1).
+
+        Acks are volatile: one published before our writer has matched the sim's reader reaches
+        nobody and the barrier waits for ever (the sim seeing our writer does not mean we see its
+        reader). Checked until it first holds.
+        """
+        if not self._ack_matched:
+            known = self.node.count_subscribers(self._ack_pub.topic_name)
+            self._ack_matched = self._ack_pub.get_subscription_count() >= max(1, known)
+        return self._ack_matched
+
+    def _poll_ack_match(self) -> None:
+        if self.ack_writer_matched():
+            self._cancel_match_timer()
+            self.try_finish()
+
+    def _cancel_match_timer(self) -> None:
+        if self._match_timer is not None:
+            self.node.destroy_timer(self._match_timer)
+            self._match_timer = None
+
     def destroy(self) -> None:
         """Drop every subscription and publisher of the role (designation moved elsewhere)."""
+        self._cancel_match_timer()
         for sub in self._subs:
             self.node.destroy_subscription(sub)
         self.node.destroy_publisher(self._region_pub)
@@ -126,7 +158,7 @@ class MasterRole:
 
     def try_finish(self) -> None:
         """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
-        if self._pending is None or not self.active:
+        if self._pending is None or not self.active or not self.ack_writer_matched():
             return
         step, stamp_ns, positions, may_plan = self._pending
         held = self._scans.get(stamp_ns, {})

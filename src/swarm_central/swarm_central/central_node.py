@@ -78,6 +78,9 @@ class CentralNode(Node):
         self._statuses: dict[int, MissionStatus] = {}
         self._status_sub = None
         self._poses_sub = None
+        self._ack_matched = False
+        self._ack_timer = None
+        self._held_ack: tuple[int, int] | None = None  # (step, stamp ns) decided but not acked yet
 
         self._goals_pub = self.create_publisher(GoalAssignment, "/swarm/goals", LATCHED_QOS)
         self._region_pub = self.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
@@ -116,6 +119,25 @@ class CentralNode(Node):
         self.get_logger().info(f"all {self.n_agents} scan publishers matched after "
                                f"{time.monotonic() - self._started:.1f} s")
         self._subscribe_world()
+
+    def _ack_writer_matched(self) -> bool:
+        """True when the ack writer has matched every ``/swarm/step_ack`` subscriber the graph knows (>= 1).
+
+        Acks are volatile: an ack published before our writer has matched the sim's reader reaches
+        nobody and the sim waits for ever. The sim starts the clock once *its* reader has matched our
+        writer, which says nothing about our side (discovery is asymmetric), so check it here.
+        """
+        if not self._ack_matched:
+            known = self.count_subscribers(self._ack_pub.topic_name)
+            self._ack_matched = self._ack_pub.get_subscription_count() >= max(1, known)
+        return self._ack_matched
+
+    def _poll_ack_match(self) -> None:
+        """Steady timer while a decided step's ack is held back: ack it once the writer has matched."""
+        if self._ack_writer_matched():
+            self.destroy_timer(self._ack_timer)
+            self._ack_timer = None
+            self._try_step()
 
     def _subscribe_world(self) -> None:
         self._poses_sub = self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
@@ -157,6 +179,17 @@ class CentralNode(Node):
         if not self.lockstep or self.stepped_back:
             return
         while not self.stepped_back:
+            if self._held_ack is not None:
+                if not self._ack_writer_matched():
+                    if self._ack_timer is None:
+                        self._ack_timer = self.create_timer(0.02, self._poll_ack_match,
+                                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+                    return
+                step, stamp_ns = self._held_ack
+                self._held_ack = None
+                self._ack(step, stamp_ns)
+                self.last_step = step
+                continue
             pending = [k for k in self._statuses if k > self.last_step]
             if not pending:
                 return
@@ -176,8 +209,7 @@ class CentralNode(Node):
             self._decide(step, stamp_ns, self._poses[stamp_ns])
             if self.exit_code:
                 return
-            self._ack(step, stamp_ns)
-            self.last_step = step
+            self._held_ack = (step, stamp_ns)  # acked at the top of the loop once the writer has matched
 
     def _decide(self, step: int, stamp_ns: int, positions: np.ndarray) -> None:
         """All Phase 1 decisions from step-k data (they take effect at step k+1)."""
