@@ -164,7 +164,11 @@ def main() -> int:
             print(f"  launcher exit {r['exit']}: {' / '.join(r['stderr_tail'])}")
     (base / "benchmark_ros.json").write_text(json.dumps(results, indent=2))
     print(f"\nfigures also in {base / 'benchmark_ros.json'}")
-    return 0
+    failed = [r for r in results if r["exit"] != 0]
+    if failed:
+        print(f"benchmark_ros: {len(failed)} of {len(results)} runs did not arrive; their figures are not valid",
+              file=sys.stderr)
+    return 1 if failed else 0
 
 
 if __name__ == "__main__":
