@@ -459,8 +459,8 @@ def run(argv: list[str] | None = None) -> int:
     spath = write_summary(out, summary)
     ok = bool(summary.get("reached_target"))
     if ok:
-        print(f"launch_swarm: ARRIVED at t = {summary.get('total_time_s')} s (phase 1 {summary.get('phase1_time_s')} s,"
-              f" phase 2 {summary.get('phase2_time_s')} s), max strain {summary.get('max_strain'):.4g}, "
+        print(f"launch_swarm: ARRIVED at t = {summary['total_time_s']:.2f} s (phase 1 {summary['phase1_time_s']:.2f} s,"
+              f" phase 2 {summary['phase2_time_s']:.2f} s), max strain {summary.get('max_strain'):.4g}, "
               f"{wall:.1f} s wall, {summary['real_time_factor'] or 0:.1f}x real time", file=sys.stderr)
     else:
         print(f"launch_swarm: mission FAILED: {summary.get('failure_reason') or 'see the logs'}", file=sys.stderr)
