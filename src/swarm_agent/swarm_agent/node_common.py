@@ -128,19 +128,25 @@ EXECUTORS = ("events", "single_threaded")
 
 
 def make_executor(node: Node) -> rclpy.executors.Executor:
-    """The executor named by ``node``'s ``executor`` parameter (declared here).
-
-    ``events`` (default): rclpy's C++ events executor (``rclpy.experimental.EventsExecutor``), about
-    twice as fast per callback as the Python one, which matters in lockstep; ``single_threaded``:
-    the classic ``SingleThreadedExecutor``, the fallback if the experimental one misbehaves.
-    """
+    """The executor named by ``node``'s ``executor`` parameter (declared here); see :func:`executor_of`."""
     choice = node.declare_parameter("executor", "events").value
     if choice not in EXECUTORS:
         raise ConfigError("executor", f"unknown executor '{choice}'", f"use one of: {', '.join(EXECUTORS)}")
-    if choice == "events":
+    return executor_of(choice, node)
+
+
+def executor_of(kind: str, node: Node) -> rclpy.executors.Executor:
+    """Executor ``kind`` (one of :data:`EXECUTORS`) in ``node``'s context.
+
+    ``events``: rclpy's C++ events executor (``rclpy.experimental.EventsExecutor``), about twice as
+    fast per callback as the Python one, which matters in lockstep; an rclpy without it (a stock
+    install before the backport) gets the classic one with a warning. ``single_threaded``: the
+    classic ``SingleThreadedExecutor``, the fallback if the experimental one misbehaves.
+    """
+    if kind == "events":
         try:
             from rclpy.experimental import EventsExecutor
-        except ImportError:  # older rclpy (a stock install before the backport): the classic one
+        except ImportError:
             node.get_logger().warning("rclpy.experimental.EventsExecutor is not available; using single_threaded")
         else:
             return EventsExecutor(context=node.context)

@@ -47,14 +47,14 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
-from swarm_agent.node_common import declare_mission
+from swarm_agent.node_common import declare_mission, executor_of
 from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
 from swarm_core.phase2 import translate_goals
@@ -731,16 +731,6 @@ class WorldSimNode(Node):
             self.recorder.close()
 
 
-def make_executor(kind: str) -> Any:
-    """``events``: rclpy's C++ events executor (far less overhead per callback, which bounds the
-    lockstep rate); ``single_threaded``: the classic Python executor."""
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor  # noqa: PLC0415
-
-        return EventsExecutor()
-    return SingleThreadedExecutor()
-
-
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_sim/world_sim``: spin until the mission ends; exit 0 arrived, 1 failed."""
     try:
@@ -753,7 +743,7 @@ def main(args: list[str] | None = None) -> None:
     code = EXIT_CONFIG
     try:
         node = WorldSimNode()
-        executor = make_executor(node.executor_kind)
+        executor = executor_of(node.executor_kind, node)
         executor.add_node(node)
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.1)
