@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -54,6 +54,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
+from swarm_agent.convert import array_to_polygon, ns_to_stamp
 from swarm_agent.node_common import declare_mission, executor_of
 from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
@@ -77,19 +78,9 @@ WORLD_FRAME = "world"
 _NS = 1_000_000_000
 
 
-def stamp_of_ns(ns: int) -> Time:
-    """Integer nanoseconds -> builtin_interfaces/Time (exact)."""
-    return Time(sec=int(ns) // _NS, nanosec=int(ns) % _NS)
-
-
 def yaw_quaternion(yaw: float) -> Quaternion:
     """Rotation about z by ``yaw`` rad."""
     return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
-
-
-def polygon_msg(vertices: np.ndarray) -> Polygon:
-    """``(K, 2)`` vertices (m) -> geometry_msgs/Polygon (float32 on the wire)."""
-    return Polygon(points=[Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(vertices, dtype=np.float64)])
 
 
 def _endpoint_owner(namespace: str, name: str) -> str:
@@ -293,8 +284,8 @@ class WorldSimNode(Node):
 
     def _publish_obstacles(self) -> None:
         s = self.scenario
-        msg = ObstacleMap(header=Header(stamp=stamp_of_ns(0), frame_id=WORLD_FRAME), scenario=s.name,
-                          bounds=polygon_msg(s.bounds), obstacles=[polygon_msg(o) for o in s.obstacles],
+        msg = ObstacleMap(header=Header(stamp=ns_to_stamp(0), frame_id=WORLD_FRAME), scenario=s.name,
+                          bounds=array_to_polygon(s.bounds), obstacles=[array_to_polygon(o) for o in s.obstacles],
                           target=Point(x=float(self.target[0]), y=float(self.target[1]), z=0.0))
         self._pub(self.obstacles_pub, msg, 0)
 
@@ -570,7 +561,7 @@ class WorldSimNode(Node):
     # ------------------------------------------------------------------------------ outputs
     def _publish_state(self, t_ns: int, failure: str = "") -> None:
         """Step-k messages in protocol order: /clock, odometry, poses, object, markers, status."""
-        stamp = stamp_of_ns(t_ns)
+        stamp = ns_to_stamp(t_ns)
         self._published_step = self.world.step_index
         self.last_publish_wall = time.monotonic()
         w = self.world
@@ -596,7 +587,7 @@ class WorldSimNode(Node):
             broken_reason=st.reason,
             pose=Pose(position=Point(x=float(st.center[0]), y=float(st.center[1]), z=0.0),
                       orientation=yaw_quaternion(0.0)),
-            footprint=polygon_msg(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
+            footprint=array_to_polygon(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
             strain=float(st.strain), strain_tolerance=float(p.strain_tol), speed_spread=float(st.speed_spread),
             speed_spread_tolerance=float(p.speed_spread_tol), clearance=float(st.clearance))
 
@@ -696,12 +687,12 @@ class WorldSimNode(Node):
         self.exit_code = EXIT_ARRIVED if phase == MissionPhase.ARRIVED else EXIT_FAILED
         t_ns = self.world.step_index * self.dt_ns
         st = self.world.object_status()
-        msg = self._status_msg(st, stamp_of_ns(t_ns), reason)
+        msg = self._status_msg(st, ns_to_stamp(t_ns), reason)
         if publish:
             if self._published_step != self.world.step_index:
                 self._publish_state(t_ns, failure=reason)  # the last step was integrated: its poses too
             else:
-                self._pub(self.object_pub, self._object_msg(st, stamp_of_ns(t_ns)), t_ns)
+                self._pub(self.object_pub, self._object_msg(st, ns_to_stamp(t_ns)), t_ns)
                 self._pub(self.status_pub, msg, t_ns)
             self.status_pub.wait_for_all_acked(Duration(seconds=2.0))
         elif self.recorder is not None:
@@ -720,7 +711,7 @@ class WorldSimNode(Node):
             return
         t_ns = self.world.step_index * self.dt_ns
         self.phase = MissionPhase.FAILED
-        msg = self._status_msg(self.world.object_status(), stamp_of_ns(t_ns), "interrupted (SIGINT/SIGTERM)")
+        msg = self._status_msg(self.world.object_status(), ns_to_stamp(t_ns), "interrupted (SIGINT/SIGTERM)")
         try:
             self.recorder.record(self.status_pub, msg, t_ns)
         except Exception as exc:  # noqa: BLE001 - the bag must still be closed
