@@ -252,6 +252,7 @@ def test_read_bag_api_yields_tuples(tmp_path, resolver):
     assert info.duration_ns == 9 * 50_000_000
 
 
+@pytest.mark.damaged_bags
 def test_bag_errors_are_clear(tmp_path, resolver):
     with pytest.raises(BagError, match="no such file"):
         read_bag(tmp_path / "nope")

@@ -153,6 +153,7 @@ def test_cli_writes_report_and_prints_where(ok_run, tmp_path) -> None:
     assert not list((tmp_path / "cli").glob("*.svg"))
 
 
+@pytest.mark.damaged_bags
 @pytest.mark.parametrize("case", ["missing", "empty_dir", "empty_file", "truncated", "no_messages", "not_mcap"])
 def test_bad_bags_give_one_line_error_exit_2(case: str, ok_run, tmp_path) -> None:
     from swarm_core.bagio import BagWriter, qos_dict

@@ -14,6 +14,8 @@ line and exits with code 2 (no traceback).
 
 from __future__ import annotations
 
+import faulthandler
+import signal
 import sys
 from typing import Any, Callable, Sequence
 
@@ -24,6 +26,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from swarm_core.errors import ConfigError
 from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
 
@@ -84,6 +87,50 @@ def check_positive(field: str, value: float, fix: str) -> float:
     return float(value)
 
 
+class StopRequest:
+    """SIGINT / SIGTERM as a request to stop, read by the node's spin loop: never an exception.
+
+    rclpy's own handlers (``rclpy.init`` default) shut the context down from the signal and chain
+    to Python's, which raises ``KeyboardInterrupt`` at whatever bytecode the main thread is on: in
+    the middle of a callback, e.g. half-way through writing a bag record (the record is torn and
+    the bag unreadable), or publishing on a context that is already invalid ("Exception in
+    'subscriptions' callback"). A node built with :func:`init_ros` instead lets its callbacks
+    finish, sees :attr:`requested` in its loop (within one ``spin_once`` timeout), then cleans up
+    and shuts down itself.
+
+    :func:`install` also registers ``faulthandler`` on SIGUSR1: ``kill -USR1 <pid>`` writes every
+    thread's Python stack to the node's stderr (its log), to see where a stalled node is.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    @property
+    def requested(self) -> bool:
+        """True once SIGINT or SIGTERM arrived."""
+        return self.signum is not None
+
+    def _handler(self, signum: int, _frame: Any) -> None:
+        self.signum = signum
+
+    def install(self) -> "StopRequest":
+        """Install the handlers (main thread only); returns self."""
+        signal.signal(signal.SIGINT, self._handler)
+        signal.signal(signal.SIGTERM, self._handler)
+        if hasattr(signal, "SIGUSR1"):
+            faulthandler.register(signal.SIGUSR1, all_threads=True)
+        return self
+
+
+def init_ros(args: list[str] | None = None) -> StopRequest:
+    """``rclpy.init`` without rclpy's signal handlers, then :class:`StopRequest` handlers installed.
+
+    Raises rclpy's ``RCLError`` for bad ``--ros-args`` like ``rclpy.init``.
+    """
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    return StopRequest().install()
+
+
 def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str] | None = None) -> int:
     """Jazzy-style main: init, build the node(s), spin until shutdown, always ``try_shutdown``.
 
@@ -92,7 +139,7 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``.
     """
     try:
-        rclpy.init(args=args)
+        stop = init_ros(args)
     except RCLError as exc:
         print(f"{prog}: bad ROS arguments: {_one_line(exc)}. Fix: check the --ros-args syntax; quote YAML strings, "
               f"e.g. -p overrides:='\"{{v_max: 1.0}}\"'", file=sys.stderr)
@@ -104,8 +151,9 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
         executor = make_executor(nodes[0])
         for n in nodes:
             executor.add_node(n)
-        # spin_once in a loop (not spin()): the events executor's spin() does not return on SIGINT
-        while nodes[0].context.ok():
+        # spin_once in a loop (not spin()): the loop ends on a stop request (SIGINT/SIGTERM, see
+        # StopRequest) or when a node shuts the context down itself (mission over)
+        while nodes[0].context.ok() and not stop.requested:
             executor.spin_once(timeout_sec=0.1)
     except (ConfigError, ParameterException) as exc:
         print(f"{prog}: {_one_line(exc)}", file=sys.stderr)
@@ -115,7 +163,7 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     except RCLError:
         if rclpy.ok():
             raise
-        # SIGINT/SIGTERM arrived while the nodes were being built: a normal shutdown
+        # the context was shut down while the nodes were being built: a normal shutdown
     finally:
         for n in nodes:
             code = code or int(getattr(n, "exit_code", 0))

@@ -27,6 +27,14 @@ idempotent and also runs at interpreter exit; nodes wire SIGINT/SIGTERM to it. A
 hard (SIGKILL, power loss) leaves a file without summary, holding everything up to the last
 flush: :func:`read_bag` then raises :class:`BagError` naming :func:`recover_bag`
 (``python -m swarm_core.bagio recover <bag>``), which keeps every complete chunk.
+
+Interrupted writes: an exception raised inside the MCAP writer (``KeyboardInterrupt`` from a
+signal handler, ``MemoryError``...) can leave a half-written record in the open chunk, which would
+make the finished file unreadable. The writer notices (the call did not return), keeps every
+message not yet in a chunk on disk in memory (at most one chunk, ``chunk_size`` bytes) and, at
+:meth:`BagWriter.close`, rebuilds the bag from the complete records on disk plus those messages:
+nothing accepted by :meth:`BagWriter.write` is lost and the result is consistent. (The swarm's
+nodes never raise from a signal in the first place: ``swarm_agent.node_common.init_ros``.)
 """
 
 from __future__ import annotations
@@ -35,6 +43,7 @@ import argparse
 import atexit
 import os
 import re
+import struct
 import sys
 import threading
 from dataclasses import dataclass, field
@@ -287,6 +296,7 @@ class _Topic:
     qos_profiles: list[dict[str, Any]]
     type_hash: str
     count: int = 0
+    definition: str | None = None
 
 
 @dataclass
@@ -344,6 +354,10 @@ class BagWriter:
         self._end_ns: int | None = None
         self._count = 0
         self._closed = False
+        #: a writer call was cut short (see the module docstring, "Interrupted writes")
+        self._torn = False
+        #: (topic, data, log_time, publish_time, sequence) of every message not yet in a chunk on disk
+        self._pending: list[tuple[str, bytes, int, int, int]] = []
         self._stream = open(self.mcap_path, "wb")
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[self.compression]
@@ -380,18 +394,25 @@ class BagWriter:
                     raise ConfigError(topic, f"already recorded as {known.msgtype}, not {msgtype}",
                                       "record each topic with one message type")
                 return
+            text = None
             if msgtype not in self._schemas:
                 text = definition if definition is not None else self.resolver.full_text(msgtype)
-                self._schemas[msgtype] = self._writer.register_schema(
-                    name=msgtype, encoding="ros2msg", data=text.encode("utf-8"))
             profiles = [dict(p) for p in (qos_profiles or [])]
             if type_hash is None:
                 type_hash = self.resolver.type_hash(msgtype)
-            channel_id = self._writer.register_channel(
-                topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
-                metadata={"offered_qos_profiles": serialize_qos_profiles(profiles),
-                          "topic_type_hash": type_hash})
-            self._topics[topic] = _Topic(topic, msgtype, channel_id, profiles, type_hash)
+            try:
+                if text is not None:
+                    self._schemas[msgtype] = self._writer.register_schema(
+                        name=msgtype, encoding="ros2msg", data=text.encode("utf-8"))
+                channel_id = self._writer.register_channel(
+                    topic=topic, message_encoding="cdr", schema_id=self._schemas[msgtype],
+                    metadata={"offered_qos_profiles": serialize_qos_profiles(profiles),
+                              "topic_type_hash": type_hash})
+            except BaseException:
+                self._torn = True
+                raise
+            self._topics[topic] = _Topic(topic, msgtype, channel_id, profiles, type_hash,
+                                         definition=definition)
 
     def has_topic(self, topic: str) -> bool:
         """True once ``topic`` is registered."""
@@ -410,10 +431,26 @@ class BagWriter:
             if entry is None:
                 raise ConfigError(topic, "is not registered in this bag",
                                   "call add_topic(topic, msgtype, qos) before write()")
-            self._writer.add_message(
-                channel_id=entry.channel_id, log_time=log_time_ns, data=bytes(data),
-                publish_time=log_time_ns if publish_time_ns is None else int(publish_time_ns),
-                sequence=sequence)
+            data = bytes(data)
+            publish_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
+            self._pending.append((topic, data, log_time_ns, publish_ns, int(sequence)))
+            if not self._torn:
+                at = self._stream.tell()
+                try:
+                    self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
+                                             publish_time=publish_ns, sequence=sequence)
+                except BaseException:
+                    self._torn = True
+                    raise
+                finally:
+                    entry.count += 1
+                    self._count += 1
+                    self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+                    self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
+                    self._dirty = True
+                if self._stream.tell() != at:  # a full chunk went to the stream, this message in it
+                    self._pending.clear()
+                return
             entry.count += 1
             self._count += 1
             self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
@@ -442,12 +479,18 @@ class BagWriter:
                 self._flush_locked()
 
     def close(self) -> None:
-        """Finalise the bag: last chunk, rosbag2 metadata record, summary, metadata.yaml. Idempotent."""
+        """Finalise the bag: last chunk, rosbag2 metadata record, summary, metadata.yaml. Idempotent.
+
+        After an interrupted writer call the bag is rebuilt instead (module docstring).
+        """
         with self._lock:
             if self._closed:
                 return
             self._closed = True
             self._stop.set()
+            if self._torn:
+                self._rebuild_torn()
+                return
             try:
                 self._writer.add_metadata("rosbag2", {
                     "serialized_metadata": _dump_yaml(self._metadata_dict()),
@@ -456,9 +499,14 @@ class BagWriter:
                 self._writer.finish()
                 self._stream.flush()
                 os.fsync(self._stream.fileno())
+            except BaseException:
+                self._torn = True
+                self._rebuild_torn()
+                raise
             finally:
-                self._stream.close()
-                self._write_metadata_yaml()
+                if not self._torn:
+                    self._stream.close()
+                    self._write_metadata_yaml()
                 atexit.unregister(self.close)
 
     def __enter__(self) -> "BagWriter":
@@ -474,9 +522,46 @@ class BagWriter:
             raise BagError(str(self.bag_dir), "is closed", "open a new BagWriter to record more")
 
     def _flush_locked(self) -> None:
-        self._writer.flush()
+        if self._torn:
+            return
+        try:
+            self._writer.flush()
+        except BaseException:
+            self._torn = True
+            raise
+        self._pending.clear()
         self._write_metadata_yaml()
         self._dirty = False
+
+    def _rebuild_torn(self) -> None:
+        """Rewrite the bag after an interrupted writer call: complete records on disk + pending messages."""
+        try:
+            self._stream.flush()
+        finally:
+            self._stream.close()
+        torn = self.mcap_path.with_name(self.mcap_path.name + ".torn")
+        os.replace(self.mcap_path, torn)
+        _, channels, on_disk = _read_complete_records(torn)
+        seen = {(channels[m.channel_id].topic, m.log_time, m.sequence, bytes(m.data))
+                for m in on_disk if m.channel_id in channels}
+        rows = [(channels[m.channel_id].topic, bytes(m.data), m.log_time, m.publish_time, m.sequence)
+                for m in on_disk if m.channel_id in channels]
+        rows += [row for row in self._pending if (row[0], row[2], row[4], row[1]) not in seen]
+        rows.sort(key=lambda row: row[2])
+        fresh = BagWriter(self.bag_dir, name=self.name, compression=self.compression, chunk_size=self.chunk_size,
+                          flush_interval_s=-1, ros_distro=self.ros_distro, custom_data=self.custom_data,
+                          resolver=self.resolver, overwrite=True)
+        for t in self._topics.values():
+            fresh.add_topic(t.name, t.msgtype, t.qos_profiles, type_hash=t.type_hash, definition=t.definition)
+        for topic, data, log_ns, pub_ns, seq in rows:
+            fresh.write(topic, data, log_ns, pub_ns, seq)
+        fresh.close()
+        torn.unlink()
+        self._count, self._pending = fresh.message_count, []
+        for t in self._topics.values():
+            t.count = fresh.topic_count(t.name)
+        print(f"bagio: a write to {self.mcap_path} was interrupted; the bag was rebuilt with all "
+              f"{self._count} messages", file=sys.stderr)
 
     def _flush_loop(self) -> None:
         """Background flush every ``flush_interval_s`` while new messages arrive (bounded loss on a hard kill)."""
@@ -695,20 +780,12 @@ def _iter_messages(mcap_path: Path, topics: list[str] | None,
                        f"run 'python -m swarm_core.bagio recover {mcap_path.parent}'") from None
 
 
-def recover_bag(path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None) -> BagInfo:
-    """Rewrite a truncated bag (hard kill) into a complete one with every complete record kept.
-
-    Reads the damaged .mcap sequentially until the first incomplete record, then writes a new bag
-    (same topics, schemas, QoS metadata, messages) into ``out_dir`` (default: in place, the damaged
-    file is kept as ``<file>.damaged``). Returns the new bag's :class:`BagInfo`.
-    """
+def _read_complete_records(src: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any]]:
+    """Schemas, channels (by id) and messages of an .mcap, read in order up to the first incomplete record."""
     from mcap.exceptions import McapError
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
 
-    src = find_mcap(path)
-    if src.stat().st_size == 0:
-        raise BagError(str(src), "is empty (0 bytes): nothing to recover", "record the run again")
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     messages: list[Message] = []
@@ -721,8 +798,22 @@ def recover_bag(path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | 
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     messages.append(record)
-        except (McapError, ValueError, EOFError, OSError, IndexError):
+        except (McapError, ValueError, EOFError, OSError, IndexError, struct.error):
             pass
+    return schemas, channels, messages
+
+
+def recover_bag(path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | None = None) -> BagInfo:
+    """Rewrite a truncated bag (hard kill) into a complete one with every complete record kept.
+
+    Reads the damaged .mcap sequentially until the first incomplete record, then writes a new bag
+    (same topics, schemas, QoS metadata, messages) into ``out_dir`` (default: in place, the damaged
+    file is kept as ``<file>.damaged``). Returns the new bag's :class:`BagInfo`.
+    """
+    src = find_mcap(path)
+    if src.stat().st_size == 0:
+        raise BagError(str(src), "is empty (0 bytes): nothing to recover", "record the run again")
+    schemas, channels, messages = _read_complete_records(src)
     if not channels and not schemas:
         raise BagError(str(src), "holds no readable MCAP records", "record the run again")
 

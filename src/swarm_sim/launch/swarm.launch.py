@@ -14,8 +14,8 @@ summary.json; this file is for users with a full ROS install (``ros2 launch``).
 import time
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
-from launch.substitutions import LaunchConfiguration
+from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
 
 
@@ -50,5 +50,9 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("out_dir", default_value="", description="the bag goes to <out_dir>/bag "
                               "(default runs/launch-<UTC time>; must be new)"),
         DeclareLaunchArgument("overrides", default_value="", description="YAML mapping of Params fields"),
+        # Fast DDS on UDPv4 only unless the user chose otherwise: its shared-memory transport can stop
+        # delivering after a peer process died (scripts/launch_swarm.py, DEFAULT_DDS_TRANSPORTS)
+        SetEnvironmentVariable("FASTDDS_BUILTIN_TRANSPORTS",
+                               EnvironmentVariable("FASTDDS_BUILTIN_TRANSPORTS", default_value="UDPv4")),
         OpaqueFunction(function=_nodes),
     ])

@@ -55,7 +55,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
 from swarm_agent.convert import array_to_polygon, ns_to_stamp
-from swarm_agent.node_common import declare_mission, executor_of
+from swarm_agent.node_common import declare_mission, executor_of, init_ros
 from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
 from swarm_core.phase2 import translate_goals
@@ -725,7 +725,7 @@ class WorldSimNode(Node):
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_sim/world_sim``: spin until the mission ends; exit 0 arrived, 1 failed."""
     try:
-        rclpy.init(args=args)
+        stop = init_ros(args)  # SIGINT/SIGTERM become stop.requested: a callback is never cut short
     except Exception as exc:  # noqa: BLE001 - bad --ros-args
         print(f"world_sim: bad ROS arguments: {' '.join(str(exc).split())}. Fix: check the --ros-args syntax",
               file=sys.stderr)
@@ -736,7 +736,7 @@ def main(args: list[str] | None = None) -> None:
         node = WorldSimNode()
         executor = executor_of(node.executor_kind, node)
         executor.add_node(node)
-        while rclpy.ok() and not node.done:
+        while rclpy.ok() and not node.done and not stop.requested:
             executor.spin_once(timeout_sec=0.1)
         code = node.exit_code if node.done else EXIT_INTERRUPTED
     except ConfigError as exc:

@@ -1,0 +1,58 @@
+"""Suite-wide settings and checks.
+
+* Every process a test starts uses Fast DDS over UDPv4 only, as the launcher's runs do
+  (``scripts/launch_swarm.py``, ``DEFAULT_DDS_TRANSPORTS``), unless the caller set
+  ``FASTDDS_BUILTIN_TRANSPORTS`` itself.
+* Every bag the suite records is checked for consistency (:func:`swarm_core.bagcheck.bag_problems`:
+  metadata.yaml, MCAP Statistics and the file agree, every message decodes with its own schema,
+  rosbags opens it) when the session ends; an inconsistent one fails the run, naming it. Tests that
+  damage bags on purpose carry ``@pytest.mark.damaged_bags`` and their ``tmp_path`` is not swept.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+import pytest
+
+_ROOT = Path(__file__).resolve().parents[1]
+if str(_ROOT / "src" / "swarm_core") not in sys.path:
+    sys.path.insert(0, str(_ROOT / "src" / "swarm_core"))
+
+os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
+
+_EXEMPT: set[Path] = set()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    config.addinivalue_line("markers", "damaged_bags: the test damages bags on purpose (not swept for consistency)")
+
+
+@pytest.fixture(autouse=True)
+def _damaged_bags_exempt(request: pytest.FixtureRequest) -> None:
+    if request.node.get_closest_marker("damaged_bags") is not None:
+        _EXEMPT.add(Path(request.getfixturevalue("tmp_path")).resolve())
+
+
+def _bag_dirs(root: Path) -> list[Path]:
+    dirs = {p.parent.resolve() for p in root.rglob("metadata.yaml")} | {p.parent.resolve() for p in root.rglob("*.mcap")}
+    return sorted(d for d in dirs if not any(d == e or e in d.parents for e in _EXEMPT))
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _every_recorded_bag_is_consistent(tmp_path_factory: pytest.TempPathFactory):
+    """At the end of the session: every bag under the session's temp dir is consistent."""
+    yield
+    from swarm_core.bagcheck import bag_problems
+
+    root = tmp_path_factory.getbasetemp()
+    bad: list[str] = []
+    checked = 0
+    for bag_dir in _bag_dirs(root):
+        checked += 1
+        bad += bag_problems(bag_dir)
+    print(f"\nconftest: checked {checked} recorded bag(s) for consistency, {len(bad)} problem(s)")
+    if bad:
+        pytest.fail("inconsistent bags recorded by the suite:\n  " + "\n  ".join(bad[:20]), pytrace=False)
