@@ -263,6 +263,23 @@ def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: floa
         c.close()
 
 
+def dump_stacks(children: list[Child], reason: str) -> None:
+    """Ask the children a stall names (``robot_<i>``, ``central``) to write their Python stacks to their logs.
+
+    Every node registers ``faulthandler`` on SIGUSR1 (``swarm_agent.node_common.StopRequest``), so
+    the log of a silent node shows where each of its threads was when the mission gave up on it.
+    """
+    named = [c for c in children if c.poll() is None and (f"{c.name}," in reason + "," or f"{c.name} " in reason)]
+    for c in named:
+        try:
+            os.kill(c.pid, signal.SIGUSR1)
+        except (ProcessLookupError, PermissionError):
+            continue
+        print(f"launch_swarm: {c.name} stalled; its thread stacks are in {c.log_path}", file=sys.stderr)
+    if named:
+        time.sleep(0.5)
+
+
 # ------------------------------------------------------------------------------------ progress
 class StatusWatcher:
     """Subscribes to /swarm/status (own rclpy context) to show progress and to time the run."""
@@ -439,6 +456,8 @@ def run(argv: list[str] | None = None) -> int:
             if sim_code is not None:
                 break
             watcher.spin(0.05)
+        if not interrupted and watcher.final is not None and "stalled" in watcher.final.failure_reason:
+            dump_stacks(children[1:], watcher.final.failure_reason)
     finally:
         cfg_sd = cfg["shutdown"]
         # the sim first (it finalises the bag), then everyone else

@@ -51,6 +51,8 @@ _KEEP = 16
 MAX_RESENDS = 30
 #: Wall s between start-up checks (lockstep, until the first step is done).
 STARTUP_PERIOD = 0.02
+#: Wall s between "still waiting for ..." lines while the first step has not happened.
+WAIT_LOG_PERIOD = 5.0
 
 
 class AgentNode(Node):
@@ -149,6 +151,8 @@ class AgentNode(Node):
         self._outputs_ready = not self.lockstep
         self._startup_timer = None
         self._last_drain = -float("inf")
+        self._started_wall = time.monotonic()
+        self._last_wait_log = self._started_wall
         if self.lockstep:
             self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._startup_timer = self.create_timer(STARTUP_PERIOD, self._startup_tick,
@@ -411,10 +415,39 @@ class AgentNode(Node):
             if self.take_queued_latched():
                 self.get_logger().debug("took latched samples the executor had not delivered")
         self._try_step()
-        if (self.last_step < 0 and not self._outputs_ready and self._statuses
-                and now - self._last_progress > self.resend_period):
-            self.get_logger().info(f"step 0 waits for {self._cmd_pub.topic_name}'s subscribers (the world sim) "
-                                   "to match", throttle_duration_sec=5.0)
+        if self.last_step < 0 and now - self._last_wait_log >= WAIT_LOG_PERIOD:
+            self._last_wait_log = now
+            self.get_logger().info(f"step 0 not done after {now - self._started_wall:.0f} s: {self.startup_state()}")
+
+    def startup_state(self) -> str:
+        """What the node holds and still waits for before its first lockstep step (one line).
+
+        Names the data it has taken (statuses, poses, plans, the obstacle map) and what it sees of
+        the graph: publishers of ``/swarm/status`` and ``/swarm/poses``, subscribers matched by its
+        ``cmd_vel`` writer. A node that sees the publishers but has taken nothing receives no data
+        (a transport problem); one that sees no publishers has not discovered the sim.
+        """
+        waits = []
+        status = self._statuses[min(self._statuses)] if self._statuses else None
+        if status is None:
+            waits.append("a /swarm/status")
+        else:
+            if convert.stamp_to_ns(status.header.stamp) not in self._poses:
+                waits.append(f"the /swarm/poses of step {status.step}")
+            for name, seq, held in (("goals", status.goals_seq, self._goal_plans), ("region", status.region_seq,
+                                    self._regions), ("master", status.master_term, self._designations)):
+                if seq and seq not in held:
+                    waits.append(f"/swarm/{name} {seq}")
+        if self.sensing_source == "simulated" and self._sensor is None:
+            waits.append("the /world/obstacles map")
+        if not self._outputs_matched():
+            waits.append(f"{self._cmd_pub.topic_name}'s subscribers to match")
+        graph = (f"graph: {self.count_publishers('/swarm/status')} /swarm/status and "
+                 f"{self.count_publishers('/swarm/poses')} /swarm/poses publisher(s), cmd_vel matched by "
+                 f"{self._cmd_pub.get_subscription_count()}")
+        held = (f"taken: {len(self._statuses)} status, {len(self._poses)} poses, {len(self._goal_plans)} goals, "
+                f"{len(self._regions)} region, {len(self._designations)} master")
+        return f"waiting for {', '.join(waits) or 'nothing (next status)'}; {held}; {graph}"
 
     def _resend(self) -> None:
         """Re-send the current step's scan while the step stalls (scans are best effort).
