@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from swarm_core.bagcheck import bag_problems, startup_problems  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 
@@ -158,6 +159,7 @@ def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_reada
         assert counts.get(f"/robot_{i}/odom") == steps + 1
     assert counts["/swarm/region"] == ros["regions"] and counts["/swarm/master"] == 1
     assert counts["/swarm/status"] == steps + 1
+    assert startup_problems(out / "bag") == []  # every agent and the central node reached step 0
 
 
 def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
@@ -187,6 +189,10 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
     assert counts.get("/swarm/status", 0) > 10 and counts.get("/robot_0/cmd_vel", 0) > 10
     summary = json.loads((out / "summary.json").read_text())
     assert summary["reached_target"] is False and "interrupted" in summary["failure_reason"]
+    assert bag_problems(out / "bag") == []
+    for log in sorted((out / "logs").glob("*.log")):  # Ctrl-C ends every node quietly
+        text = log.read_text(errors="replace")
+        assert "Traceback" not in text and "[FATAL]" not in text, f"{log.name}:\n{text[-1500:]}"
 
 
 @pytest.mark.parametrize("args, words", [
