@@ -155,12 +155,49 @@ def test_standard_launch_file():
     assert "generate_launch_description" in funcs
     for exe in ("world_sim", "central_node", "agent_node"):
         assert f'executable="{exe}"' in source
+    assert "OnProcessExit(target_action=world_sim" in source  # the launch ends with world_sim
     if importlib.util.find_spec("launch") is None or importlib.util.find_spec("launch_ros") is None:
         return  # ros2 launch is not installable here: compile-only (users with ROS get the import below)
+    from launch import LaunchContext
+    from launch.actions import EmitEvent, OpaqueFunction, RegisterEventHandler
+    from launch.event_handlers import OnProcessExit
+    from launch.events import Shutdown
+    from launch.events.process import ProcessExited
+    from launch_ros.actions import Node
+
     spec = importlib.util.spec_from_file_location("swarm_launch", LAUNCH_FILE)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    assert mod.generate_launch_description().entities
+    ld = mod.generate_launch_description()
+    assert ld.entities
+    # the node actions as ros2 launch builds them for n_agents:=3 (the other arguments' defaults)
+    context = LaunchContext()
+    context.launch_configurations.update({a.name: "".join(s.perform(context) for s in a.default_value)
+                                          for a in ld.get_launch_arguments()})
+    context.launch_configurations.update({"n_agents": "3", "out_dir": "/tmp/unused"})
+    actions = [a for e in ld.entities if isinstance(e, OpaqueFunction) for a in e.execute(context)]
+    nodes = [a for a in actions if isinstance(a, Node)]
+    assert [n.node_executable for n in nodes] == ["world_sim", "central_node"] + ["agent_node"] * 3
+    world_sim = nodes[0]
+    handlers = [a.event_handler for a in actions if isinstance(a, RegisterEventHandler)]
+    assert len(handlers) == 1 and isinstance(handlers[0], OnProcessExit)
+    handler = handlers[0]
+
+    def exited(action, code):
+        return ProcessExited(action=action, name="world_sim-1", cmd=["world_sim"], cwd=None, env=None, pid=1,
+                             returncode=code)
+
+    assert not handler.matches(exited(nodes[1], 0)), "only world_sim's exit ends the launch"
+    assert handler.matches(exited(world_sim, 0))
+    # arrived: a Shutdown event (everyone gets SIGINT), ros2 launch returns 0
+    (emit,) = handler.handle(exited(world_sim, 0), context)
+    assert isinstance(emit, EmitEvent) and isinstance(emit.event, Shutdown)
+    # failed: an exception, which LaunchService.run() turns into a shutdown and exit status 1
+    with pytest.raises(mod.MissionNotArrived, match="exited with 1"):
+        handler.handle(exited(world_sim, 1), context)
+    # already shutting down (Ctrl-C): nothing more, no error
+    context._set_is_shutdown(True)
+    assert handler.handle(exited(world_sim, 130), context) is None
 
 
 def test_children_die_with_a_killed_launcher(tmp_path):

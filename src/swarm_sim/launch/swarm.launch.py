@@ -7,6 +7,15 @@ robot (namespace ``robot_<i>``), all with the same mission parameters. Arguments
 ``seed`` (default 1), ``mode`` (lockstep | realtime), ``rate`` (realtime factor), ``out_dir``
 (bag directory parent, default runs/launch-<UTC time>), ``overrides`` (YAML mapping of Params fields).
 
+When world_sim exits the whole launch ends, like ``scripts/launch_swarm.py``: the central node and
+the agents get SIGINT (then SIGTERM after ``sigterm_timeout``). The exit status of ``ros2 launch``
+follows world_sim: 0 when it exited 0 (arrived), 1 when it exited non-zero (1 mission failed, 2 bad
+parameters, a crash). ``launch`` has no action that sets its exit status; ``LaunchService.run()``
+returns 0 after any ``Shutdown`` event and 1 only when an exception reached its event loop, so a
+non-zero world_sim exit raises ``MissionNotArrived`` from the exit handler (one ``[ERROR] [launch]:
+Caught exception in launch ...: world_sim exited with 1 ...`` line, then the same shutdown). Ctrl-C
+is launch's own shutdown: it returns 0 whatever world_sim's code (130), as for any launch file.
+
 The Python launcher ``scripts/launch_swarm.py`` does the same with progress, clean shutdown and a
 summary.json; this file is for users with a full ROS install (``ros2 launch``).
 """
@@ -14,9 +23,26 @@ summary.json; this file is for users with a full ROS install (``ros2 launch``).
 import time
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction, SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import EnvironmentVariable, LaunchConfiguration
 from launch_ros.actions import Node
+
+
+class MissionNotArrived(RuntimeError):
+    """world_sim exited non-zero; raised so that ``ros2 launch`` exits 1 (see the module docstring)."""
+
+
+def on_world_sim_exit(event, context):
+    """End the launch when world_sim exits; a non-zero exit makes ``ros2 launch`` exit 1."""
+    code = event.returncode
+    if context.is_shutdown:
+        return None  # launch is already ending (Ctrl-C or another shutdown): nothing to add
+    if code == 0:
+        return [EmitEvent(event=Shutdown(reason="world_sim exited with 0: mission arrived"))]
+    raise MissionNotArrived(f"world_sim exited with {code}: mission not arrived "
+                            "(reason in world_sim's output and the final /swarm/status)")
 
 
 def _nodes(context, *args, **kwargs):
@@ -26,9 +52,12 @@ def _nodes(context, *args, **kwargs):
     mission = {"scenario": get("scenario"), "n_agents": n, "seed": int(get("seed")), "overrides": get("overrides")}
     lockstep = get("mode") == "lockstep"
     out_dir = get("out_dir") or time.strftime("runs/launch-%Y%m%d-%H%M%S", time.gmtime())
+    world_sim = Node(package="swarm_sim", executable="world_sim", name="world_sim", output="screen",
+                     parameters=[{**mission, "mode": get("mode"), "rate": float(get("rate")), "out_dir": out_dir}])
     actions = [
-        Node(package="swarm_sim", executable="world_sim", name="world_sim", output="screen",
-             parameters=[{**mission, "mode": get("mode"), "rate": float(get("rate")), "out_dir": out_dir}]),
+        world_sim,
+        # the mission ends with world_sim: stop the others, exit with its status (0 / 1)
+        RegisterEventHandler(OnProcessExit(target_action=world_sim, on_exit=on_world_sim_exit)),
         Node(package="swarm_central", executable="central_node", name="central", output="screen",
              parameters=[{**mission, "lockstep": lockstep, "use_sim_time": True}]),
     ]
