@@ -170,6 +170,11 @@ def test_standard_launch_file():
     spec.loader.exec_module(mod)
     ld = mod.generate_launch_description()
     assert ld.entities
+    # launch's shutdown escalation as the launcher's (config/default.yaml: 10 s SIGINT, 5 s SIGTERM)
+    defaults = {a.name: a.default_value[0].perform(None) for a in ld.get_launch_arguments()}
+    shutdown = yaml.safe_load((ROOT / "config" / "default.yaml").read_text())["shutdown"]
+    assert float(defaults["sigterm_timeout"]) == shutdown["sigint_timeout"]
+    assert float(defaults["sigkill_timeout"]) == shutdown["sigterm_timeout"]
     # the node actions as ros2 launch builds them for n_agents:=3 (the other arguments' defaults)
     context = LaunchContext()
     context.launch_configurations.update({a.name: "".join(s.perform(context) for s in a.default_value)

@@ -5,7 +5,8 @@ robot (namespace ``robot_<i>``), all with the same mission parameters. Arguments
 
 ``scenario`` (built-in name or YAML path, default narrow_corners), ``n_agents`` (default 10),
 ``seed`` (default 1), ``mode`` (lockstep | realtime), ``rate`` (realtime factor), ``out_dir``
-(bag directory parent, default runs/launch-<UTC time>), ``overrides`` (YAML mapping of Params fields).
+(bag directory parent, default runs/launch-<UTC time>), ``overrides`` (YAML mapping of Params fields),
+``sigterm_timeout`` / ``sigkill_timeout`` (launch's shutdown escalation, default 10 / 5 s as the launcher).
 
 When world_sim exits the whole launch ends, like ``scripts/launch_swarm.py``: the central node and
 the agents get SIGINT (then SIGTERM after ``sigterm_timeout``). The exit status of ``ros2 launch``
@@ -79,6 +80,13 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("out_dir", default_value="", description="the bag goes to <out_dir>/bag "
                               "(default runs/launch-<UTC time>; must be new)"),
         DeclareLaunchArgument("overrides", default_value="", description="YAML mapping of Params fields"),
+        # launch's own shutdown timeouts (every process action reads them), set to the launcher's
+        # (config/default.yaml, shutdown): a node closing its bag or DDS participant on a loaded
+        # machine can take longer than launch's default 5 s after SIGINT
+        DeclareLaunchArgument("sigterm_timeout", default_value="10.0",
+                              description="wall s from SIGINT to SIGTERM when the launch ends"),
+        DeclareLaunchArgument("sigkill_timeout", default_value="5.0",
+                              description="wall s from SIGTERM to SIGKILL"),
         # Fast DDS on UDPv4 only unless the user chose otherwise: its shared-memory transport can stop
         # delivering after a peer process died (scripts/launch_swarm.py, DEFAULT_DDS_TRANSPORTS)
         SetEnvironmentVariable("FASTDDS_BUILTIN_TRANSPORTS",
