@@ -10,6 +10,7 @@ from hypothesis import given, settings, strategies as st
 from swarm_core import assignment
 from swarm_core.errors import ConfigError
 from swarm_core.packing import triangle_centroids
+from swarm_core.params import MATCHING_RULES, Params
 
 R_C, N_SUB = 8.5, 49
 
@@ -92,6 +93,13 @@ def test_matching_requires_starts_and_known_rule():
         assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 10, matching="greedy")
     with pytest.raises(ConfigError):
         assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 4, matching="total", start_positions=np.zeros((3, 2)))
+    for rule in assignment.OPTIMAL_CRITERIA:
+        with pytest.raises(ConfigError) as err:
+            assignment.assign_goals([0, 0], R_C, N_SUB, rect(10, 6), 4, matching=rule)
+        assert err.value.field == "matching" and "start positions" in err.value.reason
+    with pytest.raises(ConfigError) as err:
+        assignment.optimal_matching(np.zeros((2, 2)), np.ones((2, 2)), "index")
+    assert err.value.field == "matching"
 
 
 def test_self_crossing_footprint_rejected():
@@ -170,6 +178,70 @@ def test_optimal_matching_never_worse_than_index(seed, n_agents):
     if n_agents <= 7:
         ref_max, ref_sum = _brute_bottleneck(start, idx.goals)
         assert cb[1] == pytest.approx(ref_max) and cb[0] == pytest.approx(ref_sum)
+
+
+#: What each matching minimises over the permutations of the Eq. 11-12 goal set, as a sort key of
+#: the start-to-goal distances d (m); "index" minimises nothing (it keeps the Eq. 11-12 order).
+_CRITERION = {
+    "total": lambda d: (d.sum(),),
+    "bottleneck": lambda d: (d.max(), d.sum()),
+    "squared": lambda d: (float(np.sum(d * d)),),
+}
+
+
+def test_every_matching_rule_has_a_criterion_and_squared_is_the_default():
+    assert set(MATCHING_RULES) == {"index"} | set(_CRITERION)
+    assert set(assignment.OPTIMAL_CRITERIA) == set(_CRITERION)
+    assert Params().matching == "squared"
+
+
+@pytest.mark.parametrize("matching", MATCHING_RULES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_matching_through_assign_goals(matching, seed):
+    """Each rule of MATCHING_RULES runs through assign_goals, keeps the Eq. 11-12 goal set and is
+    optimal for its criterion among all permutations (brute force, N = 6)."""
+    n_agents = 6
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-50, 50, 2)
+    start = c + rng.uniform(-15, 15, (n_agents, 2))
+    index = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), n_agents)
+    a = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), n_agents, matching=matching, start_positions=start)
+    assert a.matching == matching
+    assert sorted(map(tuple, a.goals)) == sorted(map(tuple, index.goals))
+    assert np.array_equal(assignment.segment_index(a.goals, c), a.goal_segments)
+    assert a.chosen_segments == index.chosen_segments and a.segment_counts == index.segment_counts
+    if matching == "index":
+        assert np.array_equal(a.goals, index.goals)  # the paper's order, starts ignored
+        return
+    key = _CRITERION[matching]
+    best = min(key(np.linalg.norm(start - index.goals[list(perm)], axis=1))
+               for perm in itertools.permutations(range(n_agents)))
+    got = key(np.linalg.norm(start - a.goals, axis=1))
+    assert got == pytest.approx(best, rel=1e-12, abs=1e-9)
+
+
+def test_squared_matching_keeps_forming_paths_apart():
+    """CAPT: straight, synchronised paths of the squared matching never come closer than the
+    smaller of the start and goal spacings / sqrt(2) (Turpin et al. 2014); index order may collide."""
+    c = np.zeros(2)
+    goals = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6), 10).goals
+    rng = np.random.default_rng(4)
+    start = rng.permutation(goals[:, ::-1] * np.array([1.5, -1.5]) + [0.0, 0.5])  # spread, reflected starts
+    bound = min(np.min(pdist_(start)), np.min(pdist_(goals))) / np.sqrt(2)
+    s = np.linspace(0.0, 1.0, 201)[:, None, None]
+
+    def closest(matching):  # nearest approach of synchronised straight-line paths, m
+        a = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6), 10, matching=matching, start_positions=start)
+        paths = (1 - s) * start[None] + s * a.goals[None]  # (T, N, 2)
+        return min(np.min(pdist_(p)) for p in paths)
+
+    assert closest("squared") >= bound - 1e-9
+    assert closest("index") < bound  # the case is one where the paper's order does meet
+
+
+def pdist_(p):
+    d = np.linalg.norm(p[:, None, :] - p[None, :, :], axis=2)
+    return d[np.triu_indices(p.shape[0], 1)]
 
 
 def test_matching_cost():

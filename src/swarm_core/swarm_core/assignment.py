@@ -17,9 +17,15 @@
   symmetric) are broken by angle counter-clockwise from +x, then by centroid index. Distances and
   angles are computed from centroid offsets relative to ``O_c``, so the order does not depend on
   where the circle is.
-* Matching: ``"index"`` is the paper's (agent i takes the i-th goal). ``"total"`` reorders the same
-  goal set to minimise total start-to-goal distance (``scipy.optimize.linear_sum_assignment``);
-  ``"bottleneck"`` minimises the largest start-to-goal distance, then the total among those.
+* Matching: ``"index"`` is the paper's (agent i takes the i-th goal). The others reorder the same
+  goal set (:func:`optimal_matching`): ``"total"`` minimises the total start-to-goal distance
+  (``scipy.optimize.linear_sum_assignment``); ``"bottleneck"`` minimises the largest start-to-goal
+  distance, then the total among those; ``"squared"`` (the default of
+  :class:`~swarm_core.params.Params`) minimises the sum of squared distances, the CAPT assignment
+  of Turpin et al. (2014): with synchronised straight-line motion (``phase1_sync``) the agents'
+  paths keep apart by at least the goal/start spacing / sqrt(2), so no two agents meet while
+  forming (the paper's index order lets a late agent drive through an agent already seated on a
+  neighbouring goal).
 """
 
 from __future__ import annotations
@@ -36,6 +42,9 @@ from swarm_core.params import MATCHING_RULES, SEGMENT_PAIR_RULES
 
 #: Distances equal to within this (m) are ties in the Eq. 11-12 order.
 TIE_QUANTUM = 1e-9
+#: The matchings that reorder the Eq. 11-12 goals by the agents' start positions (all of
+#: ``MATCHING_RULES`` but the paper's ``"index"``).
+OPTIMAL_CRITERIA = tuple(rule for rule in MATCHING_RULES if rule != "index")
 
 
 def segment_index(points: np.ndarray, center: np.ndarray) -> np.ndarray:
@@ -64,7 +73,7 @@ class Assignment:
     segment_counts: tuple[int, int, int, int]  # Delta_1..Delta_4 (Eq. 10)
     centroids: np.ndarray  # (2 n^2, 2) all triangle centroids (Eq. 9)
     in_footprint: np.ndarray  # (2 n^2,) bool, centroid strictly inside the footprint
-    matching: str  # "index", "total" or "bottleneck"
+    matching: str  # "index", "total", "bottleneck" or "squared"
 
 
 def choose_segment_pair(counts: tuple[int, int, int, int], rule: str = "opposite_max_min") -> tuple[int, int]:
@@ -150,34 +159,41 @@ def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.nda
                       segment_counts=counts, centroids=centroids, in_footprint=inside, matching=matching)
 
 
-def _distance_matrix(start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+def _squared_distance_matrix(start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """``(N, M)`` squared start-to-goal distances, m^2, for ``(N, 2)`` starts and ``(M, 2)`` goals."""
     diff = start[:, None, :] - goals[None, :, :]
-    return np.sqrt(np.einsum("ijk,ijk->ij", diff, diff))
+    return np.einsum("ijk,ijk->ij", diff, diff)
 
 
 def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str) -> np.ndarray:
     """Permutation ``perm`` so agent i takes ``goals[perm[i]]``, optimal for ``criterion``.
 
+    ``start`` ``(N, 2)`` and ``goals`` ``(N, 2)`` in metres, world frame.
     ``"total"``: minimum sum of start-to-goal distances (Hungarian, ``linear_sum_assignment``).
     ``"bottleneck"``: minimum largest distance, found by binary search over the sorted distinct
     distances with a bipartite perfect-matching check (Hopcroft-Karp); then minimum total among the
     assignments that respect it.
+    ``"squared"``: minimum sum of squared distances (Hungarian; CAPT, see the module docstring).
     """
-    cost = _distance_matrix(as_points(start), as_points(goals))
-    if cost.shape[0] != cost.shape[1]:
-        raise ConfigError("start_positions", f"{cost.shape[0]} agents for {cost.shape[1]} goals",
+    if criterion not in OPTIMAL_CRITERIA:
+        raise ConfigError("matching", f"unknown optimal criterion '{criterion}'",
+                          f"use one of: {', '.join(OPTIMAL_CRITERIA)}")
+    squared = _squared_distance_matrix(as_points(start), as_points(goals))
+    if squared.shape[0] != squared.shape[1]:
+        raise ConfigError("start_positions", f"{squared.shape[0]} agents for {squared.shape[1]} goals",
                           "pass one start position per goal")
     from scipy.optimize import linear_sum_assignment  # lazy: keeps scipy out of agent processes (RSS)
 
-    if criterion == "total":
-        rows, cols = linear_sum_assignment(cost)
-    elif criterion == "bottleneck":
-        limit = bottleneck_value(cost)
-        masked = np.where(cost <= limit, cost, np.inf)
-        rows, cols = linear_sum_assignment(masked)
+    if criterion == "squared":
+        rows, cols = linear_sum_assignment(squared)
     else:
-        raise ConfigError("matching", f"unknown optimal criterion '{criterion}'", "use total or bottleneck")
-    perm = np.empty(cost.shape[0], dtype=np.int64)
+        cost = np.sqrt(squared)
+        if criterion == "total":
+            rows, cols = linear_sum_assignment(cost)
+        else:  # "bottleneck"
+            limit = bottleneck_value(cost)
+            rows, cols = linear_sum_assignment(np.where(cost <= limit, cost, np.inf))
+    perm = np.empty(squared.shape[0], dtype=np.int64)
     perm[rows] = cols
     return perm
 

@@ -104,11 +104,8 @@ class CentralPlanner:
         pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
         center = self.fitter.initial(pos, scan_points)
         footprint_world = self.scenario.footprint_local + center
-        squared = p.matching == "squared"
         a = assign_goals(center, p.r_c, p.n, footprint_world, pos.shape[0], segment_pair=p.segment_pair,
-                         matching="index" if squared else p.matching, start_positions=pos)
-        if squared:
-            a = dataclasses.replace(a, matching="squared", **_squared_matching(pos, a.goals, a.goal_segments))
+                         matching=p.matching, start_positions=pos)
         self.last_plan = Phase1Plan(center=np.asarray(center, dtype=np.float64).copy(), radius=float(p.r_c), n=int(p.n),
                                     centroid_spacing=float(p.centroid_spacing), chosen_segments=tuple(a.chosen_segments),
                                     segment_counts=tuple(a.segment_counts), matching=a.matching,
@@ -132,21 +129,6 @@ class CentralPlanner:
         """The master agent id, drawn uniformly at random from a generator seeded with the mission seed."""
         rng = np.random.default_rng([self.seed, 0x6D617374])  # "mast": own stream, same id on every call
         return int(rng.integers(self.params.n_agents))
-
-
-def _squared_matching(start: np.ndarray, goals: np.ndarray, goal_segments: np.ndarray) -> dict:
-    """Goals permuted to minimise the sum of squared start-to-goal distances (Hungarian).
-
-    With synchronised straight-line motion (``phase1_sync``) this is the CAPT assignment of
-    Turpin et al. (2014): the agents' paths keep apart by at least the goal/start spacing / sqrt(2),
-    so no two agents meet while forming (the paper's index order lets a late agent drive through
-    an agent already seated on a neighbouring goal).
-    """
-    d = start[:, None, :] - goals[None, :, :]
-    from scipy.optimize import linear_sum_assignment  # lazy: keeps scipy out of agent processes (RSS)
-
-    _, cols = linear_sum_assignment(np.einsum("ijk,ijk->ij", d, d))
-    return {"goals": goals[cols].copy(), "goal_segments": np.asarray(goal_segments)[cols].copy()}
 
 
 @functools.lru_cache(maxsize=16)
