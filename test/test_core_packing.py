@@ -81,6 +81,27 @@ def test_theorem1_violation_is_config_error(r_c, r_s, n):
     assert err.value.fix
 
 
+def test_theorem1_bound_that_is_whole_up_to_round_off_is_allowed():
+    assert 3.0 / (3.0 * 0.2) < 5  # 4.999999999999999 in floating point
+    assert packing.theorem1_n_max(3.0, 0.2) == 5
+    packing.check_theorem1(3.0, 0.2, 5)
+    with pytest.raises(ConfigError):
+        packing.check_theorem1(3.0, 0.2, 6)
+
+
+def test_params_use_the_packing_theorem1_check():
+    """Params.validate, Params.n_max and Params.centroid_spacing are packing's, one home."""
+    p = Params()
+    assert p.n_max == packing.theorem1_n_max(p.r_c, p.r_s) == 49
+    assert p.centroid_spacing == packing.centroid_spacing(p.r_c, p.n)
+    with pytest.raises(ConfigError) as direct:
+        packing.check_theorem1(p.r_c, p.r_s, 50)
+    with pytest.raises(ConfigError) as via_params:
+        Params.from_dict({"n": 50}, where="s.yaml: params")
+    assert via_params.value.field == "s.yaml: params.n"
+    assert (via_params.value.reason, via_params.value.fix) == (direct.value.reason, direct.value.fix)
+
+
 def test_bad_inputs():
     with pytest.raises(ConfigError):
         packing.triangle_centroids([0.0, 0.0], -1.0, 3)

@@ -119,20 +119,33 @@ def centroid_spacing(r_c: float, n: int) -> float:
     return 2.0 * r_c / (3.0 * int(n))
 
 
-def check_theorem1(r_c: float, r_s: float, n: int) -> None:
-    """Raise :class:`ConfigError` (field ``n``) unless ``n <= r_c / (3 r_s)`` (Theorem 1).
+def theorem1_n_max(r_c: float, r_s: float) -> int:
+    """Largest n allowed by Theorem 1, ``floor(r_c / (3 r_s))`` (Table I: floor(49.28) = 49).
+
+    ``r_c`` and ``r_s`` in metres; a bound that is a whole number up to round-off (1e-9) counts as
+    that number.
+    """
+    _check_rs(r_s)
+    return int(math.floor(r_c / (3.0 * r_s) + 1e-9))
+
+
+def check_theorem1(r_c: float, r_s: float, n: int, field: str = "n") -> None:
+    """Raise :class:`ConfigError` (``field``, default ``n``) unless ``n <= r_c / (3 r_s)`` (Theorem 1).
 
     Then the closest goals ``2 r_c / (3 n)`` apart are at least the repulsion region ``2 r_s``.
+    The one home of the check: :meth:`swarm_core.params.Params.validate` calls it with its field path.
     """
     _check_rn(r_c, n)
+    n_max = theorem1_n_max(r_c, r_s)
+    if n > n_max:
+        raise ConfigError(
+            field,
+            f"Theorem 1 violated: n = {n} > r_c / (3 r_s) = {r_c / (3.0 * r_s):.2f}, so the closest goals "
+            f"({centroid_spacing(r_c, n):.4f} m) are nearer than the repulsion region 2 r_s = {2 * r_s:.4f} m",
+            f"set n <= {n_max}, or raise r_c / lower r_s" if n_max >= 1 else "raise r_c or lower r_s")
+
+
+def _check_rs(r_s: float) -> None:
     if not (math.isfinite(r_s) and r_s > 0):
         raise ConfigError("r_s", f"must be a positive repulsion region in metres, got {r_s}",
                           "set r_s > 0 (Table I: 0.0575)")
-    bound = r_c / (3.0 * r_s)
-    if n > bound * (1.0 + 1e-12):
-        n_max = int(math.floor(bound + 1e-9))
-        raise ConfigError(
-            "n",
-            f"Theorem 1 violated: n = {n} > r_c / (3 r_s) = {bound:.3f}, so the closest goals "
-            f"({centroid_spacing(r_c, n):.4f} m) are nearer than the repulsion region 2 r_s = {2 * r_s:.4f} m",
-            f"set n <= {n_max}" + (", or raise r_c / lower r_s" if n_max >= 1 else "; raise r_c or lower r_s"))

@@ -15,6 +15,7 @@ import math
 from typing import Any, Mapping
 
 from swarm_core.errors import ConfigError
+from swarm_core.packing import centroid_spacing, check_theorem1, theorem1_n_max
 
 REPULSION_FORMS = ("squared", "literal")
 SEGMENT_PAIR_RULES = ("opposite_max_min", "two_largest")
@@ -59,13 +60,13 @@ class Params:
 
     @property
     def centroid_spacing(self) -> float:
-        """Closest triangle-centroid spacing 2 r_c / (3 n), m (Theorem 1)."""
-        return 2.0 * self.r_c / (3.0 * self.n)
+        """Closest triangle-centroid spacing 2 r_c / (3 n), m (Theorem 1; :func:`swarm_core.packing.centroid_spacing`)."""
+        return centroid_spacing(self.r_c, self.n)
 
     @property
     def n_max(self) -> int:
-        """Largest n allowed by Theorem 1, floor(r_c / (3 r_s))."""
-        return int(math.floor(self.r_c / (3.0 * self.r_s) + 1e-9))
+        """Largest n allowed by Theorem 1, floor(r_c / (3 r_s)) (:func:`swarm_core.packing.theorem1_n_max`)."""
+        return theorem1_n_max(self.r_c, self.r_s)
 
     @classmethod
     def from_dict(cls, values: Mapping[str, Any], where: str = "params") -> "Params":
@@ -120,13 +121,7 @@ class Params:
             raise ConfigError(f"{where}.n", f"must be >= 1, got {self.n}", "set n to 1 or more (Table I: 49)")
         if self.n_agents < 1:
             raise ConfigError(f"{where}.n_agents", f"must be >= 1, got {self.n_agents}", "use at least one agent")
-        if self.n > self.n_max:
-            raise ConfigError(
-                f"{where}.n",
-                f"Theorem 1 violated: n = {self.n} > r_c / (3 r_s) = {self.r_c / (3 * self.r_s):.2f}, so the "
-                f"closest goals ({self.centroid_spacing:.4f} m) are nearer than the repulsion region 2 r_s = "
-                f"{2 * self.r_s:.4f} m",
-                f"set n <= {self.n_max}, or raise r_c / lower r_s")
+        check_theorem1(self.r_c, self.r_s, self.n, field=f"{where}.n")
         if 2 * self.agent_radius >= self.centroid_spacing:
             raise ConfigError(
                 f"{where}.agent_radius",
