@@ -222,5 +222,5 @@ def test_batch_on_region_equals_on_region(scen):
             b.on_region(r)
         batch_on_region(many, r)
     for b1, b2 in zip(one, many):
-        assert np.allclose(b1.goal, b2.goal, atol=1e-12) and b1.region_seq == b2.region_seq
+        assert np.array_equal(b1.goal, b2.goal) and b1.region_seq == b2.region_seq  # one formula: exact
         assert b1.speed_limit == b2.speed_limit

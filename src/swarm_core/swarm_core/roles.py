@@ -243,7 +243,11 @@ def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.nd
 
 
 def batch_on_region(brains: Sequence[AgentBrain], region: RegionResult) -> None:
-    """``AgentBrain.on_region`` for many brains with one validation of the region (headless runner)."""
+    """``AgentBrain.on_region`` for many brains with one validation of the region (headless runner).
+
+    Each goal moves by :func:`swarm_core.phase2.translate_goals` (Eqs. 15-16 as a pure
+    translation), as in :meth:`AgentBrain.on_region`.
+    """
     center = np.asarray(region.center, dtype=np.float64).reshape(2)
     if not np.all(np.isfinite(center)):
         raise ConfigError("region.center", f"must be finite, got {center.tolist()}", "send a finite [x, y] centre")
@@ -260,7 +264,7 @@ def batch_on_region(brains: Sequence[AgentBrain], region: RegionResult) -> None:
         if b.ref_center is None or b.goal is None:
             b.ref_center = center.copy()
             continue
-        b.goal = b.goal + (center - b.ref_center)  # Eqs. 15-16 as a pure translation
+        b.goal = translate_goals(b.goal, b.ref_center, center)  # Eqs. 15-16 (phase2, one home)
         b.ref_center = center
 
 
