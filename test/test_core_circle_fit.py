@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from swarm_core.circle_fit import CircleFitter
+from swarm_core.circle_fit import CircleFitter, swept_distance
 from swarm_core.errors import NoFreeCircle
+from swarm_core.geometry import point_segment_distance
 from swarm_core.params import Params
 
 P = Params()
@@ -79,6 +80,55 @@ def test_bounds_keep_the_disc_inside():
     r = f.next(np.array([0.0, 0.0]), np.array([100.0, 0.0]), np.zeros((0, 2)))
     assert r.center[0] + R <= 10.0 + 1e-9 or r.mode == "boundary"
     assert np.all(np.abs(r.center) + R <= 10.0 + 1e-9)
+
+
+#: Non-convex (L-shaped) world: the notch x > 20, y > 20 is outside; vertices at y = 20 lie on
+#: the horizontal through some test centres (the crossing-number corner case).
+L_BOUNDS = np.array([[0.0, 0.0], [60.0, 0.0], [60.0, 20.0], [20.0, 20.0], [20.0, 60.0], [0.0, 60.0]])
+
+
+@pytest.mark.parametrize("center, free", [
+    ((R, 40.0), True),  # exactly r_c + margin from the left edge: the disc touches it, still inside
+    ((R - 1e-9, 40.0), False),  # a hair nearer: pokes out
+    ((0.0, 40.0), False),  # centre on an edge
+    ((0.0, 0.0), False),  # centre on a vertex
+    ((10.0, 20.0), True),  # inside, on the horizontal through the vertices (20, 20) and (60, 20)
+    ((45.0, 45.0), False),  # in the notch: farther than R from every edge, but outside
+    ((-10.0, 40.0), False),  # outside, R + 1.2 m from the nearest edge
+    ((40.0, 10.0), True),  # the middle of the 20 m wide arm
+    ((40.0, 20.0 - R + 1e-9), False),  # a hair within R of the notch's lower edge (a reflex corner's edge)
+])
+def test_bounds_boundary_cases(center, free):
+    f = CircleFitter(P, bounds=L_BOUNDS)
+    c = np.array([center])
+    assert f.disc_free(c, np.zeros((0, 2)))[0] == free
+    assert f.move_safe(np.array([10.0, 10.0]), c, np.zeros((0, 2)))[0] == free
+
+
+def test_swept_distance_is_the_point_segment_distance_of_each_move():
+    rng = np.random.default_rng(7)
+    origin = rng.uniform(-5, 5, 2)
+    ends = np.vstack([origin + rng.uniform(-3, 3, (6, 2)), origin])  # the last move has length 0
+    pts = rng.uniform(-10, 10, (40, 2))
+    d = swept_distance(origin, ends, pts)
+    assert d.shape == (40, 7)
+    for c, end in enumerate(ends):
+        assert np.array_equal(d[:, c], point_segment_distance(pts, np.hstack([origin, end])[None]))
+    assert np.allclose(d[:, -1], np.hypot(*(pts - origin).T), rtol=1e-15, atol=0)  # no move: distance to origin
+
+
+def test_move_and_line_of_sight_see_a_point_beside_the_middle_of_the_path():
+    f = CircleFitter(P)
+    c0, c1 = np.zeros(2), np.array([[0.6, 0.0]])
+    beside = np.array([[0.3, R + 0.01]])  # beyond R from both ends and from the path: safe
+    assert f.move_safe(c0, c1, beside)[0]
+    nearer = np.array([[0.3, R - 0.01]])  # within R of the middle of the path (and of both ends)
+    assert not f.move_safe(c0, c1, nearer)[0]
+    far = np.array([[20.0, 0.0]])
+    line = np.array([[10.0, 0.0]])
+    assert f._visible(c0, far, np.array([[5.0, 0.5]]))[0]  # exactly VISIBILITY_CLEARANCE off the line
+    assert not f._visible(c0, far, np.array([[5.0, 0.49]]))[0]
+    assert not f._visible(c0, far, line)[0]
 
 
 def test_slides_along_an_oblique_wall_in_direct_mode():

@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from swarm_core.errors import NoFreeCircle
-from swarm_core.geometry import polygon_segments
+from swarm_core.geometry import SegmentSet, points_in_polygons, polygon_segments, segment_distance_matrix, to_shapely
 from swarm_core.params import Params
 
 #: Candidate headings per Phase 2 fit (every 5 degrees).
@@ -51,27 +51,16 @@ class FitResult:
     mode: str  # "direct" | "boundary" | "arrived"
 
 
-def _point_in_polygon(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
-    """Crossing-number test, ``(P,)`` bool (boundary cases are irrelevant here: a margin applies)."""
-    x, y = pts[:, 0:1], pts[:, 1:2]
-    x0, y0 = poly[:, 0], poly[:, 1]
-    x1, y1 = np.roll(x0, -1), np.roll(y0, -1)
-    cond = (y0 > y) != (y1 > y)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xint = x0 + (y - y0) * (x1 - x0) / (y1 - y0)
-    return np.count_nonzero(cond & (x < xint), axis=1) % 2 == 1
+def swept_distance(origin: np.ndarray, ends: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """``(P, C)`` distance (m) of each point to each segment ``origin -> ends[c]``.
 
-
-def _dist_to_segments(pts: np.ndarray, segs: np.ndarray) -> np.ndarray:
-    """Min distance of each point ``(P, 2)`` to the segments ``(S, 4)``."""
-    ax, ay = segs[:, 0], segs[:, 1]
-    ex, ey = segs[:, 2] - ax, segs[:, 3] - ay
-    ee = np.maximum(ex * ex + ey * ey, 1e-300)
-    wx = pts[:, 0:1] - ax
-    wy = pts[:, 1:2] - ay
-    t = np.clip((wx * ex + wy * ey) / ee, 0.0, 1.0)
-    dx, dy = wx - t * ex, wy - t * ey
-    return np.sqrt(np.min(dx * dx + dy * dy, axis=1))
+    The segment is the path of a centre moving from ``origin`` ``(2,)`` to ``ends`` ``(C, 2)``;
+    a point is at least ``R`` from the whole path exactly when it lies outside the capsule the
+    disc of radius ``R`` sweeps (:meth:`CircleFitter.move_safe`, :meth:`CircleFitter._visible`).
+    """
+    ends = np.asarray(ends, dtype=np.float64).reshape(-1, 2)
+    starts = np.broadcast_to(np.asarray(origin, dtype=np.float64).reshape(1, 2), ends.shape)
+    return segment_distance_matrix(points, np.hstack([starts, ends]))
 
 
 class CircleFitter:
@@ -85,7 +74,8 @@ class CircleFitter:
         self.params = params
         self.radius = float(params.r_c + params.circle_margin)
         self.bounds = None if bounds is None else np.asarray(bounds, dtype=np.float64)
-        self._bound_segs = None if self.bounds is None else polygon_segments([self.bounds])
+        self._bound_geom = None if self.bounds is None else to_shapely([self.bounds])[0]  # prepared
+        self._bound_edges = None if self.bounds is None else SegmentSet(polygon_segments([self.bounds]))
         self._points = np.zeros((0, 2))
         self._known: set[bytes] = set()
         self.following = False
@@ -128,9 +118,16 @@ class CircleFitter:
 
     # -------------------------------------------------------------- predicates
     def _inside_bounds(self, centers: np.ndarray) -> np.ndarray:
+        """``(C,)`` bool: the disc of radius ``r_c + circle_margin`` about each centre lies inside the bounds.
+
+        The centre must be inside the polygon and at least that radius from every edge. A centre on
+        the boundary is at distance 0 < radius, so whether the polygon test counts the boundary
+        as inside cannot change the result; the strict test is used (a centre on an edge is out).
+        """
         if self.bounds is None:
             return np.ones(centers.shape[0], dtype=bool)
-        return _point_in_polygon(centers, self.bounds) & (_dist_to_segments(centers, self._bound_segs) >= self.radius)
+        inside = points_in_polygons(centers, [self._bound_geom], include_boundary=False)
+        return inside & (self._bound_edges.distance(centers) >= self.radius)
 
     def disc_free(self, centers: np.ndarray, points: np.ndarray) -> np.ndarray:
         """``(C,)`` bool: no point nearer than ``r_c + circle_margin`` to each centre, disc inside bounds."""
@@ -159,17 +156,12 @@ class CircleFitter:
         ok = self._inside_bounds(c1)
         if points.shape[0] == 0:
             return ok
-        e = c1 - c0  # (C, 2)
+        dseg = swept_distance(c0, c1, points)  # (P, C) point to the centre's path
         w = points - c0  # (P, 2)
-        ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
-        t = np.clip((w @ e.T) / ee, 0.0, 1.0)  # (P, C)
-        dx = w[:, 0:1] - t * e[:, 0]
-        dy = w[:, 1:2] - t * e[:, 1]
-        dseg = np.sqrt(dx * dx + dy * dy)
-        d0 = np.sqrt(np.einsum("ij,ij->i", w, w))[:, None]
-        ex = w[:, 0:1] - e[:, 0]
-        ey = w[:, 1:2] - e[:, 1]
-        d1 = np.sqrt(ex * ex + ey * ey)  # (P, C) point to new centre
+        d0 = np.sqrt(np.einsum("ij,ij->i", w, w))[:, None]  # (P, 1) point to the old centre
+        ex = w[:, 0:1] - (c1[:, 0] - c0[0])
+        ey = w[:, 1:2] - (c1[:, 1] - c0[1])
+        d1 = np.sqrt(ex * ex + ey * ey)  # (P, C) point to the new centre
         end_ok = (d1 >= self.radius) | ((d0 < self.radius) & (d1 >= self.params.r_c) & (d1 > d0 + 1e-6))
         ok &= np.all(end_ok & (dseg >= np.minimum(self.radius, d0) - 1e-9), axis=0)
         return ok
@@ -178,13 +170,7 @@ class CircleFitter:
         """``(C,)`` bool: the segment origin -> centre passes no point closer than VISIBILITY_CLEARANCE."""
         if points.shape[0] == 0:
             return np.ones(centers.shape[0], dtype=bool)
-        e = centers - origin
-        w = points - origin
-        ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-300)
-        t = np.clip((w @ e.T) / ee, 0.0, 1.0)
-        dx = w[:, 0:1] - t * e[:, 0]
-        dy = w[:, 1:2] - t * e[:, 1]
-        return np.all(dx * dx + dy * dy >= VISIBILITY_CLEARANCE ** 2, axis=0)
+        return np.all(swept_distance(origin, centers, points) >= VISIBILITY_CLEARANCE, axis=0)
 
     # ---------------------------------------------------------------- Phase 1
     def initial(self, positions: np.ndarray, points: np.ndarray, max_search: float | None = None) -> np.ndarray:

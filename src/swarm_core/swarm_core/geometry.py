@@ -180,6 +180,18 @@ def point_segment_distance(points: np.ndarray, segments: np.ndarray) -> np.ndarr
     return _kd_distance(pts, segs)
 
 
+def segment_distance_matrix(points: np.ndarray, segments: np.ndarray) -> np.ndarray:
+    """Distance from every point to every segment, ``(P, S)`` m (no minimum taken).
+
+    ``points`` ``(P, 2)``, ``segments`` ``(S, 4)``; the same arithmetic as
+    :func:`point_segment_distance` (whose result is this matrix's row minimum). Memory grows as
+    ``P * S``: meant for few segments, e.g. the moves a planner weighs against nearby points.
+    """
+    pts = as_points(points)
+    segs = np.asarray(segments, dtype=np.float64).reshape(-1, 4)
+    return _pair_distance(pts[:, None, :], segs[None, :, :])
+
+
 class SegmentSet:
     """Segments ``(S, 4)`` with their point-distance terms precomputed, for repeated queries.
 
