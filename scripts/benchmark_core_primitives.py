@@ -91,7 +91,7 @@ def main() -> int:
     show("assign_goals, index matching (packing + Eqs. 10-12)",
          *median_time(lambda: assign_goals(c, p.r_c, p.n, fp, 10), budget), "<= 5 ms")
     starts = c + rng.uniform(-6, 6, (10, 2))
-    for rule in ("total", "bottleneck"):
+    for rule in ("total", "bottleneck", "squared"):
         show(f"assign_goals, {rule} matching",
              *median_time(lambda: assign_goals(c, p.r_c, p.n, fp, 10, matching=rule, start_positions=starts), budget),
              "<= 5 ms")

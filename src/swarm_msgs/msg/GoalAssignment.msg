@@ -9,7 +9,9 @@ uint32 n                        # sub-squares per side of the packed square (The
 float64 centroid_spacing        # closest centroid spacing 2 r_c / (3 n), metres
 uint8[] chosen_segments         # the two quadrant segments used, 1..4 counter-clockwise from +x
 uint32[4] segment_counts        # Delta_1..Delta_4: centroids inside segment and object footprint (Eq. 10)
-string matching                 # "index" (paper order), "total" or "bottleneck" (optimal matching)
+string matching                 # "index" (paper order), or a matching of the same goals to the start positions:
+                                # "total" (min sum of distances), "bottleneck" (min largest distance) or
+                                # "squared" (min sum of squared distances, CAPT; the default)
 int32[] agent_ids               # agent ids, one per goal
 geometry_msgs/Point[] goals     # Omega_i for agent_ids[i], metres, frame "world"
 uint8[] goal_segments           # segment (1..4) each goal was drawn from
