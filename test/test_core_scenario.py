@@ -9,9 +9,9 @@ import yaml
 from hypothesis import given, settings, strategies as st
 
 from swarm_core.errors import ConfigError
-from swarm_core.scenario import (builtin_scenarios, load_scenario, sample_region, scenario_from_dict,
+from swarm_core.scenario import (builtin_scenarios, load_scenario, random_scenario, sample_region, scenario_from_dict,
                                  scenario_from_plain, scenario_to_dict)
-from swarm_core.worldgen import random_scenario, random_world
+from swarm_core.worldgen import random_world
 
 BASE = {
     "name": "t",

@@ -14,7 +14,8 @@ A scenario file (see ``swarm_core/scenarios/*.yaml`` for commented examples) hol
   (any simple polygon, vertices relative to the object centre, which sits at O_c);
 * ``params``: any :class:`~swarm_core.params.Params` field.
 
-``load_scenario("random:<seed>")`` builds a seeded random world instead (:mod:`swarm_core.worldgen`).
+``load_scenario("random:<seed>")`` builds a seeded random world instead (:func:`random_scenario` on
+:func:`swarm_core.worldgen.random_world`).
 
 Everything is validated into :class:`~swarm_core.errors.ConfigError` (field, reason, fix):
 Assumption 1 (the footprint fits in the circle), Theorem 1 (via Params), enough goals for N,
@@ -37,6 +38,7 @@ import yaml
 
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
+from swarm_core.worldgen import random_world
 
 #: Grid resolution of the Assumption 2 path check, m.
 PATH_GRID_RES = 0.25
@@ -82,8 +84,6 @@ def load_scenario(name_or_path: str, n_agents: int | None = None, seed: int | No
     ``--set v_max=1.0``) applied over the file's ``params:`` block. Raises ConfigError.
     """
     if isinstance(name_or_path, str) and (name_or_path == "random" or name_or_path.startswith("random:")):
-        from swarm_core.worldgen import random_scenario
-
         tail = name_or_path.partition(":")[2]
         if tail and not tail.isdigit():
             raise ConfigError("scenario", f"'{name_or_path}' is not random:<seed>", "write e.g. random:7")
@@ -103,6 +103,24 @@ def load_scenario(name_or_path: str, n_agents: int | None = None, seed: int | No
                           "start the file with 'name: ...' lines, see swarm_core/scenarios/open_field.yaml")
     return scenario_from_dict(data, where=where, n_agents=n_agents, seed=seed, overrides=overrides,
                               check_path=check_path)
+
+
+def random_scenario(seed: int, n_agents: int | None = None, overrides: Mapping[str, Any] | None = None,
+                    **kwargs: Any) -> Scenario:
+    """A validated scenario of :func:`swarm_core.worldgen.random_world` (path-checked, Assumption 2).
+
+    ``kwargs`` go to ``random_world``. A draw whose path check fails is redrawn (up to 8 draws,
+    seeds ``seed * 1000 + attempt``); the scenario keeps ``seed`` as its seed.
+    """
+    for attempt in range(8):
+        data = random_world(seed if attempt == 0 else seed * 1000 + attempt, **kwargs)
+        data["seed"] = int(seed)
+        try:
+            return scenario_from_dict(data, where=f"random:{seed}", n_agents=n_agents, overrides=overrides)
+        except ConfigError as exc:
+            if not exc.field.endswith(": path"):
+                raise
+    raise ConfigError(f"random:{seed}", "no world with a path was found in 8 draws", "try another seed")
 
 
 def _read_source(name_or_path: str) -> tuple[str, str]:

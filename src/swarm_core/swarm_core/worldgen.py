@@ -4,10 +4,12 @@ Recipe: (1) carve a corridor from the start area to T along a random poly-line, 
 the circle of radius ``r_c + circle_margin`` plus some play; (2) scatter random obstacles
 (rectangles, L-shapes and star-shaped non-convex polygons), half of them drawn near the straight line
 to T, that stay clear of that corridor;
-(3) verify the world with the same occupancy-grid path check the scenario loader uses. Since
-obstacles never touch the carved corridor the check always passes; it is still run, and a world
-that failed it would be redrawn.
+(3) the scenario loader verifies the world with its occupancy-grid path check
+(:func:`swarm_core.scenario.random_scenario`). Since obstacles never touch the carved corridor the
+check always passes; it is still run, and a world that failed it would be redrawn.
 
+This module only draws the mapping a scenario file would hold; it sits below
+:mod:`swarm_core.scenario` (which imports it) and knows nothing of :class:`Scenario`.
 ``load_scenario("random:7")`` loads the world of seed 7.
 """
 
@@ -96,18 +98,3 @@ def _random_polygon(rng: np.random.Generator, c: np.ndarray) -> shapely.Polygon:
     ang = np.sort(rng.uniform(0, 2 * math.pi, size=k))
     rad = rng.uniform(2.0, 8.0, size=k)
     return shapely.Polygon(np.column_stack([c[0] + rad * np.cos(ang), c[1] + rad * np.sin(ang)]))
-
-
-def random_scenario(seed: int, n_agents: int | None = None, overrides: dict | None = None, **kwargs: Any):
-    """A validated :class:`~swarm_core.scenario.Scenario` of :func:`random_world` (path-checked)."""
-    from swarm_core.scenario import scenario_from_dict
-
-    for attempt in range(8):
-        data = random_world(seed if attempt == 0 else seed * 1000 + attempt, **kwargs)
-        data["seed"] = int(seed)
-        try:
-            return scenario_from_dict(data, where=f"random:{seed}", n_agents=n_agents, overrides=overrides)
-        except ConfigError as exc:
-            if not exc.field.endswith(": path"):
-                raise
-    raise ConfigError(f"random:{seed}", "no world with a path was found in 8 draws", "try another seed")
