@@ -54,6 +54,7 @@ from swarm_core.packing import triangle_vertices  # noqa: E402
 from swarm_core.report_data import (  # noqa: E402
     LOADING, PHASE_NAMES, TRANSPORTING, BagError, RunData, load_run, resolve_bag_path,
 )
+from swarm_core.run_summary import summary_from_run  # noqa: E402
 
 PHASE_COLORS = {"planning": "#dddddd", "forming": "#dbe9f6", "loading": "#fde9c9", "transporting": "#e2f2df",
                 "arrived": "#c7e9c0", "failed": "#fcbba1"}
@@ -586,7 +587,7 @@ def _fmt(value: Any) -> str:
 
 def summary_table(run: RunData) -> str:
     """Markdown table: each summary figure from summary.json (when present) and as computed from the bag."""
-    computed = run.computed_summary()
+    computed = summary_from_run(run)
     given = run.summary if isinstance(run.summary, dict) else {}
     lines = ["| figure | unit | summary.json | from the bag |", "|---|---|---|---|"]
     known = {k for k, *_ in SUMMARY_ROWS}

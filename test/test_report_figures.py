@@ -13,6 +13,8 @@ import pytest
 
 from report_fixture import FixtureRun, write_mission_bag
 
+from swarm_core.run_summary import summary_from_run
+
 ROOT = Path(__file__).resolve().parents[1]
 FIGURE_NAMES = {"phase1_packing", "phase1_trajectories", "phase2_map", "distance", "formation_error", "fragility"}
 
@@ -223,7 +225,7 @@ def test_report_from_headless_mission_matches_its_own_summary(tmp_path) -> None:
     run_rec, mission = write_headless_bag(tmp_path / "run", "narrow_corners", 10, 1)
     assert mission["reached_target"], mission["failure_reason"]
     run, figures, md = report.make_report(run_rec.run_dir, tmp_path / "rep")
-    computed = run.computed_summary()
+    computed = summary_from_run(run)
     for key in ("reached_target", "final_phase", "phase1_time_s", "phase1_forming_time_s", "phase2_time_s",
                 "total_time_s", "regions", "master_id", "agents", "seed", "scenario"):
         assert computed[key] == pytest.approx(mission[key], abs=1e-9), key

@@ -16,6 +16,8 @@ import pytest
 from test_replay_topics import Listener, _env, _start, _stop, _wait_until
 from test_report_figures import FIGURE_NAMES, report
 
+from swarm_core.run_summary import summary_from_run
+
 ROOT = Path(__file__).resolve().parents[1]
 N_AGENTS = 4
 
@@ -47,7 +49,7 @@ def test_report_on_a_launcher_bag(launched, tmp_path) -> None:
     assert p2["master_id"] == summary["master_id"]
     assert len(figures["distance"].series["distance"]) == N_AGENTS
     assert len(figures["phase1_trajectories"].series["trajectories"]) == N_AGENTS
-    computed = run.computed_summary()
+    computed = summary_from_run(run)
     for key in ("phase1_time_s", "phase2_time_s", "total_time_s", "max_strain", "mean_formation_error_phase2"):
         assert computed[key] == pytest.approx(summary[key], rel=1e-6, abs=1e-9), key
     e_t, e = figures["formation_error"].series["E"]

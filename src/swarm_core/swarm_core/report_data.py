@@ -453,15 +453,6 @@ class RunData:
             m &= self.pose_t <= t1 + 1e-9
         return m
 
-    def computed_summary(self, dt: float | None = None) -> dict:
-        """The run's summary figures computed from the bag, with the keys and definitions of
-        ``summary.json`` (:class:`swarm_core.mission.HeadlessMission`): the same function the
-        launcher writes ``summary.json`` with, :func:`swarm_core.run_summary.summary_from_run`
-        (``dt`` in s, inferred from the status stamps when ``None``)."""
-        from swarm_core.run_summary import summary_from_run  # noqa: PLC0415 - run_summary imports this module
-
-        return summary_from_run(self, dt)
-
 
 def _xy(point: Any) -> np.ndarray:
     return np.array([float(point.x), float(point.y)])

@@ -1,8 +1,9 @@
 """The mission summary of a recorded run, computed from its bag (ROS-free: numpy + swarm_core.report_data).
 
 The one implementation behind the launcher's ``summary.json`` (``scripts/launch_swarm.py``) and the
-report's "from the bag" column (``scripts/report.py``, :meth:`RunData.computed_summary`), so the
-two agree by construction. The figures use the definitions of
+report's "from the bag" column (``scripts/report.py``), so the two agree by construction. It
+stands above :mod:`swarm_core.report_data` (it reads a :class:`RunData`; report_data knows nothing
+of summaries). The figures use the definitions of
 :class:`swarm_core.mission.HeadlessMission`, so a lockstep ROS run and a headless run of the same
 seed can be compared key by key. Step ``k`` is the status stamp divided by ``dt`` (rounded):
 
