@@ -20,7 +20,7 @@ from pathlib import Path
 
 
 def bench_writer(out: Path, n: int, payload: bytes) -> float:
-    from swarm_core.bagio import BagWriter, qos_dict
+    from swarm_core.results.bagio import BagWriter, qos_dict
 
     bag = BagWriter(out)
     bag.add_topic("/robot_0/scan", "sensor_msgs/msg/LaserScan",
@@ -33,7 +33,7 @@ def bench_writer(out: Path, n: int, payload: bytes) -> float:
 
 
 def bench_read(out: Path) -> tuple[int, float]:
-    from swarm_core.bagio import read_bag
+    from swarm_core.results.bagio import read_bag
 
     start = time.perf_counter()
     count = sum(1 for _ in read_bag(out))

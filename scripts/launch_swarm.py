@@ -475,7 +475,7 @@ def run(argv: list[str] | None = None) -> int:
                   file=sys.stderr)
     summary: dict[str, Any] = {}
     try:
-        from swarm_core.run_summary import summary_from_bag  # noqa: PLC0415
+        from swarm_core.results.run_summary import summary_from_bag  # noqa: PLC0415
         summary = summary_from_bag(out / "bag", p.dt)
     except Exception as exc:  # noqa: BLE001 - a summary must still be written, saying why
         summary = {"failure_reason": f"could not read the bag: {' '.join(str(exc).split())}",

@@ -48,7 +48,7 @@ if str(_ROOT / "src" / "swarm_core") not in sys.path:
     sys.path.insert(0, str(_ROOT / "src" / "swarm_core"))
 
 from swarm_core.errors import ConfigError  # noqa: E402
-from swarm_core.report_data import BagError, BagSource, open_bag  # noqa: E402
+from swarm_core.results.report_data import BagError, BagSource, open_bag  # noqa: E402
 
 CLOCK_TOPIC = "/clock"
 INFINITE_NS = 9223372036854775807

@@ -51,10 +51,10 @@ from matplotlib.patches import Circle, Polygon as MplPolygon, Wedge  # noqa: E40
 
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.packing import triangle_vertices  # noqa: E402
-from swarm_core.report_data import (  # noqa: E402
+from swarm_core.results.report_data import (  # noqa: E402
     LOADING, PHASE_NAMES, TRANSPORTING, BagError, RunData, load_run, resolve_bag_path,
 )
-from swarm_core.run_summary import summary_from_run  # noqa: E402
+from swarm_core.results.run_summary import summary_from_run  # noqa: E402
 
 PHASE_COLORS = {"planning": "#dddddd", "forming": "#dbe9f6", "loading": "#fde9c9", "transporting": "#e2f2df",
                 "arrived": "#c7e9c0", "failed": "#fcbba1"}

@@ -4,7 +4,7 @@ The mission uses swarm_core's own algorithms (Eq. 1 dynamics, packing, goal assi
 sensing, the Eq. 15-16 translation) on a hand-made world, follows the lockstep timing of
 ARCHITECTURE.md (a plan made at step k takes effect at step k+1) and publishes what world_sim,
 the central node and the master publish, as real rclpy messages serialised to CDR with
-``rclpy.serialization.serialize_message`` and written with ``swarm_core.bagio.BagWriter``, with the
+``rclpy.serialization.serialize_message`` and written with ``swarm_core.results.bagio.BagWriter``, with the
 topics' QoS of ARCHITECTURE.md. It is not the real system: it exists so the report and replay
 tests always have a recorded bag whose contents are known.
 
@@ -40,7 +40,7 @@ from swarm_msgs.msg import (  # noqa: E402
 )
 
 from swarm_core.assignment import assign_goals  # noqa: E402
-from swarm_core.bagio import BagWriter, MessageDefinitionResolver, qos_dict  # noqa: E402
+from swarm_core.results.bagio import BagWriter, MessageDefinitionResolver, qos_dict  # noqa: E402
 from swarm_core.dynamics import eq1_velocity, integrate  # noqa: E402
 from swarm_core.object_model import ObjectModel  # noqa: E402
 from swarm_core.params import Params  # noqa: E402

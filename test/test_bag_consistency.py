@@ -19,7 +19,7 @@ from mcap import data_stream
 from rosbags.typesys import Stores, get_typestore
 
 from swarm_core.bagcheck import bag_problems
-from swarm_core.bagio import BagWriter, MessageDefinitionResolver, qos_dict, read_bag
+from swarm_core.results.bagio import BagWriter, MessageDefinitionResolver, qos_dict, read_bag
 
 REPO = Path(__file__).resolve().parents[1]
 EVIDENCE = REPO.parent / "shared" / "evidence" / "sigint-bag-2026-12-16"
@@ -101,7 +101,7 @@ def test_write_cut_short_by_keyboard_interrupt_loses_nothing(tmp_path, resolver,
 _RECORDING_NODE = r"""
 import sys, time
 from swarm_agent.node_common import init_ros
-from swarm_core.bagio import BagWriter, qos_dict
+from swarm_core.results.bagio import BagWriter, qos_dict
 stop = init_ros() if sys.argv[2] == "init_ros" else None
 if stop is None:
     import rclpy, signal

@@ -25,7 +25,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from rosbags.rosbag2 import Reader as Rosbag2Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 
-from swarm_core.bagio import BagError, bag_info, parse_qos_profiles, read_bag, recover_bag  # noqa: E402
+from swarm_core.results.bagio import BagError, bag_info, parse_qos_profiles, read_bag, recover_bag  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,

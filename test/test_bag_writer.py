@@ -1,4 +1,4 @@
-"""swarm_core.bagio without ROS: writer layout, schema texts, QoS metadata, reader, errors, recovery."""
+"""swarm_core.results.bagio without ROS: writer layout, schema texts, QoS metadata, reader, errors, recovery."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from rosbags.rosbag2 import Reader as Rosbag2Reader
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.msg import get_types_from_msg
 
-from swarm_core.bagio import (DELIMITER, BagError, BagWriter, MessageDefinitionResolver,
+from swarm_core.results.bagio import (DELIMITER, BagError, BagWriter, MessageDefinitionResolver,
                               bag_info, msg_dependencies, parse_qos_profiles, qos_dict,
                               read_bag, recover_bag, serialize_qos_profiles)
 from swarm_core.errors import ConfigError
@@ -290,7 +290,7 @@ def test_bag_errors_are_clear(tmp_path, resolver):
 HARD_KILL_CHILD = """
 import os, sys
 from rosbags.typesys import Stores, get_typestore
-from swarm_core.bagio import BagWriter, MessageDefinitionResolver, qos_dict
+from swarm_core.results.bagio import BagWriter, MessageDefinitionResolver, qos_dict
 store = get_typestore(Stores.ROS2_JAZZY)
 def cdr(text):
     return bytes(store.serialize_cdr(store.types["std_msgs/msg/String"](data=text), "std_msgs/msg/String"))
@@ -327,7 +327,7 @@ def test_recover_truncated_bag_keeps_flushed_messages(tmp_path):
 
 def test_cli_prints_one_line_errors(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(REPO / "src" / "swarm_core"))
-    proc = subprocess.run([sys.executable, "-m", "swarm_core.bagio", "info", str(tmp_path / "x")],
+    proc = subprocess.run([sys.executable, "-m", "swarm_core.results.bagio", "info", str(tmp_path / "x")],
                           capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr

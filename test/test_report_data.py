@@ -1,4 +1,4 @@
-"""swarm_core.report_data: CDR fast path, goals in force, formation errors and outcome from messages."""
+"""swarm_core.results.report_data: CDR fast path, goals in force, formation errors and outcome from messages."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Header
 from swarm_msgs.msg import GoalAssignment, MissionStatus, VirtualRegion
 
-from swarm_core.report_data import PoseXY, decode_pose_array_xy, run_data_from_messages
+from swarm_core.results.report_data import PoseXY, decode_pose_array_xy, run_data_from_messages
 
 
 def _pose_array(n: int, frame: str, t: float, rng: np.random.Generator) -> tuple[PoseArray, np.ndarray]:

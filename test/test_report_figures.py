@@ -13,7 +13,7 @@ import pytest
 
 from report_fixture import FixtureRun, write_mission_bag
 
-from swarm_core.run_summary import summary_from_run
+from swarm_core.results.run_summary import summary_from_run
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURE_NAMES = {"phase1_packing", "phase1_trajectories", "phase2_map", "distance", "formation_error", "fragility"}
@@ -158,7 +158,7 @@ def test_cli_writes_report_and_prints_where(ok_run, tmp_path) -> None:
 @pytest.mark.damaged_bags
 @pytest.mark.parametrize("case", ["missing", "empty_dir", "empty_file", "truncated", "no_messages", "not_mcap"])
 def test_bad_bags_give_one_line_error_exit_2(case: str, ok_run, tmp_path) -> None:
-    from swarm_core.bagio import BagWriter, qos_dict
+    from swarm_core.results.bagio import BagWriter, qos_dict
 
     target = tmp_path / case
     if case == "empty_dir":

@@ -16,7 +16,7 @@ import pytest
 from test_replay_topics import Listener, _env, _start, _stop, _wait_until
 from test_report_figures import FIGURE_NAMES, report
 
-from swarm_core.run_summary import summary_from_run
+from swarm_core.results.run_summary import summary_from_run
 
 ROOT = Path(__file__).resolve().parents[1]
 N_AGENTS = 4
@@ -58,7 +58,7 @@ def test_report_on_a_launcher_bag(launched, tmp_path) -> None:
 
 
 def test_launcher_bag_holds_markers(launched) -> None:
-    from swarm_core.report_data import open_bag
+    from swarm_core.results.report_data import open_bag
 
     out, _summary = launched
     source = open_bag(out)

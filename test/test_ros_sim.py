@@ -29,7 +29,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profi
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
-from swarm_core.bagio import read_bag  # noqa: E402
+from swarm_core.results.bagio import read_bag  # noqa: E402
 from swarm_core.dynamics import integrate, saturate  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
@@ -270,7 +270,7 @@ def test_discovery_timeout_names_who_is_missing_and_leaves_a_readable_bag(tmp_pa
         h.close()
     topics = [m.topic for m in read_bag(tmp_path / "bag")]
     assert "/swarm/status" in topics and "/world/obstacles" in topics
-    from swarm_core.run_summary import summary_from_bag
+    from swarm_core.results.run_summary import summary_from_bag
     summary = summary_from_bag(tmp_path / "bag", 0.05)
     assert summary["reached_target"] is False and "discovery timeout" in summary["failure_reason"]
 

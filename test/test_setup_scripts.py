@@ -49,7 +49,7 @@ def test_bootstrap_stock_mode_needs_a_sourced_jazzy():
 def test_env_sh_gives_ros_and_core_from_any_directory(tmp_path):
     if not (REPO / "install" / "setup.bash").is_file():
         pytest.skip("workspace not built; run through scripts/test")
-    code = ('set -euo pipefail; . "$1"; python -c "import rclpy, swarm_msgs.msg, swarm_core.bagio; '
+    code = ('set -euo pipefail; . "$1"; python -c "import rclpy, swarm_msgs.msg, swarm_core.results.bagio; '
             'import swarm_core, os; print(swarm_core.__file__); print(os.environ[\'AMENT_PREFIX_PATH\'])"')
     proc = subprocess.run(["bash", "-c", code, "x", str(REPO / "scripts" / "env.sh")], cwd=tmp_path,
                           capture_output=True, text=True, timeout=120,

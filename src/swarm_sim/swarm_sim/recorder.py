@@ -2,7 +2,7 @@
 
 :class:`TopicRecorder` attaches to an existing :class:`rclpy.node.Node` (the world sim) and writes
 every message of the topics it is given, as the exact CDR bytes received (``raw=True``
-subscriptions), into a :class:`swarm_core.bagio.BagWriter` bag directory. log_time and
+subscriptions), into a :class:`swarm_core.results.bagio.BagWriter` bag directory. log_time and
 publish_time are the node's clock (sim time when ``use_sim_time`` is set) or the caller's
 ``time_fn``, in nanoseconds. Each topic's channel carries the QoS profiles its publishers offer
 (from ``node.get_publishers_info_by_topic``) as ``offered_qos_profiles``, as rosbag2 writes them.
@@ -29,7 +29,7 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message, serialize_message
 
-from swarm_core.bagio import BagWriter, normalize_type, qos_dict
+from swarm_core.results.bagio import BagWriter, normalize_type, qos_dict
 from swarm_core.errors import ConfigError
 
 #: ``on_message(topic, cdr_bytes, log_time_ns)``

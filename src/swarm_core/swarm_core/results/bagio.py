@@ -26,7 +26,7 @@ periodic flush (a background thread writes the open chunk out and updates the co
 idempotent and also runs at interpreter exit; nodes wire SIGINT/SIGTERM to it. A process killed
 hard (SIGKILL, power loss) leaves a file without summary, holding everything up to the last
 flush: :func:`read_bag` then raises :class:`BagError` naming :func:`recover_bag`
-(``python -m swarm_core.bagio recover <bag>``), which keeps every complete chunk.
+(``python -m swarm_core.results.bagio recover <bag>``), which keeps every complete chunk.
 
 Interrupted writes: an exception raised inside the MCAP writer (``KeyboardInterrupt`` from a
 signal handler, ``MemoryError``...) can leave a half-written record in the open chunk, which would
@@ -52,14 +52,14 @@ from typing import Any, Iterable, Iterator, Mapping, NamedTuple, Sequence
 
 import yaml
 
-from .errors import ConfigError
+from swarm_core.errors import ConfigError
 
 ROS_DISTRO = "jazzy"
 METADATA_VERSION = 9
 STORAGE_ID = "mcap"
 DELIMITER = "=" * 80 + "\n"
 INFINITE_DURATION_NS = 9223372036854775807
-LIBRARY = "swarm_core.bagio 0.1.0"
+LIBRARY = "swarm_core.results.bagio 0.1.0"
 
 #: Primitive (builtin) field types of the ROS 2 .msg language.
 PRIMITIVE_TYPES = frozenset({
@@ -263,12 +263,12 @@ def parse_qos_profiles(text: str) -> list[dict[str, Any]]:
         data = yaml.safe_load(text) if text else []
     except yaml.YAMLError as exc:
         raise ConfigError("offered_qos_profiles", f"not valid YAML ({exc})",
-                          "re-record the bag with swarm_core.bagio") from None
+                          "re-record the bag with swarm_core.results.bagio") from None
     if data is None:
         return []
     if not isinstance(data, list) or not all(isinstance(p, dict) for p in data):
         raise ConfigError("offered_qos_profiles", "is not a list of QoS profiles",
-                          "re-record the bag with swarm_core.bagio")
+                          "re-record the bag with swarm_core.results.bagio")
     return data
 
 
@@ -675,7 +675,7 @@ def find_mcap(path: str | os.PathLike[str]) -> Path:
             names = [Path(p).name for p in info["relative_file_paths"]]
         except (yaml.YAMLError, KeyError, TypeError, OSError) as exc:
             raise BagError(str(meta), f"is not a rosbag2 metadata file ({exc})",
-                           "run 'python -m swarm_core.bagio recover <bag_dir>' to rebuild it") from None
+                           "run 'python -m swarm_core.results.bagio recover <bag_dir>' to rebuild it") from None
         files = [path / n for n in names if (path / n).is_file()]
         if not files:
             raise BagError(str(path), f"metadata.yaml names {names} but no such file exists",
@@ -701,7 +701,7 @@ def _check_complete(mcap_path: Path) -> None:
     if tail != _MAGIC or size < 2 * len(_MAGIC) + 1 + 8 + 20:
         raise BagError(str(mcap_path), "is truncated: it has no MCAP footer (the recording process "
                        "was killed before it could close the bag)",
-                       f"run 'python -m swarm_core.bagio recover {mcap_path.parent}' to keep every "
+                       f"run 'python -m swarm_core.results.bagio recover {mcap_path.parent}' to keep every "
                        "complete chunk")
 
 
@@ -719,14 +719,14 @@ def bag_info(path: str | os.PathLike[str]) -> BagInfo:
             summary = reader.get_summary()
             if summary is None:
                 raise BagError(str(mcap_path), "has no summary section",
-                               f"run 'python -m swarm_core.bagio recover {mcap_path.parent}'")
+                               f"run 'python -m swarm_core.results.bagio recover {mcap_path.parent}'")
             rosbag2_meta = None
             for record in reader.iter_metadata():
                 if record.name == "rosbag2" and "serialized_metadata" in record.metadata:
                     rosbag2_meta = yaml.safe_load(record.metadata["serialized_metadata"])
     except McapError as exc:
         raise BagError(str(mcap_path), f"cannot be read as MCAP ({exc})",
-                       f"run 'python -m swarm_core.bagio recover {mcap_path.parent}'") from None
+                       f"run 'python -m swarm_core.results.bagio recover {mcap_path.parent}'") from None
     stats = summary.statistics
     topics: dict[str, TopicInfo] = {}
     for channel_id, channel in summary.channels.items():
@@ -777,7 +777,7 @@ def _iter_messages(mcap_path: Path, topics: list[str] | None,
                                  message.log_time, bytes(message.data))
     except McapError as exc:
         raise BagError(str(mcap_path), f"is damaged ({exc})",
-                       f"run 'python -m swarm_core.bagio recover {mcap_path.parent}'") from None
+                       f"run 'python -m swarm_core.results.bagio recover {mcap_path.parent}'") from None
 
 
 def _read_complete_records(src: Path) -> tuple[dict[int, Any], dict[int, Any], list[Any]]:
@@ -845,7 +845,7 @@ def recover_bag(path: str | os.PathLike[str], out_dir: str | os.PathLike[str] | 
 
 
 # --------------------------------------------------------------------------------------------
-# Command line: python -m swarm_core.bagio info|recover <bag>
+# Command line: python -m swarm_core.results.bagio info|recover <bag>
 # --------------------------------------------------------------------------------------------
 
 def _print_info(info: BagInfo) -> None:
@@ -862,7 +862,7 @@ def _print_info(info: BagInfo) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """CLI entry point; returns the exit status."""
-    parser = argparse.ArgumentParser(prog="python -m swarm_core.bagio",
+    parser = argparse.ArgumentParser(prog="python -m swarm_core.results.bagio",
                                      description="Inspect or repair a swarm rosbag2/MCAP bag.")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("info", help="print topics, types, counts and QoS").add_argument("bag")

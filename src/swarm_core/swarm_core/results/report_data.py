@@ -1,12 +1,12 @@
 """A recorded run as arrays: read a rosbag2/MCAP bag and turn its messages into numpy series.
 
-ROS-free (numpy, ``mcap`` through :mod:`swarm_core.bagio`, ``rosbags`` for decoding): the report and the replay work on any machine,
+ROS-free (numpy, ``mcap`` through :mod:`swarm_core.results.bagio`, ``rosbags`` for decoding): the report and the replay work on any machine,
 with or without a ROS build. Messages are decoded with a ``rosbags`` typestore built from the
 ``ros2msg`` schemas embedded in the bag, so the bag is self-describing.
 
 * :func:`open_bag` finds the bag (a run directory holding ``bag/``, a bag directory with
   ``metadata.yaml``, or one ``.mcap`` file) and gives a :class:`BagSource` built on
-  :mod:`swarm_core.bagio`: its topics, types and recorded QoS, raw CDR messages
+  :mod:`swarm_core.results.bagio`: its topics, types and recorded QoS, raw CDR messages
   (:meth:`BagSource.iter_raw`, for replay) and decoded messages (:meth:`BagSource.iter_decoded`).
 * :func:`load_run` reads the topics the report needs into a :class:`RunData`: per-agent
   trajectories from ``/swarm/poses``, Phase 1 plans (``/swarm/goals``), regions, master
@@ -14,7 +14,7 @@ with or without a ROS build. Messages are decoded with a ``rosbags`` typestore b
   errors E and E_s, distance travelled, speeds, phase times, outcome).
 
 Every read problem (missing path, empty bag, truncated or corrupt file, undecodable message) raises
-:class:`swarm_core.bagio.BagError`, whose ``str()`` is one line saying what is wrong and how to fix it.
+:class:`swarm_core.results.bagio.BagError`, whose ``str()`` is one line saying what is wrong and how to fix it.
 
 Units: metres, seconds (sim time), frame ``world``; agent id = pose index.
 """
@@ -30,7 +30,7 @@ from typing import Any, Iterable, Iterator, NamedTuple, Sequence
 
 import numpy as np
 
-from swarm_core.bagio import BagError, BagInfo, BagMessage, TopicInfo, bag_info, read_bag
+from swarm_core.results.bagio import BagError, BagInfo, BagMessage, TopicInfo, bag_info, read_bag
 
 #: MissionStatus phase constants (swarm_msgs/MissionStatus) and their names.
 PHASE_NAMES = ("planning", "forming", "loading", "transporting", "arrived", "failed")
@@ -57,7 +57,7 @@ _FIX_RECORD = "record a run first (./scripts/run or scripts/launch_swarm.py) and
 
 
 # --------------------------------------------------------------------------------------------
-# Reading the bag (on top of swarm_core.bagio)
+# Reading the bag (on top of swarm_core.results.bagio)
 # --------------------------------------------------------------------------------------------
 
 
@@ -75,7 +75,7 @@ def resolve_bag_path(path: str | Path) -> Path:
 
 
 class BagSource:
-    """An opened, complete bag: ``info`` (:class:`swarm_core.bagio.BagInfo`), ``topics``, raw and
+    """An opened, complete bag: ``info`` (:class:`swarm_core.results.bagio.BagInfo`), ``topics``, raw and
     decoded messages. ``summary_json`` is the run's ``summary.json`` when it lies beside the bag.
     """
 
@@ -116,7 +116,7 @@ class BagSource:
                     store.register({k: v for k, v in types.items() if k not in store.fielddefs})
                 except Exception as exc:  # noqa: BLE001 - rosbags raises several parser errors
                     raise BagError(str(self.path), f"the embedded schema of {info.msgtype} does not parse ({exc})",
-                                   "record with swarm_core.bagio, which embeds full ros2msg schemas") from None
+                                   "record with swarm_core.results.bagio, which embeds full ros2msg schemas") from None
             if any(t.msgtype not in store.fielddefs for t in self.topics.values()):
                 fallback = get_typestore(Stores.ROS2_JAZZY)  # schema-less topics of standard types
                 store.register({k: v for k, v in fallback.fielddefs.items() if k not in store.fielddefs})

@@ -1,8 +1,8 @@
-"""The mission summary of a recorded run, computed from its bag (ROS-free: numpy + swarm_core.report_data).
+"""The mission summary of a recorded run, computed from its bag (ROS-free: numpy + swarm_core.results.report_data).
 
 The one implementation behind the launcher's ``summary.json`` (``scripts/launch_swarm.py``) and the
 report's "from the bag" column (``scripts/report.py``), so the two agree by construction. It
-stands above :mod:`swarm_core.report_data` (it reads a :class:`RunData`; report_data knows nothing
+stands above :mod:`swarm_core.results.report_data` (it reads a :class:`RunData`; report_data knows nothing
 of summaries). The figures use the definitions of
 :class:`swarm_core.mission.HeadlessMission`, so a lockstep ROS run and a headless run of the same
 seed can be compared key by key. Step ``k`` is the status stamp divided by ``dt`` (rounded):
@@ -34,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_core.report_data import (ARRIVED, FAILED, FORMING, PHASE_NAMES, REPORT_TOPICS, TRANSPORTING, RunData,
+from swarm_core.results.report_data import (ARRIVED, FAILED, FORMING, PHASE_NAMES, REPORT_TOPICS, TRANSPORTING, RunData,
                                    open_bag, run_data_from_messages)
 
 #: The keys every summary.json has (the headless runner's), in order.
