@@ -7,6 +7,10 @@
   metadata.yaml, MCAP Statistics and the file agree, every message decodes with its own schema,
   rosbags opens it) when the session ends; an inconsistent one fails the run, naming it. Tests that
   damage bags on purpose carry ``@pytest.mark.damaged_bags`` and their ``tmp_path`` is not swept.
+* ``ros_workspace``: the fixture every ROS test that does not import ROS at module level depends
+  on; it fails (never skips) with the fix named when the workspace is not built or not sourced
+  (:func:`workspace_check.require_workspace`, the same check the ROS test modules run before their
+  imports).
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ import sys
 from pathlib import Path
 
 import pytest
+
+from workspace_check import require_workspace
 
 _ROOT = Path(__file__).resolve().parents[1]
 if str(_ROOT / "src" / "swarm_core") not in sys.path:
@@ -56,3 +62,8 @@ def _every_recorded_bag_is_consistent(tmp_path_factory: pytest.TempPathFactory):
     print(f"\nconftest: checked {checked} recorded bag(s) for consistency, {len(bad)} problem(s)")
     if bad:
         pytest.fail("inconsistent bags recorded by the suite:\n  " + "\n  ".join(bad[:20]), pytrace=False)
+
+
+@pytest.fixture(scope="session")
+def ros_workspace() -> None:
+    require_workspace()

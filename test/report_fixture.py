@@ -27,6 +27,10 @@ for sub in ("src/swarm_core", "src/swarm_sim"):
     if str(ROOT / sub) not in sys.path:
         sys.path.insert(0, str(ROOT / sub))
 
+from workspace_check import require_workspace  # noqa: E402
+
+require_workspace()  # the messages below come from the built workspace
+
 from builtin_interfaces.msg import Time  # noqa: E402
 from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
@@ -46,6 +50,17 @@ from swarm_core.object_model import ObjectModel  # noqa: E402
 from swarm_core.params import Params  # noqa: E402
 from swarm_core.sensing import RangeSensor  # noqa: E402
 from swarm_sim.markers import build_markers  # noqa: E402
+
+#: The figures scripts/report.py must make (file names without .png), what the report tests expect.
+FIGURE_NAMES = {"phase1_packing", "phase1_trajectories", "phase2_map", "distance", "formation_error", "fragility"}
+
+
+def report_module():
+    """scripts/report.py imported as a module (once per test process)."""
+    from ros_harness import script_module
+
+    return script_module("report")
+
 
 RELIABLE = qos_dict(depth=10)
 LATCHED = qos_dict(depth=1, durability="transient_local")

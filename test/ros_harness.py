@@ -1,36 +1,67 @@
-"""In-process ROS test harness for the swarm nodes: own context and domain, one executor, a fake peer node.
+"""Shared ROS test harness: own context and domain, one executor, a fake peer node; a listener
+thread; script modules; bounded waits.
 
-Used by test_ros_agent.py and test_ros_central.py. Every wait polls a condition while spinning (no
-blind sleeps); discovery between nodes of one process is fast but still asynchronous.
+Used by the ROS test modules (test_ros_agent, test_ros_central, test_ros_latched, test_ros_sim,
+test_replay_topics, test_report_launcher, ...). Importing it first checks that the workspace is
+built and sourced (:func:`workspace_check.require_workspace`): without it, the importing module
+fails at collection with the fix named. Every wait polls a condition (no blind sleeps);
+discovery between nodes of one process is fast but still asynchronous.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
+import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 from types import ModuleType
 from typing import Callable
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
+from workspace_check import require_workspace
+
+require_workspace()
+
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rclpy.signals import SignalHandlerOptions  # noqa: E402
 
 _ROOT = Path(__file__).resolve().parents[1]
+REPLAY = _ROOT / "scripts" / "replay.py"
+KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def script_module(name: str) -> ModuleType:
+    """``scripts/<name>.py`` imported as the module ``<name>`` (once per test process)."""
+    mod = sys.modules.get(name)
+    if mod is None:
+        spec = importlib.util.spec_from_file_location(name, _ROOT / "scripts" / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    return mod
 
 
 def _launcher() -> ModuleType:
     """scripts/launch_swarm.py as a module: its free-domain probe is the one the tests use too."""
-    mod = sys.modules.get("launch_swarm")
-    if mod is None:
-        spec = importlib.util.spec_from_file_location("launch_swarm", _ROOT / "scripts" / "launch_swarm.py")
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["launch_swarm"] = mod
-        spec.loader.exec_module(mod)
-    return mod
+    return script_module("launch_swarm")
+
+
+def wait_until(cond: Callable[[], bool], timeout: float, period: float = 0.05) -> bool:
+    """Poll ``cond()`` every ``period`` s until it holds or ``timeout`` wall seconds pass; its last value."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(period)
+    return cond()
 
 
 def domain_id(offset: int) -> int:
@@ -92,3 +123,76 @@ class Harness:
             n.destroy_node()
         self.executor.shutdown()
         rclpy.try_shutdown(context=self.ctx)
+
+
+class Listener:
+    """Subscribers on their own context and domain, spinning in a thread; records what arrives.
+
+    Topics: /swarm/status and /swarm/poses (keep all), /world/obstacles (latched), /robot_0/scan
+    (sensor data), /clock (keep all); ``got[topic]`` holds the messages in arrival order.
+    """
+
+    def __init__(self, domain_id: int) -> None:
+        from geometry_msgs.msg import PoseArray
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import LaserScan
+        from swarm_msgs.msg import MissionStatus, ObstacleMap
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("replay_test_listener", context=self.ctx)
+        self.got: dict[str, list] = {"/swarm/status": [], "/swarm/poses": [], "/world/obstacles": [],
+                                     "/robot_0/scan": [], "/clock": []}
+        self.lock = threading.Lock()
+        for topic, mtype, qos in (("/swarm/status", MissionStatus, KEEP_ALL), ("/swarm/poses", PoseArray, KEEP_ALL),
+                                  ("/world/obstacles", ObstacleMap, LATCHED),
+                                  ("/robot_0/scan", LaserScan, qos_profile_sensor_data), ("/clock", Clock, KEEP_ALL)):
+            self.node.create_subscription(mtype, topic, self._cb(topic), qos)
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self) -> None:
+        while self.ctx.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - context shut down under us at the end
+                return
+
+    def _cb(self, topic: str):
+        def cb(msg) -> None:
+            with self.lock:
+                self.got[topic].append(msg)
+        return cb
+
+    def count(self, topic: str) -> int:
+        with self.lock:
+            return len(self.got[topic])
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+        self.thread.join(timeout=5)
+
+
+def domain_env(domain_id: int) -> dict[str, str]:
+    """This process's environment with ``ROS_DOMAIN_ID`` and localhost-only discovery."""
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    return env
+
+
+def start_replay(domain_id: int, *args: str) -> subprocess.Popen:
+    """``scripts/replay.py args...`` in ``domain_id``, stdout and stderr piped (text)."""
+    return subprocess.Popen([sys.executable, str(REPLAY), *args], env=domain_env(domain_id), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Test clean-up: kill ``proc`` (by its PID) if it still runs and reap it."""
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)

@@ -14,8 +14,9 @@ from pathlib import Path
 import pytest
 import yaml
 
-rclpy = pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
+from ros_harness import domain_id  # first: names the fix when the workspace is not built
 
+import rclpy  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
@@ -30,12 +31,6 @@ from swarm_core.results.bagio import BagError, bag_info, parse_qos_profiles, rea
 REPO = Path(__file__).resolve().parents[1]
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
                      reliability=ReliabilityPolicy.RELIABLE)
-
-
-def _domain_id(offset: int) -> int:
-    """A ROS domain id of this test process and test (1..100)."""
-    base = int(os.environ.get("SWARM_TEST_DOMAIN_BASE", "0"))
-    return 1 + (base * 7 + os.getpid() + offset) % 100
 
 
 def _spin_until(executor, predicate, timeout_s: float) -> bool:
@@ -57,7 +52,7 @@ def test_recorder_pub_sub_bag_read_by_rosbags_and_mcap(tmp_path, monkeypatch):
     from swarm_sim.recorder import TopicRecorder
 
     context = Context()
-    rclpy.init(context=context, domain_id=_domain_id(1))
+    rclpy.init(context=context, domain_id=domain_id(1))
     executor = SingleThreadedExecutor(context=context)
     try:
         talker = rclpy.create_node("bag_test_talker", context=context)
@@ -197,7 +192,7 @@ def test_signal_mid_run_leaves_readable_bag(tmp_path, monkeypatch, sig):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from std_msgs.msg import String
 
-    domain = _domain_id(10 + int(sig))
+    domain = domain_id(10 + int(sig))
     bag_dir = tmp_path / "bag"
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")

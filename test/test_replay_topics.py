@@ -2,128 +2,31 @@
 
 from __future__ import annotations
 
-import importlib.util
-import os
 import signal
 import subprocess
 import sys
-import threading
-import time
-from pathlib import Path
 
 import pytest
 
-from report_fixture import FixtureRun, write_mission_bag
+from ros_harness import REPLAY, Listener, domain_env, domain_id, script_module, start_replay, stop, wait_until
 
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,  # noqa: E402
-                       qos_profile_sensor_data)
-from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from report_fixture import FixtureRun, write_mission_bag  # noqa: E402  (after the workspace check)
 from geometry_msgs.msg import PoseArray  # noqa: E402
-from rosgraph_msgs.msg import Clock  # noqa: E402
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
-from swarm_msgs.msg import MissionStatus, ObstacleMap  # noqa: E402
+from swarm_msgs.msg import MissionStatus  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-REPLAY = ROOT / "scripts" / "replay.py"
-KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def _load_replay_module():
-    spec = importlib.util.spec_from_file_location("swarm_replay_script", REPLAY)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-replay = _load_replay_module()
+replay = script_module("replay")
 
 
 def _domain_id(offset: int) -> int:
-    """A free ROS domain id (ros_harness probes the DDS ports, so no cross-talk with other runs)."""
-    from ros_harness import domain_id
-
+    """A free ROS domain id for this module's test ``offset`` (ros_harness probes the DDS ports)."""
     return domain_id(60 + offset)
 
 
 @pytest.fixture(scope="module")
 def bag_run(tmp_path_factory) -> FixtureRun:
     return write_mission_bag(tmp_path_factory.mktemp("replay_run"), n_agents=4, seed=5, fail=True, markers_every=10)
-
-
-class Listener:
-    """Subscribers on their own context and domain, spinning in a thread; records what arrives."""
-
-    def __init__(self, domain_id: int) -> None:
-        self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("replay_test_listener", context=self.ctx)
-        self.got: dict[str, list] = {"/swarm/status": [], "/swarm/poses": [], "/world/obstacles": [],
-                                     "/robot_0/scan": [], "/clock": []}
-        self.lock = threading.Lock()
-        for topic, mtype, qos in (("/swarm/status", MissionStatus, KEEP_ALL), ("/swarm/poses", PoseArray, KEEP_ALL),
-                                  ("/world/obstacles", ObstacleMap, LATCHED),
-                                  ("/robot_0/scan", LaserScan, qos_profile_sensor_data), ("/clock", Clock, KEEP_ALL)):
-            self.node.create_subscription(mtype, topic, self._cb(topic), qos)
-        self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self._spin, daemon=True)
-        self.thread.start()
-
-    def _spin(self) -> None:
-        while self.ctx.ok():
-            try:
-                self.executor.spin_once(timeout_sec=0.05)
-            except Exception:  # noqa: BLE001 - context shut down under us at the end
-                return
-
-    def _cb(self, topic: str):
-        def cb(msg) -> None:
-            with self.lock:
-                self.got[topic].append(msg)
-        return cb
-
-    def count(self, topic: str) -> int:
-        with self.lock:
-            return len(self.got[topic])
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.ctx)
-        self.thread.join(timeout=5)
-
-
-def _env(domain_id: int) -> dict:
-    env = dict(os.environ)
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    return env
-
-
-def _start(domain_id: int, *args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, str(REPLAY), *args], env=_env(domain_id), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.kill()
-        proc.wait(timeout=10)
-
-
-def _wait_until(cond, timeout: float) -> bool:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.05)
-    return cond()
 
 
 def _stamp(msg) -> float:
@@ -135,19 +38,19 @@ def test_subscriber_gets_recorded_messages_in_order_with_types_and_clock(bag_run
     listener = Listener(dom)
     proc = None
     try:
-        proc = _start(dom, str(bag_run.run_dir), "--rate", "10", "--topics", "/swarm/status", "/swarm/poses",
+        proc = start_replay(dom, str(bag_run.run_dir), "--rate", "10", "--topics", "/swarm/status", "/swarm/poses",
                       "/world/obstacles", "/robot_0/scan", "--wait-for", "/swarm/status", "/swarm/poses",
                       "/robot_0/scan", "/clock", "/world/obstacles", "--min-depth", "5000")
         out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err
         n_status = bag_run.counts["/swarm/status"]
-        assert _wait_until(lambda: listener.count("/swarm/status") >= n_status and
+        assert wait_until(lambda: listener.count("/swarm/status") >= n_status and
                            listener.count("/swarm/poses") >= bag_run.counts["/swarm/poses"], 10)
         with listener.lock:
             got = {k: list(v) for k, v in listener.got.items()}
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         listener.close()
     status = got["/swarm/status"]
     assert all(isinstance(m, MissionStatus) for m in status)
@@ -177,19 +80,19 @@ def test_start_skips_but_latched_state_arrives(bag_run) -> None:
     listener = Listener(dom)
     proc = None
     try:
-        proc = _start(dom, str(bag_run.bag_dir), "--rate", "20", "--start", "15", "--topics", "/swarm/status",
+        proc = start_replay(dom, str(bag_run.bag_dir), "--rate", "20", "--start", "15", "--topics", "/swarm/status",
                       "/world/obstacles", "--wait-for", "/swarm/status", "/world/obstacles", "/clock", "--quiet")
         _out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err
         expected = [k for k in range(bag_run.counts["/swarm/status"]) if k * bag_run.dt >= 15.0 - 1e-9]
-        assert _wait_until(lambda: listener.count("/swarm/status") >= len(expected), 10)
-        assert _wait_until(lambda: listener.count("/world/obstacles") >= 1, 5)
+        assert wait_until(lambda: listener.count("/swarm/status") >= len(expected), 10)
+        assert wait_until(lambda: listener.count("/world/obstacles") >= 1, 5)
         with listener.lock:
             steps = [m.step for m in listener.got["/swarm/status"]]
             clock = [m.clock.sec + 1e-9 * m.clock.nanosec for m in listener.got["/clock"]]
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         listener.close()
     assert steps == expected
     assert min(clock) >= 15.0 - 1e-9
@@ -200,12 +103,12 @@ def test_loop_uses_recorded_qos_and_sigint_stops_cleanly(bag_run) -> None:
     listener = Listener(dom)
     proc = None
     try:
-        proc = _start(dom, str(bag_run.run_dir), "--rate", "5", "--loop", "--topics", "/world/obstacles",
+        proc = start_replay(dom, str(bag_run.run_dir), "--rate", "5", "--loop", "--topics", "/world/obstacles",
                       "/robot_0/scan", "/swarm/status")
-        assert _wait_until(lambda: listener.count("/swarm/status") > 3, 30), "replay never delivered"
+        assert wait_until(lambda: listener.count("/swarm/status") > 3, 30), "replay never delivered"
         infos = {}
         for topic in ("/world/obstacles", "/robot_0/scan", "/swarm/status"):
-            assert _wait_until(lambda t=topic: len(listener.node.get_publishers_info_by_topic(t)) > 0, 10)
+            assert wait_until(lambda t=topic: len(listener.node.get_publishers_info_by_topic(t)) > 0, 10)
             infos[topic] = listener.node.get_publishers_info_by_topic(topic)[0].qos_profile
         assert infos["/world/obstacles"].durability == DurabilityPolicy.TRANSIENT_LOCAL
         assert infos["/world/obstacles"].reliability == ReliabilityPolicy.RELIABLE
@@ -217,7 +120,7 @@ def test_loop_uses_recorded_qos_and_sigint_stops_cleanly(bag_run) -> None:
         assert "stopped" in out and "Traceback" not in err
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         listener.close()
 
 
@@ -253,7 +156,7 @@ def test_bad_input_one_line_error_exit_2(case: str, bag_run, tmp_path) -> None:
     elif case == "start_past_end":
         args += ["--start", "1e6"]
     res = subprocess.run([sys.executable, str(REPLAY), *args], capture_output=True, text=True, timeout=60,
-                         env=_env(_domain_id(4)))
+                         env=domain_env(_domain_id(4)))
     assert res.returncode == 2, (res.stdout, res.stderr)
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("replay: error: ") and "Fix:" in lines[0]
@@ -264,15 +167,15 @@ def test_no_clock_replays_the_recorded_clock_topic(bag_run) -> None:
     listener = Listener(dom)
     proc = None
     try:
-        proc = _start(dom, str(bag_run.run_dir), "--rate", "20", "--no-clock", "--wait-for", "/clock", "/swarm/status",
+        proc = start_replay(dom, str(bag_run.run_dir), "--rate", "20", "--no-clock", "--wait-for", "/clock", "/swarm/status",
                       "--min-depth", "5000", "--quiet")
         _out, err = proc.communicate(timeout=120)
         assert proc.returncode == 0, err
-        assert _wait_until(lambda: listener.count("/clock") >= bag_run.counts["/clock"], 10)
+        assert wait_until(lambda: listener.count("/clock") >= bag_run.counts["/clock"], 10)
         with listener.lock:
             clock_ns = [m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in listener.got["/clock"]]
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         listener.close()
     assert clock_ns == bag_run.clock_ns  # exactly the recorded /clock messages, no generated ones

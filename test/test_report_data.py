@@ -4,14 +4,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseArray
-from rclpy.serialization import serialize_message
-from rosbags.typesys import Stores, get_typestore
-from std_msgs.msg import Header
-from swarm_msgs.msg import GoalAssignment, MissionStatus, VirtualRegion
 
-from swarm_core.results.report_data import PoseXY, decode_pose_array_xy, run_data_from_messages
+from workspace_check import require_workspace
+
+require_workspace()  # swarm_msgs comes from the built workspace
+
+from builtin_interfaces.msg import Time  # noqa: E402
+from geometry_msgs.msg import Point, Pose, PoseArray  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from std_msgs.msg import Header  # noqa: E402
+from swarm_msgs.msg import GoalAssignment, MissionStatus, VirtualRegion  # noqa: E402
+
+from swarm_core.results.report_data import PoseXY, decode_pose_array_xy, run_data_from_messages  # noqa: E402
 
 
 def _pose_array(n: int, frame: str, t: float, rng: np.random.Generator) -> tuple[PoseArray, np.ndarray]:

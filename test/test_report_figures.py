@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 import shutil
 import subprocess
 import sys
@@ -11,23 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from report_fixture import FixtureRun, write_mission_bag
+from report_fixture import FIGURE_NAMES, FixtureRun, report_module, write_mission_bag
 
 from swarm_core.results.run_summary import summary_from_run
 
 ROOT = Path(__file__).resolve().parents[1]
-FIGURE_NAMES = {"phase1_packing", "phase1_trajectories", "phase2_map", "distance", "formation_error", "fragility"}
-
-
-def _load_report_module():
-    spec = importlib.util.spec_from_file_location("swarm_report_script", ROOT / "scripts" / "report.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-report = _load_report_module()
+report = report_module()
 
 
 @pytest.fixture(scope="module")

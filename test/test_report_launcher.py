@@ -13,10 +13,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from test_replay_topics import Listener, _env, _start, _stop, _wait_until
-from test_report_figures import FIGURE_NAMES, report
+from ros_harness import Listener, domain_env, domain_id, start_replay, stop, wait_until
 
-from swarm_core.results.run_summary import summary_from_run
+from report_fixture import FIGURE_NAMES, report_module  # noqa: E402  (after the workspace check)
+from swarm_core.results.run_summary import summary_from_run  # noqa: E402
+
+report = report_module()
 
 ROOT = Path(__file__).resolve().parents[1]
 N_AGENTS = 4
@@ -24,13 +26,11 @@ N_AGENTS = 4
 
 @pytest.fixture(scope="module")
 def launched(tmp_path_factory):
-    from ros_harness import domain_id
-
     out = tmp_path_factory.mktemp("launch") / "run"
     dom = domain_id(90)
     res = subprocess.run([sys.executable, str(ROOT / "scripts" / "launch_swarm.py"), "--scenario", "open_field",
                           "--agents", str(N_AGENTS), "--seed", "2", "--out", str(out), "--domain-id", str(dom),
-                          "--no-progress"], env=_env(dom), capture_output=True, text=True, timeout=900)
+                          "--no-progress"], env=domain_env(dom), capture_output=True, text=True, timeout=900)
     assert res.returncode == 0, res.stderr[-3000:]
     return out, json.loads((out / "summary.json").read_text())
 
@@ -71,7 +71,6 @@ def test_launcher_bag_holds_markers(launched) -> None:
 
 
 def test_replay_of_a_launcher_bag(launched) -> None:
-    from ros_harness import domain_id
     from swarm_msgs.msg import MissionStatus
 
     out, summary = launched
@@ -79,19 +78,19 @@ def test_replay_of_a_launcher_bag(launched) -> None:
     listener = Listener(dom)
     proc = None
     try:
-        proc = _start(dom, str(out), "--rate", "50", "--topics", "/swarm/status", "/swarm/poses", "/world/obstacles",
+        proc = start_replay(dom, str(out), "--rate", "50", "--topics", "/swarm/status", "/swarm/poses", "/world/obstacles",
                       "/robot_0/scan", "--wait-for", "/swarm/status", "/swarm/poses", "/clock", "/world/obstacles",
                       "--min-depth", "5000", "--quiet")
         _o, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err
         n = summary["steps"] + 1
-        assert _wait_until(lambda: listener.count("/swarm/status") >= n, 15)
+        assert wait_until(lambda: listener.count("/swarm/status") >= n, 15)
         with listener.lock:
             status = list(listener.got["/swarm/status"])
             clock = [m.clock.sec + 1e-9 * m.clock.nanosec for m in listener.got["/clock"]]
     finally:
         if proc is not None:
-            _stop(proc)
+            stop(proc)
         listener.close()
     steps = [m.step for m in status]
     assert steps == list(range(n))  # every recorded status, in order

@@ -13,11 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
-pytest.importorskip("swarm_agent.agent_node", reason="build the workspace (colcon) and source install/")
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import Harness, domain_id  # noqa: E402
+from ros_harness import Harness, domain_id  # noqa: E402  (first: names the fix when the workspace is not built)
+from workspace_check import executable  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
@@ -235,11 +233,7 @@ def test_agent_group_builds_members():
 
 
 def _run(exe: str, *ros_args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:
-    prefix = os.environ.get("COLCON_PREFIX_PATH", str(Path(__file__).resolve().parents[1] / "install")).split(":")[0]
-    pkg = "swarm_central" if exe == "central_node" else "swarm_agent"
-    path = Path(prefix) / pkg / "lib" / pkg / exe
-    if not path.exists():
-        pytest.skip(f"{path} not built")
+    path = executable("swarm_central" if exe == "central_node" else "swarm_agent", exe)
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id(17)), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([str(path), "--ros-args", *ros_args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env, start_new_session=True)

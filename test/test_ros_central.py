@@ -13,11 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
-pytest.importorskip("swarm_central.central_node", reason="build the workspace (colcon) and source install/")
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import Harness, domain_id  # noqa: E402
+from ros_harness import Harness, domain_id  # noqa: E402  (first: names the fix when the workspace is not built)
+from workspace_check import executable  # noqa: E402
 
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -299,11 +297,7 @@ def test_central_and_agents_reproduce_the_headless_mission():
 
 
 def _exe(pkg: str, exe: str) -> str:
-    prefix = os.environ.get("COLCON_PREFIX_PATH", str(Path(__file__).resolve().parents[1] / "install")).split(":")[0]
-    path = Path(prefix) / pkg / "lib" / pkg / exe
-    if not path.exists():
-        pytest.skip(f"{path} not built")
-    return str(path)
+    return str(executable(pkg, exe))  # present: the workspace check at import found every executable
 
 
 def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():

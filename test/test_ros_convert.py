@@ -7,12 +7,14 @@ import math
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
-convert = pytest.importorskip("swarm_agent.convert", reason="build the workspace (colcon) and source install/")
+from workspace_check import require_workspace
+
+require_workspace()
 
 from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
+from swarm_agent import convert  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.roles import CentralPlanner, RegionResult  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402

@@ -40,24 +40,11 @@ from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
-EXES = [ROOT / "install" / "swarm_sim" / "lib" / "swarm_sim" / "world_sim",
-        ROOT / "install" / "swarm_central" / "lib" / "swarm_central" / "central_node",
-        ROOT / "install" / "swarm_agent" / "lib" / "swarm_agent" / "agent_node"]
 FLOAT_KEYS = ("max_strain", "min_clearance")
 TIME_KEYS = ("phase1_time_s", "phase2_time_s", "total_time_s")
 
-
-@pytest.fixture(scope="module", autouse=True)
-def built_install():
-    missing = [str(p.relative_to(ROOT)) for p in EXES if not p.is_file()]
-    if missing:
-        pytest.fail(f"the colcon install is not built ({', '.join(missing)} missing). Fix: run scripts/bootstrap.sh "
-                    "(or scripts/test, which builds first)")
-    try:
-        import rclpy  # noqa: F401
-        import swarm_msgs.msg  # noqa: F401
-    except ImportError as exc:
-        pytest.fail(f"ROS 2 is not importable ({exc}). Fix: run through scripts/test, or '. scripts/env.sh' first")
+#: Every test here runs the installed nodes: fail (never skip) with the fix named when they are not built.
+pytestmark = pytest.mark.usefixtures("ros_workspace")
 
 
 def _domain(offset: int) -> int:

@@ -17,11 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("rclpy", reason="rclpy is needed; run through scripts/test")
-pytest.importorskip("swarm_agent.agent_node", reason="build the workspace (colcon) and source install/")
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from ros_harness import Harness  # noqa: E402
+from ros_harness import Harness  # noqa: E402  (first: names the fix when the workspace is not built)
 
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
 from swarm_agent import convert  # noqa: E402

@@ -46,9 +46,7 @@ def test_bootstrap_stock_mode_needs_a_sourced_jazzy():
     assert "source /opt/ros/jazzy/setup.bash" in proc.stderr
 
 
-def test_env_sh_gives_ros_and_core_from_any_directory(tmp_path):
-    if not (REPO / "install" / "setup.bash").is_file():
-        pytest.skip("workspace not built; run through scripts/test")
+def test_env_sh_gives_ros_and_core_from_any_directory(tmp_path, ros_workspace):
     code = ('set -euo pipefail; . "$1"; python -c "import rclpy, swarm_msgs.msg, swarm_core.results.bagio; '
             'import swarm_core, os; print(swarm_core.__file__); print(os.environ[\'AMENT_PREFIX_PATH\'])"')
     proc = subprocess.run(["bash", "-c", code, "x", str(REPO / "scripts" / "env.sh")], cwd=tmp_path,
