@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from ros_harness import domain_id  # first: names the fix when the workspace is not built
+from ros_harness import domain_id, wait_until  # first: names the fix when the workspace is not built
 
 import rclpy  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
@@ -179,6 +179,15 @@ print(f"closed {recorder.received_count('/chatter')}", flush=True)
 '''
 
 
+def _flushed_count(bag_dir: Path) -> int:
+    """Messages the writer's last flush put on disk, from ``metadata.yaml`` (0 before the first)."""
+    try:
+        meta = yaml.safe_load((bag_dir / "metadata.yaml").read_text())
+    except (OSError, yaml.YAMLError):  # not written yet, or (never: it is replaced atomically) partial
+        return 0
+    return int(meta["rosbag2_bagfile_information"]["message_count"])
+
+
 def _read_line(proc: subprocess.Popen, timeout_s: float) -> str:
     ready, _, _ = select.select([proc.stdout], [], [], timeout_s)
     if not ready:
@@ -221,7 +230,10 @@ def test_signal_mid_run_leaves_readable_bag(tmp_path, monkeypatch, sig):
                 confirmed = int(line.split()[1])
             assert sent < 5000, "the recorder child never confirmed 40 messages"
         if sig == signal.SIGKILL:
-            time.sleep(0.6)  # > flush interval, and the child keeps receiving
+            # a hard kill keeps what was flushed: wait (bounded) until a periodic flush has put every
+            # confirmed message on disk (metadata.yaml is rewritten after the chunk at each flush)
+            assert wait_until(lambda: _flushed_count(bag_dir) >= confirmed, 30.0, period=0.02), \
+                f"no flush of {confirmed} messages within 30 s"
         # Mid-run: keep publishing while the signal arrives.
         proc.send_signal(sig)
         for _ in range(20):

@@ -10,7 +10,8 @@ N = 10 agent_node processes, lockstep) on the default scenario.
 * the bag is read by the independent ``rosbags`` reader with an empty typestore (only the schemas
   embedded in the bag): every message decodes, and scans, poses, commands, regions, goals, the
   master designation and the status are all present;
-* SIGINT mid-run leaves a readable bag, a summary and no process behind (every child PID is gone);
+* SIGINT mid-run (once the bag holds more than 10 statuses and commands) leaves a readable bag, a
+  summary and no process behind (every child PID is gone);
 * bad parameters and a bad scenario fail fast with one clear line and start no process.
 
 Every run gets its own ROS_DOMAIN_ID and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST; every process is
@@ -30,6 +31,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
@@ -50,6 +52,16 @@ pytestmark = pytest.mark.usefixtures("ros_workspace")
 def _domain(offset: int) -> int:
     from ros_harness import domain_id
     return domain_id(offset)
+
+
+def _recorded_counts(bag: Path) -> dict[str, int]:
+    """Messages per topic the recorder has flushed so far (its metadata.yaml, rewritten at every
+    periodic flush); empty before the first."""
+    try:
+        meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return {}
+    return {t["topic_metadata"]["name"]: int(t["message_count"]) for t in meta.get("topics_with_message_count") or []}
 
 
 def _env() -> dict[str, str]:
@@ -150,18 +162,26 @@ def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_reada
 
 
 def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
+    from ros_harness import wait_until
+
     out = tmp_path / "run"
+    log = out / "logs" / "world_sim.log"
+
+    def clock_started() -> bool:
+        return log.is_file() and "starting the clock" in log.read_text(errors="replace")
+
+    def running_a_while() -> bool:  # what the checks below need to have been recorded before SIGINT
+        counts = _recorded_counts(out / "bag")
+        return counts.get("/swarm/status", 0) > 10 and counts.get("/robot_0/cmd_vel", 0) > 10
+
     proc, err = _start(["--agents", "6", "--out", str(out), "--domain-id", str(_domain(72))],
                        tmp_path / "stderr.txt")
     try:
-        log = out / "logs" / "world_sim.log"
-        end = time.monotonic() + 120
-        while time.monotonic() < end and proc.poll() is None:
-            if log.is_file() and "starting the clock" in log.read_text(errors="replace"):
-                break
-            time.sleep(0.1)
+        wait_until(lambda: clock_started() or proc.poll() is not None, 120, period=0.1)
         assert proc.poll() is None, "the launcher ended before the run started"
-        time.sleep(3.0)  # let the mission run for a while (the run takes far longer than this)
+        wait_until(lambda: running_a_while() or proc.poll() is not None, 120, period=0.1)
+        assert proc.poll() is None, "the launcher ended before SIGINT"  # the run takes far longer than this
+        assert running_a_while(), f"the run recorded too little within 120 s: {_recorded_counts(out / 'bag')}"
         os.kill(proc.pid, signal.SIGINT)
         code = proc.wait(timeout=60)
     finally:
