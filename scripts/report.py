@@ -291,7 +291,7 @@ def plot_phase2_map(run: RunData) -> Figure:
         ax.add_patch(MplPolygon(poly, closed=True, facecolor="0.55", edgecolor="0.3", lw=0.8,
                                 label="obstacles" if k == 0 else None))
     circles = [(r.center.copy(), r.radius, r.seq, r.mode) for r in run.regions]
-    for k, (c, rad, seq, _mode) in enumerate(circles):
+    for k, (c, rad, _seq, _mode) in enumerate(circles):
         ax.add_patch(Circle(c, rad, fill=False, edgecolor="tab:blue", lw=0.6, alpha=0.35,
                             label=f"virtual circles ({len(circles)}, one per planning step)" if k == 0 else None))
     if circles:

@@ -101,7 +101,6 @@ def _vel(msg: TwistStamped) -> np.ndarray:
 def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     h, s, sim, agent = rig
     p = s.params
-    n = s.n_agents
     h.spin_until(lambda: sim.status.get_subscription_count() >= 1 and sim.poses.get_subscription_count() >= 1
                  and sim.goals.get_subscription_count() >= 1 and len(h.fake.get_publishers_info_by_topic(
                      f"/robot_{AGENT}/cmd_vel")) >= 1, what="agent matched")
@@ -242,7 +241,7 @@ def _run(exe: str, *ros_args: str, timeout: float = 60.0) -> subprocess.Complete
     except subprocess.TimeoutExpired:
         os.killpg(proc.pid, signal.SIGKILL)
         out, err = proc.communicate()
-        raise AssertionError(f"{exe} did not exit: {err[-500:]}")
+        raise AssertionError(f"{exe} did not exit: {err[-500:]}") from None
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
 
 

@@ -11,7 +11,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_harness import Harness, domain_id  # noqa: E402  (first: names the fix when the workspace is not built)
@@ -339,7 +338,7 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
             except subprocess.TimeoutExpired:
                 os.killpg(proc.pid, signal.SIGKILL)
                 outs.append(proc.communicate())
-    for proc, (out, err) in zip(procs, outs):
+    for proc, (_out, err) in zip(procs, outs):
         assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-2000:])
 
 

@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_harness import Harness  # noqa: E402  (first: names the fix when the workspace is not built)

@@ -103,7 +103,7 @@ class HeadlessMission:
         plan: Phase1Plan | None = None
         region: RegionResult | None = None
         pending: list[tuple[str, Any]] = []
-        t_formed = t_loaded = t_arrived = None
+        t_formed = t_arrived = None
         load_start_step = transport_start_step = -1
         regions_log: list[tuple[int, float, float, int, int]] = []
         mode_counts: dict[str, int] = {}
