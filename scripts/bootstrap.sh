@@ -97,7 +97,7 @@ else
   missing="$("$python_exe" - <<'EOF'
 import importlib.util
 mods = {"numpy": "numpy", "scipy": "scipy", "shapely": "shapely", "yaml": "pyyaml",
-        "mcap": "mcap", "matplotlib": "matplotlib", "rosbags": "rosbags", "pytest": "pytest"}
+        "mcap": "mcap", "matplotlib": "matplotlib", "rosbags": "rosbags", "pytest": "pytest", "ruff": "ruff"}
 print(" ".join(pkg for mod, pkg in mods.items() if importlib.util.find_spec(mod) is None))
 EOF
 )"
