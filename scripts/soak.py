@@ -12,9 +12,9 @@ Each run is ``scripts/launch_swarm.py`` in lockstep with its own output director
 * about one run in three has the machine loaded: a busy process pinned to one core.
 
 After each run it checks: the exit status (interrupted runs must exit 130), the outcome in
-``summary.json``, the bag with :func:`swarm_core.bagcheck.bag_problems` (metadata.yaml, MCAP
+``summary.json``, the bag with :func:`swarm_core.results.bagcheck.bag_problems` (metadata.yaml, MCAP
 Statistics and the file agree; every message decodes; rosbags opens it) and, unless the run was
-stopped before its first step, :func:`swarm_core.bagcheck.startup_problems` (every agent's step-0
+stopped before its first step, :func:`swarm_core.results.bagcheck.startup_problems` (every agent's step-0
 cmd_vel and the step-0 ack are in the bag). It prints one line per run and a table at the end, and
 writes ``soak.json``. Exit 0 only if no run stalled at start-up, every bag is consistent and every
 interrupted run exited 130. ``--quick`` = 3 small runs, one of each kind (used by the test suite).
@@ -40,7 +40,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT / "src" / "swarm_core") not in sys.path:
     sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 
-from swarm_core.bagcheck import bag_problems, startup_problems  # noqa: E402
+from swarm_core.results.bagcheck import bag_problems, startup_problems  # noqa: E402
 
 SCENARIOS = ("narrow_corners", "nonconvex_hexagon", "open_field")
 AGENTS = (4, 6, 10)

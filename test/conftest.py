@@ -3,7 +3,7 @@
 * Every process a test starts uses Fast DDS over UDPv4 only, as the launcher's runs do
   (``scripts/launch_swarm.py``, ``DEFAULT_DDS_TRANSPORTS``), unless the caller set
   ``FASTDDS_BUILTIN_TRANSPORTS`` itself.
-* Every bag the suite records is checked for consistency (:func:`swarm_core.bagcheck.bag_problems`:
+* Every bag the suite records is checked for consistency (:func:`swarm_core.results.bagcheck.bag_problems`:
   metadata.yaml, MCAP Statistics and the file agree, every message decodes with its own schema,
   rosbags opens it) when the session ends; an inconsistent one fails the run, naming it. Tests that
   damage bags on purpose carry ``@pytest.mark.damaged_bags`` and their ``tmp_path`` is not swept.
@@ -51,7 +51,7 @@ def _bag_dirs(root: Path) -> list[Path]:
 def _every_recorded_bag_is_consistent(tmp_path_factory: pytest.TempPathFactory):
     """At the end of the session: every bag under the session's temp dir is consistent."""
     yield
-    from swarm_core.bagcheck import bag_problems
+    from swarm_core.results.bagcheck import bag_problems
 
     root = tmp_path_factory.getbasetemp()
     bad: list[str] = []

@@ -18,7 +18,7 @@ import pytest
 from mcap import data_stream
 from rosbags.typesys import Stores, get_typestore
 
-from swarm_core.bagcheck import bag_problems
+from swarm_core.results.bagcheck import bag_problems
 from swarm_core.results.bagio import BagWriter, MessageDefinitionResolver, qos_dict, read_bag
 
 REPO = Path(__file__).resolve().parents[1]

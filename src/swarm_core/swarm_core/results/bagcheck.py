@@ -12,8 +12,8 @@
 :func:`startup_problems` checks a mission bag for the start-up: every agent's ``cmd_vel`` and the
 planner's ``/swarm/step_ack`` of step 0 are there (each node reached its first step).
 
-Command line: ``python -m swarm_core.bagcheck <bag_dir> [...]`` prints the problems and exits 1 if
-any bag has one.
+Command line: ``python -m swarm_core.results.bagcheck <bag_dir> [...]`` prints the problems and
+exits 1 if any bag has one.
 """
 
 from __future__ import annotations
@@ -140,10 +140,10 @@ def startup_problems(bag_dir: str | Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m swarm_core.bagcheck BAG_DIR...``: print problems, exit 1 if there are any."""
+    """``python -m swarm_core.results.bagcheck BAG_DIR...``: print problems, exit 1 if there are any."""
     args: list[Any] = list(sys.argv[1:] if argv is None else argv)
     if not args:
-        print("usage: python -m swarm_core.bagcheck BAG_DIR [BAG_DIR ...]", file=sys.stderr)
+        print("usage: python -m swarm_core.results.bagcheck BAG_DIR [BAG_DIR ...]", file=sys.stderr)
         return 2
     bad = 0
     for arg in args:
