@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from swarm_core.bagcheck import bag_problems, startup_problems  # noqa: E402
+from swarm_core.results.bagcheck import bag_problems, startup_problems  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 
@@ -165,10 +165,10 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
     from ros_harness import wait_until
 
     out = tmp_path / "run"
-    log = out / "logs" / "world_sim.log"
+    sim_log = out / "logs" / "world_sim.log"
 
     def clock_started() -> bool:
-        return log.is_file() and "starting the clock" in log.read_text(errors="replace")
+        return sim_log.is_file() and "starting the clock" in sim_log.read_text(errors="replace")
 
     def running_a_while() -> bool:  # what the checks below need to have been recorded before SIGINT
         counts = _recorded_counts(out / "bag")
