@@ -138,6 +138,7 @@ def test_qos_from_recorded_profiles() -> None:
     assert replay.qos_from_recorded([], "/x").reliability == ReliabilityPolicy.RELIABLE
 
 
+@pytest.mark.damaged_bags  # case "truncated" cuts a copy of the bag short on purpose
 @pytest.mark.parametrize("case", ["missing", "truncated", "bad_rate", "bad_topic", "start_past_end"])
 def test_bad_input_one_line_error_exit_2(case: str, bag_run, tmp_path) -> None:
     args = [str(bag_run.run_dir)]
