@@ -10,13 +10,10 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_quick_soak_passes(tmp_path) -> None:
-    pytest.importorskip("rclpy", reason="needs the built workspace: run ./scripts/test (it bootstraps)")
+def test_quick_soak_passes(tmp_path, ros_workspace) -> None:
     out = tmp_path / "soak"
     proc = subprocess.run([sys.executable, str(ROOT / "scripts" / "soak.py"), "--quick", "--out", str(out),
                            "--timeout", "300"], capture_output=True, text=True, timeout=900,
