@@ -117,6 +117,13 @@ if [ "$force" = 1 ] || [ ! -f "$build_stamp" ] || [ ! -f "$ROOT/install/setup.ba
    || [ "$(cat "$build_stamp")" != "$src_hash" ]; then
   say "building the workspace with colcon (log: log/latest_build)"
   rm -f "$build_stamp"
+  # Python packages are copied into build/ and install/: drop the old copies first, so a module that
+  # was moved or deleted in src/ does not live on in install/ and shadow the change.
+  for setup_py in "$ROOT"/src/*/setup.py; do
+    pkg="$(basename "$(dirname "$setup_py")")"
+    rm -rf "$ROOT/build/$pkg" "$ROOT/install/$pkg"/lib/python*/site-packages/"$pkg"
+  done
+  mkdir -p "$ROOT/build"
   build_log="$ROOT/build/.swarm_colcon_output.txt"
   if ! colcon build --base-paths src \
         --cmake-args -DPython3_EXECUTABLE="$python_exe" -DBUILD_TESTING=OFF \

@@ -115,12 +115,15 @@ def _alive(pid: int) -> bool:
 
 
 def test_stop_all_escalates_and_leaves_no_orphans(launcher, tmp_path):
-    polite = launcher.Child("polite", [sys.executable, "-c", "import time; time.sleep(600)"], dict(os.environ), tmp_path)
+    polite = launcher.Child("polite", [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(600)"],
+                            dict(os.environ), tmp_path)
     stubborn = launcher.Child("stubborn", [sys.executable, "-c", STUBBORN], dict(os.environ), tmp_path)
     grandchild = None
     try:
         end = time.monotonic() + 20
-        while time.monotonic() < end and not (tmp_path / "stubborn.log").read_text().strip():
+        # both children past interpreter start-up (a SIGINT during it ends Python with 1, not by the signal)
+        while time.monotonic() < end and not ((tmp_path / "stubborn.log").read_text().strip()
+                                              and (tmp_path / "polite.log").read_text().strip()):
             time.sleep(0.05)
         grandchild = int((tmp_path / "stubborn.log").read_text().split()[0])
         assert _alive(grandchild)
