@@ -87,7 +87,7 @@ def bench_phase2_fit(reps: int) -> None:
 
 
 def _region(center):
-    from swarm_core.roles import RegionResult
+    from swarm_core.vocabulary import RegionResult
 
     return RegionResult(np.asarray(center, dtype=float), 8.5, 1, "initial")
 

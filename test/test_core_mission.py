@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from swarm_core.mission import HeadlessMission
-from swarm_core.roles import MissionPhase
+from swarm_core.vocabulary import MissionPhase
 from swarm_core.scenario import builtin_scenarios, load_scenario, scenario_from_dict
 
 REQUIRED = ("scenario", "agents", "seed", "reached_target", "object_broken", "failure_reason", "phase1_time_s",

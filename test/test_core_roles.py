@@ -7,9 +7,9 @@ import pytest
 import shapely
 
 from swarm_core.errors import ConfigError
-from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, MissionPhase, RegionResult, WorldModel,
-                              batch_commands)
+from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands
 from swarm_core.scenario import load_scenario
+from swarm_core.vocabulary import MissionPhase, RegionResult
 
 
 @pytest.fixture(scope="module")

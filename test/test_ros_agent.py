@@ -24,9 +24,10 @@ from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
 from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
 from swarm_core.dynamics import eq1_velocity  # noqa: E402
-from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, RegionResult  # noqa: E402
+from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
+from swarm_core.vocabulary import RegionResult  # noqa: E402
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, StepAck,  # noqa: E402
                             VirtualRegion)
 from geometry_msgs.msg import PoseArray  # noqa: E402

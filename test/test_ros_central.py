@@ -24,9 +24,10 @@ from swarm_agent.agent_node import AgentNode  # noqa: E402
 from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
 from swarm_central.central_node import CentralNode  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
-from swarm_core.roles import CentralPlanner, MissionPhase, WorldModel  # noqa: E402
+from swarm_core.roles import CentralPlanner, WorldModel  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
+from swarm_core.vocabulary import MissionPhase  # noqa: E402
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObstacleMap,  # noqa: E402
                             StepAck, VirtualRegion)
 

@@ -16,10 +16,11 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
 from swarm_agent import convert  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
-from swarm_core.roles import CentralPlanner, RegionResult  # noqa: E402
+from swarm_core.roles import CentralPlanner  # noqa: E402
+from swarm_core.vocabulary import PHASE_NAMES, REGION_MODES, MissionPhase, RegionResult  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
-from swarm_msgs.msg import GoalAssignment, ObstacleMap, VirtualRegion  # noqa: E402
+from swarm_msgs.msg import GoalAssignment, MissionStatus, ObstacleMap, VirtualRegion  # noqa: E402
 
 
 def _wire(msg):
@@ -116,6 +117,18 @@ def test_bad_goal_assignment_is_a_config_error(scenario):
     msg.goals[3].x = float("nan")
     with pytest.raises(ConfigError, match="finite"):
         convert.goal_msg_to_plan(msg, scenario.n_agents)
+
+
+def test_vocabulary_equals_the_message_constants():
+    """swarm_core.vocabulary is the one list of phases and region modes; the messages' constants agree."""
+    for phase in MissionPhase:
+        assert getattr(MissionStatus, phase.name) == phase.value and PHASE_NAMES[phase] == phase.name.lower()
+    assert len(PHASE_NAMES) == len(MissionPhase)
+    for code, mode in enumerate(REGION_MODES):
+        assert getattr(VirtualRegion, "MODE_" + mode.upper()) == code
+        assert convert.REGION_MODE_CODES[mode] == code and convert.REGION_MODE_NAMES[code] == mode
+    modes = sorted(n for n in dir(VirtualRegion) if n.startswith("MODE_"))
+    assert modes == sorted("MODE_" + m.upper() for m in REGION_MODES)
 
 
 @pytest.mark.parametrize("mode", ["initial", "direct", "boundary", "arrived", "blocked"])

@@ -34,9 +34,10 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError
-from swarm_core.roles import AgentBrain, Phase1Plan, RegionResult
+from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
+from swarm_core.vocabulary import Phase1Plan, RegionResult
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 
 from swarm_agent import convert

@@ -25,19 +25,14 @@ from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from std_msgs.msg import Header
 from swarm_core.errors import ConfigError
 from swarm_core.sensing import scan_points
+from swarm_core.vocabulary import REGION_MODES, Phase1Plan, RegionResult, region_mode_code
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, VirtualRegion
 
 WORLD_FRAME = "world"
 
-#: RegionResult.mode <-> VirtualRegion.MODE_* constants.
-REGION_MODES: dict[str, int] = {
-    "initial": VirtualRegion.MODE_INITIAL,
-    "direct": VirtualRegion.MODE_DIRECT,
-    "boundary": VirtualRegion.MODE_BOUNDARY,
-    "arrived": VirtualRegion.MODE_ARRIVED,
-    "blocked": VirtualRegion.MODE_BLOCKED,
-}
-REGION_MODE_NAMES: dict[int, str] = {v: k for k, v in REGION_MODES.items()}
+#: RegionResult.mode (swarm_core.vocabulary.REGION_MODES) -> VirtualRegion.MODE_<MODE> constant, by name.
+REGION_MODE_CODES: dict[str, int] = {mode: int(getattr(VirtualRegion, "MODE_" + mode.upper())) for mode in REGION_MODES}
+REGION_MODE_NAMES: dict[int, str] = {v: k for k, v in REGION_MODE_CODES.items()}
 
 _NS_PER_S = 1_000_000_000
 
@@ -252,8 +247,8 @@ def scans_to_world_points(scans: Sequence[LaserScan], positions: np.ndarray) -> 
 
 # --- Phase 1 plan <-> GoalAssignment -----------------------------------------------------------
 
-def plan_to_goal_msg(plan, seq: int, stamp: Time) -> GoalAssignment:
-    """roles.Phase1Plan -> swarm_msgs/GoalAssignment (agent_ids = rows 0..N-1)."""
+def plan_to_goal_msg(plan: Phase1Plan, seq: int, stamp: Time) -> GoalAssignment:
+    """vocabulary.Phase1Plan -> swarm_msgs/GoalAssignment (agent_ids = rows 0..N-1)."""
     msg = GoalAssignment(header=header(stamp), seq=int(seq))
     msg.center = Point(x=float(plan.center[0]), y=float(plan.center[1]), z=0.0)
     msg.radius = float(plan.radius)
@@ -269,13 +264,11 @@ def plan_to_goal_msg(plan, seq: int, stamp: Time) -> GoalAssignment:
     return msg
 
 
-def goal_msg_to_plan(msg: GoalAssignment, n_agents: int):
-    """swarm_msgs/GoalAssignment -> roles.Phase1Plan with goals ordered by agent id.
+def goal_msg_to_plan(msg: GoalAssignment, n_agents: int) -> Phase1Plan:
+    """swarm_msgs/GoalAssignment -> vocabulary.Phase1Plan with goals ordered by agent id.
 
     Raises ConfigError when the message does not give exactly one finite goal per agent.
     """
-    from swarm_core.roles import Phase1Plan
-
     field = "/swarm/goals"
     ids = list(msg.agent_ids)
     if len(ids) != len(msg.goals) or len(msg.goal_segments) not in (0, len(ids)):
@@ -300,24 +293,21 @@ def goal_msg_to_plan(msg: GoalAssignment, n_agents: int):
 
 # --- RegionResult <-> VirtualRegion --------------------------------------------------------------
 
-def region_to_msg(region, stamp: Time, planner_id: int) -> VirtualRegion:
-    """roles.RegionResult -> swarm_msgs/VirtualRegion; ``planner_id`` -1 for the central node."""
-    if region.mode not in REGION_MODES:
-        raise ConfigError("region.mode", f"unknown mode '{region.mode}'", f"use one of: {', '.join(REGION_MODES)}")
+def region_to_msg(region: RegionResult, stamp: Time, planner_id: int) -> VirtualRegion:
+    """vocabulary.RegionResult -> swarm_msgs/VirtualRegion; ``planner_id`` -1 for the central node."""
+    region_mode_code(region.mode)  # ConfigError for an unknown mode
     msg = VirtualRegion(header=header(stamp))
     msg.center = Point(x=float(region.center[0]), y=float(region.center[1]), z=0.0)
     msg.radius = float(region.radius)
     msg.seq = int(region.seq)
     msg.phase = VirtualRegion.PHASE_1 if int(region.seq) == 1 else VirtualRegion.PHASE_2
-    msg.mode = REGION_MODES[region.mode]
+    msg.mode = REGION_MODE_CODES[region.mode]
     msg.planner_id = int(planner_id)
     return msg
 
 
-def msg_to_region(msg: VirtualRegion):
-    """swarm_msgs/VirtualRegion -> roles.RegionResult."""
-    from swarm_core.roles import RegionResult
-
+def msg_to_region(msg: VirtualRegion) -> RegionResult:
+    """swarm_msgs/VirtualRegion -> vocabulary.RegionResult."""
     if msg.mode not in REGION_MODE_NAMES:
         raise ConfigError("/swarm/region.mode", f"unknown mode {msg.mode}", "use a VirtualRegion.MODE_* constant")
     if msg.seq < 1:

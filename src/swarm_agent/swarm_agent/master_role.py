@@ -20,7 +20,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
-from swarm_core.roles import MasterPlanner, RegionResult
+from swarm_core.roles import MasterPlanner
+from swarm_core.vocabulary import RegionResult
 from swarm_msgs.msg import StepAck, VirtualRegion
 
 from swarm_agent import convert

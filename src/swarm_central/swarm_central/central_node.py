@@ -33,8 +33,9 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
-from swarm_core.roles import CentralPlanner, Phase1Plan
+from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
+from swarm_core.vocabulary import Phase1Plan
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_agent import convert

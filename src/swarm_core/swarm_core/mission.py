@@ -27,9 +27,9 @@ import numpy as np
 
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.metrics import convergence_time
-from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, MissionPhase, Phase1Plan, RegionResult,
-                              WorldModel, batch_commands, batch_on_region)
+from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, region_mode_code
 
 
 @dataclasses.dataclass
@@ -178,7 +178,7 @@ class HeadlessMission:
                     new_region = master.plan(points)
                     mode_counts[new_region.mode] = mode_counts.get(new_region.mode, 0) + 1
                     regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
-                                        _MODE_CODE[new_region.mode], k))
+                                        region_mode_code(new_region.mode), k))
                     if new_region.mode == "blocked":
                         phase, failure = MissionPhase.FAILED, f"no free circle: {master.blocked_reason}"
                         break
@@ -303,5 +303,3 @@ class HeadlessMission:
         }
         return out
 
-
-_MODE_CODE = {"initial": 0, "direct": 1, "boundary": 2, "arrived": 3, "blocked": 4}

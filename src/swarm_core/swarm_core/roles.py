@@ -18,7 +18,6 @@ the roles hold no timing policy beyond that, the caller (mission or node) applie
 from __future__ import annotations
 
 import dataclasses
-import enum
 import functools
 from typing import Sequence
 
@@ -35,52 +34,10 @@ from swarm_core.params import Params
 from swarm_core.phase2 import translate_goals
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor, scan_points
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult
 
-__all__ = ["MissionPhase", "Phase1Plan", "RegionResult", "CentralPlanner", "AgentBrain", "MasterPlanner",
-           "WorldModel", "REGION_MODES", "batch_commands", "batch_on_region", "NoFreeCircle"]
-
-#: Region modes in the order of the swarm_msgs/VirtualRegion MODE_* constants.
-REGION_MODES = ("initial", "direct", "boundary", "arrived", "blocked")
-
-
-class MissionPhase(enum.IntEnum):
-    """Mission state; values equal the swarm_msgs/MissionStatus constants."""
-
-    PLANNING = 0
-    FORMING = 1
-    LOADING = 2
-    TRANSPORTING = 3
-    ARRIVED = 4
-    FAILED = 5
-
-
-@dataclasses.dataclass(frozen=True)
-class Phase1Plan:
-    """The Phase 1 plan (what swarm_msgs/GoalAssignment carries), world frame, m."""
-
-    center: np.ndarray  # (2,) O_c
-    radius: float  # r_c
-    n: int
-    centroid_spacing: float
-    chosen_segments: tuple[int, int]  # 1..4
-    segment_counts: tuple[int, int, int, int]
-    matching: str
-    goals: np.ndarray  # (N, 2), row = agent id
-    goal_segments: np.ndarray  # (N,) int
-
-
-@dataclasses.dataclass(frozen=True)
-class RegionResult:
-    """A virtual circle (what swarm_msgs/VirtualRegion carries): centre (2,) m, radius m, seq, mode."""
-
-    center: np.ndarray
-    radius: float
-    seq: int  # 1 = Phase 1 circle, then 2, 3, ...
-    mode: str  # "initial" | "direct" | "boundary" | "arrived" | "blocked"
-
-    def __post_init__(self) -> None:
-        if self.mode not in REGION_MODES:
-            raise ConfigError("region.mode", f"unknown mode '{self.mode}'", f"use one of: {', '.join(REGION_MODES)}")
+__all__ = ["CentralPlanner", "AgentBrain", "MasterPlanner", "WorldModel", "batch_commands", "batch_on_region",
+           "NoFreeCircle"]
 
 
 # ----------------------------------------------------------------------------------- central node

@@ -59,8 +59,9 @@ from swarm_agent.node_common import declare_mission, executor_of, init_ros
 from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
 from swarm_core.phase2 import translate_goals
-from swarm_core.roles import REGION_MODES, MissionPhase, WorldModel
+from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
+from swarm_core.vocabulary import REGION_MODES, MissionPhase
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             StepAck, VirtualRegion)
 from visualization_msgs.msg import MarkerArray

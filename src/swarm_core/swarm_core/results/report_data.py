@@ -31,10 +31,10 @@ from typing import Any, Iterable, Iterator, NamedTuple, Sequence
 import numpy as np
 
 from swarm_core.results.bagio import BagError, BagInfo, BagMessage, TopicInfo, bag_info, read_bag
+from swarm_core.vocabulary import PHASE_NAMES, REGION_MODES, MissionPhase
 
-#: MissionStatus phase constants (swarm_msgs/MissionStatus) and their names.
-PHASE_NAMES = ("planning", "forming", "loading", "transporting", "arrived", "failed")
-PLANNING, FORMING, LOADING, TRANSPORTING, ARRIVED, FAILED = range(6)
+#: MissionStatus phase constants (swarm_msgs/MissionStatus) by name, as plain ints.
+PLANNING, FORMING, LOADING, TRANSPORTING, ARRIVED, FAILED = (int(p) for p in MissionPhase)
 
 #: Topics the report reads (scans, commands, odometry and markers are not needed).
 REPORT_TOPICS = (
@@ -47,8 +47,6 @@ REPORT_TOPICS = (
     "/swarm/object",
     "/swarm/load",
 )
-
-REGION_MODES = ("initial", "direct", "boundary", "arrived", "blocked")
 
 
 BagReadError = BagError  # the report's read errors are bagio's: one line "<path>: <reason>. Fix: <fix>"
