@@ -49,6 +49,7 @@ from swarm_core.dynamics import eq1_velocity, integrate  # noqa: E402
 from swarm_core.object_model import ObjectModel  # noqa: E402
 from swarm_core.params import Params  # noqa: E402
 from swarm_core.sensing import RangeSensor  # noqa: E402
+from swarm_core.vocabulary import PHASE_NAMES  # noqa: E402
 from swarm_sim.markers import build_markers  # noqa: E402
 
 #: The figures scripts/report.py must make (file names without .png), what the report tests expect.
@@ -248,8 +249,7 @@ def write_mission_bag(out_dir: Path, *, n_agents: int = 6, seed: int = 3, fail: 
             speed_spread_tolerance=params.speed_spread_tol, clearance=float(min(clearance, 1e9))), t)
         eta = dist / params.v_max if phase == MissionStatus.TRANSPORTING else -1.0
         rec.write("/swarm/status", MissionStatus(
-            header=_header(t), phase=phase, phase_name=["planning", "forming", "loading", "transporting", "arrived",
-                                                        "failed"][phase], step=k,
+            header=_header(t), phase=phase, phase_name=PHASE_NAMES[phase], step=k,
             progress=max(0.0, 1.0 - dist / start_dist), distance_to_target=dist, eta_s=eta, goals_seq=goals_seq,
             region_seq=region_seq, load_seq=load_seq, master_term=master_term, master_id=master,
             collisions=collisions, min_clearance=min_clear, failure_reason=failure_reason), t)

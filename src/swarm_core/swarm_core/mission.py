@@ -9,9 +9,13 @@ Step k (time ``t_k = k dt``), exactly as docs/ARCHITECTURE.md "Timing model":
    its output is queued for step k+1;
 5. the world integrates to ``t_{k+1}`` and updates the object and the metrics.
 
-State machine: PLANNING -> FORMING -> LOADING (hold ``load_duration``) -> TRANSPORTING -> ARRIVED,
-or FAILED with a reason ("no free circle: ...", "object broken: ...", "collision: ...", "timeout").
-ARRIVED: the master's circle is centred on T and the object's centre is within ``arrival_tol`` of T.
+Every decision step comes from :mod:`swarm_core.protocol`, as in the ROS nodes: the phase from the
+plans in force (:func:`~swarm_core.protocol.phase_in_force`), the planner in charge
+(:func:`~swarm_core.protocol.planner_in_charge`), the central controller's plan / load / designation
+steps (:class:`~swarm_core.protocol.Phase1Schedule`), the master's re-plan steps and the arrival
+rule (:class:`~swarm_core.protocol.Schedule`). State machine: PLANNING -> FORMING -> LOADING (hold
+``load_duration``) -> TRANSPORTING -> ARRIVED, or FAILED with a reason ("no free circle: ...",
+"object broken: ...", "collision: ...", "timeout: ...", texts from :mod:`swarm_core.reasons`).
 """
 
 from __future__ import annotations
@@ -27,6 +31,9 @@ import numpy as np
 
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.metrics import convergence_time
+from swarm_core.protocol import (CentralAction, Phase1Schedule, Schedule, distance_to_target, phase_in_force,
+                                 planner_in_charge)
+from swarm_core.reasons import broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, region_mode_code
@@ -96,6 +103,8 @@ class HeadlessMission:
         world = WorldModel(s, self.seed)
         central = CentralPlanner(s, self.seed)
         brains = [AgentBrain(i, p) for i in range(n)]
+        schedule = Schedule.of(p)
+        phase1 = Phase1Schedule.of(p)
         master: MasterPlanner | None = None
         master_id = -1
         phase = MissionPhase.PLANNING
@@ -103,44 +112,48 @@ class HeadlessMission:
         plan: Phase1Plan | None = None
         region: RegionResult | None = None
         pending: list[tuple[str, Any]] = []
+        goals_seq = load_seq = master_term = 0  # plans in force (the sim's status seqs)
+        load_center: np.ndarray | None = None
+        arrival_decided = False
         t_formed = t_arrived = None
-        load_start_step = transport_start_step = -1
+        transport_start_step = -1
         regions_log: list[tuple[int, float, float, int, int]] = []
         mode_counts: dict[str, int] = {}
         max_steps = int(math.ceil(p.max_time / p.dt))
         rec_t, rec_pos, rec_goal, rec_phase, rec_region = [], [], [], [], []
         nan_goals = np.full((n, 2), np.nan)
-        replan = p.replan_every
         target = s.target
 
         k = 0
         while True:
-            # 1. plans from step k-1 take effect now
+            # 1. plans from step k-1 take effect now; the phase follows from the plans in force
             for kind, value in pending:
                 if kind == "goals":
                     for b in brains:
                         b.set_goal(value.goals[b.agent_id], center=value.center)
                     world.goals = value.goals.copy()
+                    goals_seq = 1
                 elif kind == "region":
                     batch_on_region(brains, value)
                     region = value
                     world.goals = np.array([b.goal for b in brains])
-                elif kind == "phase":
-                    phase = value
-                    if phase == MissionPhase.LOADING:
-                        load_start_step = k
-                    elif phase == MissionPhase.TRANSPORTING:
-                        transport_start_step = k
                 elif kind == "load":
-                    world.load_object(value)
+                    load_center, load_seq = value, 1
                 elif kind == "master":
-                    master_id = value
+                    master_id, master_term = value, 1
+                elif kind == "arrived":
+                    arrival_decided = True
             pending = []
+            new_phase = phase_in_force(phase, goals_seq, load_seq, master_term, arrival_decided)
+            if new_phase == MissionPhase.TRANSPORTING and phase != MissionPhase.TRANSPORTING:
+                transport_start_step = k
+                world.load_object(load_center)  # the object rests on the formation from k_d + 1
+            phase = new_phase
             world.phase = phase
-            if phase in (MissionPhase.ARRIVED, MissionPhase.FAILED):
+            if phase.ended:
                 break
             if k >= max_steps:
-                phase, failure = MissionPhase.FAILED, f"timeout: not arrived after {p.max_time} s"
+                phase, failure = MissionPhase.FAILED, timeout_reason(p.max_time)
                 break
             # 2. sense at p(t_k) (every step, as the agents do in the ROS system)
             _, points = world.sense()
@@ -148,33 +161,35 @@ class HeadlessMission:
             # 3. Eq. 1 commands with the goals in force at step k
             v = batch_commands(brains, positions)
             # 4. the planner in charge decides from step-k data
-            if phase == MissionPhase.PLANNING:
-                try:
-                    plan = central.plan(positions, points)
-                except NoFreeCircle as exc:
-                    phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
-                    break
-                region = None
-                pending += [("goals", plan), ("region", central.first_region()), ("phase", MissionPhase.FORMING)]
-                regions_log.append((1, plan.center[0], plan.center[1], 0, k))
-            elif phase == MissionPhase.FORMING:
-                if central.formation_converged(positions):
-                    t_formed = world.t
-                    pending.append(("phase", MissionPhase.LOADING))
-            elif phase == MissionPhase.LOADING:
-                if (k + 1 - load_start_step) * p.dt >= p.load_duration - 1e-9:
+            if planner_in_charge(master_term, master_id).is_central:
+                action = phase1.action(k)
+                if action is CentralAction.PLAN:
+                    try:
+                        plan = central.plan(positions, points)
+                    except NoFreeCircle as exc:
+                        phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                        break
+                    phase1.planned(k)
+                    pending += [("goals", plan), ("region", central.first_region())]
+                    regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
+                elif action is CentralAction.AWAIT_FORMATION:
+                    if central.formation_converged(positions):
+                        t_formed = world.t
+                        phase1.loaded(k)
+                        pending.append(("load", plan.center.copy()))
+                elif action is CentralAction.DESIGNATE:
                     master_id_new = central.choose_master()
-                    pending += [("load", plan.center.copy()), ("master", master_id_new),
-                                ("phase", MissionPhase.TRANSPORTING)]
+                    phase1.designated(k)
+                    pending.append(("master", master_id_new))
                     master = MasterPlanner(p, central.first_region(), bounds=s.bounds, agent_id=master_id_new)
                     master.fitter.add_points(central.fitter.points)
-            elif phase == MissionPhase.TRANSPORTING:
+            else:
                 st = world.object_status()
-                if region is not None and region.mode == "arrived" and \
-                        float(np.hypot(*(st.center - target))) <= p.arrival_tol:
+                mode = region.mode if region is not None else None
+                if schedule.arrived(mode, distance_to_target(target, st.center, None, positions)):
                     t_arrived = world.t
-                    pending.append(("phase", MissionPhase.ARRIVED))
-                elif (k - transport_start_step) % replan == 0:
+                    pending.append(("arrived", True))
+                elif schedule.is_replan_step(k, transport_start_step):
                     new_region = master.plan(points)
                     mode_counts[new_region.mode] = mode_counts.get(new_region.mode, 0) + 1
                     regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
@@ -194,13 +209,15 @@ class HeadlessMission:
             k += 1
             st = world.object_status()
             if st.broken:
-                phase, failure = MissionPhase.FAILED, f"object broken: {st.reason}"
+                phase, failure = MissionPhase.FAILED, broken_reason(st.reason)
             elif world.collisions:
-                phase, failure = MissionPhase.FAILED, self._collision_reason(world)
+                m = world.metrics
+                phase, failure = MissionPhase.FAILED, collision_reason(m.obstacle_collision_agents,
+                                                                       m.agent_collision_pairs, world.t)
             if progress is not None and (k % 20 == 0 or phase == MissionPhase.FAILED):
-                c = st.center if st.loaded else (plan.center if plan is not None else positions.mean(axis=0))
-                dist = float(np.hypot(*(c - target)))
-                progress.update(world.t, phase.name.lower(), dist, self._eta(phase, dist))
+                dist = distance_to_target(target, st.center if st.loaded else None,
+                                          plan.center if plan is not None else None, positions)
+                progress.update(world.t, phase.label, dist, schedule.eta_s(phase, dist))
             if on_step is not None:
                 on_step(k, phase)
             if phase == MissionPhase.FAILED:
@@ -231,20 +248,6 @@ class HeadlessMission:
                                 t_arrived, mode_counts, wall, trajectories)
         return MissionResult(summary=summary, trajectories=trajectories)
 
-    def _eta(self, phase: MissionPhase, dist: float) -> float | None:
-        if phase != MissionPhase.TRANSPORTING:
-            return None
-        speed = min(self.params.v_max, self.params.phase2_step / self.params.replan_period)
-        return dist / speed
-
-    @staticmethod
-    def _collision_reason(world: WorldModel) -> str:
-        m = world.metrics
-        if m.obstacle_collision_agents:
-            return f"collision: agent(s) {sorted(m.obstacle_collision_agents)} hit an obstacle at t = {world.t:.2f} s"
-        pairs = sorted(m.agent_collision_pairs)
-        return f"collision: agents {list(pairs[0])} touched at t = {world.t:.2f} s"
-
     def _summary(self, world: WorldModel, phase: MissionPhase, failure: str, plan: Phase1Plan | None, master_id: int,
                  t_formed: float | None, transport_start_step: int, t_arrived: float | None,
                  mode_counts: dict[str, int], wall: float, traj: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -266,7 +269,7 @@ class HeadlessMission:
             "agents": s.n_agents,
             "seed": self.seed,
             "reached_target": arrived,
-            "final_phase": phase.name.lower(),
+            "final_phase": phase.label,
             "object_broken": ws["object_broken"],
             "object_broken_reason": ws["object_broken_reason"],
             "failure_reason": failure,

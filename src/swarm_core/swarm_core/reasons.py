@@ -1,0 +1,32 @@
+"""Failure reasons: the one text of each way a mission ends FAILED that the headless runner and the sim share.
+
+They end up in ``MissionStatus.failure_reason`` and the summary's ``failure_reason``; scripts and
+tests match on their first word ("collision:", "timeout:", "object broken:"), so change them here only.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable
+
+
+def collision_reason(obstacle_agents: Iterable[int], agent_pairs: Iterable[tuple[int, int]], t: float) -> str:
+    """The first collision at sim time ``t`` (s): the agents that hit an obstacle, else the first touching pair.
+
+    ``obstacle_agents``: ids of agents that touched an obstacle; ``agent_pairs``: (i, j) pairs that
+    touched (:class:`swarm_core.metrics.MetricsAccumulator`). At least one of them is non-empty.
+    """
+    hit = sorted(obstacle_agents)
+    if hit:
+        return f"collision: agent(s) {hit} hit an obstacle at t = {t:.2f} s"
+    pairs = sorted(agent_pairs)
+    return f"collision: agents {list(pairs[0])} touched at t = {t:.2f} s"
+
+
+def timeout_reason(max_time: float) -> str:
+    """Not arrived within ``max_time`` s of sim time."""
+    return f"timeout: not arrived after {max_time} s"
+
+
+def broken_reason(why: str) -> str:
+    """The object broke; ``why`` is :attr:`swarm_core.object_model.ObjectStatus.reason`."""
+    return f"object broken: {why}"
