@@ -266,7 +266,7 @@ def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: floa
 def dump_stacks(children: list[Child], reason: str) -> None:
     """Ask the children a stall names (``robot_<i>``, ``central``) to write their Python stacks to their logs.
 
-    Every node registers ``faulthandler`` on SIGUSR1 (``swarm_agent.node_common.StopRequest``), so
+    Every node registers ``faulthandler`` on SIGUSR1 (``swarm_ros.node_common.StopRequest``), so
     the log of a silent node shows where each of its threads was when the mission gave up on it.
     """
     named = [c for c in children if c.poll() is None and (f"{c.name}," in reason + "," or f"{c.name} " in reason)]

@@ -100,7 +100,7 @@ def test_write_cut_short_by_keyboard_interrupt_loses_nothing(tmp_path, resolver,
 
 _RECORDING_NODE = r"""
 import sys, time
-from swarm_agent.node_common import init_ros
+from swarm_ros.node_common import init_ros
 from swarm_core.results.bagio import BagWriter, qos_dict
 stop = init_ros() if sys.argv[2] == "init_ros" else None
 if stop is None:

@@ -19,10 +19,10 @@ from workspace_check import executable  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
-from swarm_agent import convert  # noqa: E402
+from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
-from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
+from swarm_ros.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
 from swarm_core.dynamics import eq1_velocity  # noqa: E402
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
@@ -49,7 +49,7 @@ class FakeSim:
         self.region = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
         self.master = node.create_publisher(MasterDesignation, "/swarm/master", LATCHED_QOS)
         self.points = node.create_publisher(PointCloud2, "/swarm/map_points", LATCHED_QOS)
-        self.scan_pubs = {j: node.create_publisher(LaserScan, convert.scan_topic(j), SENSOR_QOS)
+        self.scan_pubs = {j: node.create_publisher(LaserScan, topics.scan_topic(j), SENSOR_QOS)
                           for j in range(scenario.n_agents) if j != AGENT}
         self.cmds: list[TwistStamped] = []
         self.scans: list[LaserScan] = []

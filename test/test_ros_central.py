@@ -19,9 +19,9 @@ from workspace_check import executable  # noqa: E402
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
-from swarm_agent import convert  # noqa: E402
+from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
-from swarm_agent.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
+from swarm_ros.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
 from swarm_central.central_node import CentralNode  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.roles import CentralPlanner, WorldModel  # noqa: E402
@@ -58,7 +58,7 @@ def test_central_plans_latches_loads_designates_and_steps_back():
         s = load_scenario("narrow_corners", check_path=False)
         p, n = s.params, s.n_agents
         fake = h.fake
-        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
         poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
         status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
         acks: list[StepAck] = []
@@ -368,7 +368,7 @@ def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
     h = Harness(domain=domain)
     try:
         fake = h.fake
-        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
         poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
         status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
         h.spin_until(lambda: status_pub.get_subscription_count() >= 1 and poses_pub.get_subscription_count() >= 1

@@ -1,4 +1,4 @@
-"""swarm_agent.convert: numpy <-> ROS message round trips through real CDR serialisation."""
+"""swarm_ros.convert: numpy <-> ROS message round trips through real CDR serialisation."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ require_workspace()
 from geometry_msgs.msg import PoseArray  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from sensor_msgs.msg import LaserScan, PointCloud2  # noqa: E402
-from swarm_agent import convert  # noqa: E402
+from swarm_ros import convert  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.roles import CentralPlanner  # noqa: E402
 from swarm_core.vocabulary import PHASE_NAMES, REGION_MODES, MissionPhase, RegionResult  # noqa: E402

@@ -20,9 +20,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_harness import Harness  # noqa: E402  (first: names the fix when the workspace is not built)
 
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
-from swarm_agent import convert  # noqa: E402
+from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
-from swarm_agent.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
+from swarm_ros.qos import COMMAND_QOS, LATCHED_QOS, STATE_QOS  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_msgs.msg import MissionStatus, ObstacleMap  # noqa: E402
 
@@ -94,7 +94,7 @@ def test_central_holds_its_first_ack_until_a_subscriber_matched():
     """Same loss for the central node's step-0 ack (volatile): the sim's ack reader joins after the
     central node has planned step 0; the ack must still arrive, exactly once."""
     from sensor_msgs.msg import LaserScan
-    from swarm_agent.qos import ACK_QOS, SENSOR_QOS
+    from swarm_ros.qos import ACK_QOS, SENSOR_QOS
     from swarm_central.central_node import CentralNode
     from swarm_core.roles import WorldModel
     from swarm_msgs.msg import StepAck
@@ -104,7 +104,7 @@ def test_central_holds_its_first_ack_until_a_subscriber_matched():
         s = load_scenario("narrow_corners", check_path=False)
         p, n = s.params, s.n_agents
         fake = h.fake
-        scan_pubs = [fake.create_publisher(LaserScan, convert.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
         poses = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
         status = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
         central = h.add(CentralNode(context=h.ctx))

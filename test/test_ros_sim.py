@@ -102,7 +102,7 @@ def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
     from geometry_msgs.msg import Pose, Quaternion
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message, serialize_message
-    from swarm_sim.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
+    from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 
     rng = np.random.default_rng(0)
     q = Quaternion(z=0.2, w=0.98)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>swarm_agent</name>
   <version>0.1.0</version>
-  <description>One robot of the unit-load transport swarm: simulated or real range sensing (Eqs. 2-5), the Eq. 1 controller, the Phase 2 goal update (Eqs. 15-16) and, when designated, the master role that fits the next virtual region. Also the message conversions shared by the other nodes.</description>
+  <description>One robot of the unit-load transport swarm: simulated or real range sensing (Eqs. 2-5), the Eq. 1 controller, the Phase 2 goal update (Eqs. 15-16) and, when designated, the master role that fits the next virtual region.</description>
   <maintainer email="maintainers@swarm-transport.dev">swarm-transport maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -15,6 +15,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>swarm_msgs</exec_depend>
   <exec_depend>swarm_core</exec_depend>
+  <exec_depend>swarm_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

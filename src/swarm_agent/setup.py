@@ -1,4 +1,4 @@
-"""ament_python build of swarm_agent (agent_node, agent_group, message conversions)."""
+"""ament_python build of swarm_agent (agent_node, agent_group, the master role)."""
 
 from setuptools import find_packages, setup
 

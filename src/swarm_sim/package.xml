@@ -17,7 +17,7 @@
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>swarm_msgs</exec_depend>
   <exec_depend>swarm_core</exec_depend>
-  <exec_depend>swarm_agent</exec_depend>
+  <exec_depend>swarm_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -1,1 +1,1 @@
-"""One robot of the unit-load transport swarm: agent_node, agent_group and message conversions."""
+"""One robot of the unit-load transport swarm: agent_node, agent_group and the master role."""

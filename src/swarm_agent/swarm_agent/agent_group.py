@@ -18,7 +18,7 @@ from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
 
 from swarm_agent.agent_node import AgentNode
-from swarm_agent.node_common import run_node_main
+from swarm_ros.node_common import run_node_main
 
 
 class AgentGroupNode(Node):

@@ -9,8 +9,9 @@ status names (goals, region, master designation), then
 2. senses: simulated (Eqs. 2-5, :class:`swarm_core.sensing.RangeSensor` on ``/world/obstacles``) or
    a real lidar's topic; publishes ``/robot_<i>/scan`` stamped t_k;
 3. publishes ``/robot_<i>/cmd_vel`` (Eq. 1 against all neighbours, stamped t_k) exactly once;
-4. if it is the master (highest-term ``/swarm/master`` naming it, in force), hands the step to its
-   :class:`~swarm_agent.master_role.MasterRole`, which fuses all scans, plans and acks.
+4. if it is the planner in charge (:func:`swarm_core.protocol.planner_in_charge`: the designation
+   in force names it), hands the step to its :class:`~swarm_agent.master_role.MasterRole`, which
+   fuses all scans, plans (on :class:`swarm_core.protocol.Schedule`'s steps) and acks.
 
 Outside lockstep (real robots, ``lockstep:=false``) the node acts on each new ``/swarm/poses``
 sample (at most once per dt of sample time) with the latest data instead; plans switch over at their
@@ -34,20 +35,21 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError
+from swarm_core.protocol import Planner, planner_in_charge
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
-from swarm_core.vocabulary import Phase1Plan, RegionResult
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
+from swarm_ros import convert, topics
+from swarm_ros.matched import MatchGate
+from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
+from swarm_ros.qos import COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.step_cache import StepCache
 
-from swarm_agent import convert
 from swarm_agent.master_role import MasterRole
-from swarm_agent.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_agent.qos import COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
 
 SENSING_SOURCES = ("simulated", "topic")
-#: Cached step data kept per topic (lockstep needs one or two; more only after a hiccup).
-_KEEP = 16
 #: Scan re-sends per stalled step (lockstep), every ``resend_period`` wall seconds.
 MAX_RESENDS = 30
 #: Wall s between start-up checks (lockstep, until the first step is done).
@@ -59,13 +61,13 @@ WAIT_LOG_PERIOD = 5.0
 class AgentNode(Node):
     """One agent: sensing, Eq. 1 control, Phase 2 goal update, optional master role.
 
-    Parameters (besides the mission ones of :func:`swarm_agent.node_common.declare_mission`):
+    Parameters (besides the mission ones of :func:`swarm_ros.node_common.declare_mission`):
     ``agent_id`` (int, 0..N-1), ``sensing_source`` ("simulated" | "topic"), ``scan_input_topic``
     (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
     ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
     because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
     time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent), ``executor`` ("events" | "single_threaded", see
-    :func:`~swarm_agent.node_common.make_executor`). ``use_sim_time`` defaults to true.
+    :func:`~swarm_ros.node_common.make_executor`). ``use_sim_time`` defaults to true.
 
     Own position: in lockstep the step's ``/swarm/poses`` row (the sim's odometry is the same
     value); in real time ``/robot_<i>/odom`` (pose in ``world``) when it arrives, else the poses row.
@@ -74,7 +76,7 @@ class AgentNode(Node):
     def __init__(self, agent_id: int | None = None, **kwargs) -> None:
         namespace = kwargs.pop("namespace", None)
         if namespace is None and agent_id is not None:
-            namespace = "/" + convert.robot_ns(agent_id)
+            namespace = "/" + topics.robot_ns(agent_id)
         super().__init__("agent", namespace=namespace or "", **kwargs)
         self.exit_code = 0
         default_sim_time(self)
@@ -104,14 +106,13 @@ class AgentNode(Node):
         self.plan_latency_ns = int(round((2 * self.params.dt if latency == -1.0 else latency) * 1e9))
 
         self.brain = AgentBrain(self.agent_id, self.params)
-        self.own_scan_topic = convert.scan_topic(self.agent_id)
-        ns = convert.robot_ns(self.agent_id)
+        self.own_scan_topic = topics.scan_topic(self.agent_id)
 
-        # step data, keyed by stamp (ns) or step number
-        self._poses: dict[int, np.ndarray] = {}
-        self._statuses: dict[int, MissionStatus] = {}
-        self._input_scans: dict[int, LaserScan] = {}
-        self._goal_plans: dict[int, Phase1Plan] = {}  # GoalAssignment.seq -> plan
+        # step data, keyed by stamp (ns) or step number (the newest few, see swarm_ros.step_cache)
+        self._poses: StepCache = StepCache()  # stamp ns -> (N, 2) positions
+        self._statuses: StepCache = StepCache()  # step -> MissionStatus
+        self._input_scans: StepCache = StepCache()  # stamp ns -> LaserScan (sensing_source topic)
+        self._goal_plans: StepCache = StepCache()  # GoalAssignment.seq -> Phase1Plan
         self._map_points: np.ndarray | None = None  # central node's obstacle points (/swarm/map_points)
         self._regions: dict[int, RegionResult] = {}
         self._designations: dict[int, MasterDesignation] = {}
@@ -135,21 +136,22 @@ class AgentNode(Node):
         self._scan_pub = None
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
-        self._cmd_pub = self.create_publisher(TwistStamped, f"/{ns}/cmd_vel", COMMAND_QOS)
-        self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
-        self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
+        self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), COMMAND_QOS)
+        self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
+        self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
         self._latched_subs: list[Subscription] = [
-            self.create_subscription(GoalAssignment, "/swarm/goals", self._on_goals, LATCHED_SUB_QOS),
-            self.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_SUB_QOS),
-            self.create_subscription(MasterDesignation, "/swarm/master", self._on_master, LATCHED_SUB_QOS),
-            self.create_subscription(PointCloud2, "/swarm/map_points", self._on_map_points, LATCHED_SUB_QOS)]
+            self.create_subscription(GoalAssignment, topics.GOALS, self._on_goals, LATCHED_SUB_QOS),
+            self.create_subscription(VirtualRegion, topics.REGION, self._on_region, LATCHED_SUB_QOS),
+            self.create_subscription(MasterDesignation, topics.MASTER, self._on_master, LATCHED_SUB_QOS),
+            self.create_subscription(PointCloud2, topics.MAP_POINTS, self._on_map_points, LATCHED_SUB_QOS)]
         if self.sensing_source == "simulated":
             self._latched_subs.append(
-                self.create_subscription(ObstacleMap, "/world/obstacles", self._on_obstacles, LATCHED_SUB_QOS))
+                self.create_subscription(ObstacleMap, topics.OBSTACLES, self._on_obstacles, LATCHED_SUB_QOS))
         else:
             self.create_subscription(LaserScan, self.scan_input_topic, self._on_input_scan, SENSOR_QOS)
-        #: lockstep: the first step waits until cmd_vel's writer has matched its subscribers (see _outputs_matched)
-        self._outputs_ready = not self.lockstep
+        #: lockstep: the first step waits until cmd_vel's writer has matched its subscribers (the sim):
+        #: a volatile command published before that is lost (swarm_ros.matched)
+        self._cmd_gate = MatchGate(self, self._cmd_pub, open=not self.lockstep)
         self._startup_timer = None
         self._last_drain = -float("inf")
         self._started_wall = time.monotonic()
@@ -160,7 +162,7 @@ class AgentNode(Node):
                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
-            self.create_subscription(Odometry, f"/{ns}/odom", self._on_odom, STATE_QOS)
+            self.create_subscription(Odometry, topics.odom_topic(self.agent_id), self._on_odom, STATE_QOS)
         self.get_logger().info(
             f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
             f"{self.sensing_source}{' ' + self.scan_input_topic if self.sensing_source == 'topic' else ''}, "
@@ -176,18 +178,16 @@ class AgentNode(Node):
         try:
             stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
         except ConfigError as exc:
-            self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
+            self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
             return
-        self._poses[stamp_ns] = pos
-        _trim(self._poses)
+        self._poses.put(stamp_ns, pos)
         if self.lockstep:
             self._try_step()
         elif stamp_ns == max(self._poses):
             self._control_tick(stamp_ns)
 
     def _on_status(self, msg: MissionStatus) -> None:
-        self._statuses[int(msg.step)] = msg
-        _trim(self._statuses)
+        self._statuses.put(int(msg.step), msg)
         self._try_step()
 
     def _on_goals(self, msg: GoalAssignment) -> None:
@@ -196,9 +196,8 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/goals seq {msg.seq}: {exc}")
             return
-        self._goal_plans[int(msg.seq)] = plan
+        self._goal_plans.put(int(msg.seq), plan)
         self._plan_stamps[("goals", int(msg.seq))] = convert.stamp_to_ns(msg.header.stamp)
-        _trim(self._goal_plans)
         self._try_step()
 
     def _on_region(self, msg: VirtualRegion) -> None:
@@ -236,8 +235,7 @@ class AgentNode(Node):
         self._try_step()
 
     def _on_input_scan(self, msg: LaserScan) -> None:
-        self._input_scans[convert.stamp_to_ns(msg.header.stamp)] = msg
-        _trim(self._input_scans)
+        self._input_scans.put(convert.stamp_to_ns(msg.header.stamp), msg)
         self._try_step()
 
     # --- helpers ------------------------------------------------------------------------------
@@ -286,11 +284,18 @@ class AgentNode(Node):
             self._applied_region_seq = seq
         if master_term and master_term != self._applied_term:
             self._applied_term = master_term
-        if self.master is not None and not self.master.active and self._applied_term >= self.master.term:
+        in_charge = self.planner_in_charge()
+        if self.master is not None and not self.master.active and in_charge.agent_id == self.agent_id \
+                and in_charge.term >= self.master.term:
             if self._region_in_force is None:
                 raise ConfigError("/swarm/region", "the master was designated before any region was published",
                                   "the central node must publish the Phase 1 region (seq 1) first")
             self.master.activate(self._region_in_force, step, self._map_points)
+
+    def planner_in_charge(self) -> Planner:
+        """The planner in charge under the designation term in force (central before any)."""
+        designation = self._designations.get(self._applied_term)
+        return planner_in_charge(self._applied_term, int(designation.master_id) if designation is not None else -1)
 
     def _sense(self, positions: np.ndarray, stamp_ns: int) -> LaserScan | None:
         """This step's scan: simulated (Eqs. 2-5) or the lidar's; published on /robot_<i>/scan."""
@@ -333,7 +338,7 @@ class AgentNode(Node):
         if (self.master is not None and not self.master.active and status.master_term >= self.master.term
                 and self._map_points is None):
             return False
-        if not self._outputs_matched():
+        if not self._cmd_gate.ready():
             return False
         if self.sensing_source == "simulated":
             return self._sensor is not None
@@ -364,27 +369,11 @@ class AgentNode(Node):
         self._resends = 0
         self._last_progress = time.monotonic()
         if self.master is not None and self.master.active:
-            arrived = (self._region_in_force is not None and self._region_in_force.mode == "arrived"
-                       and status.distance_to_target <= self.params.arrival_tol)
-            self.master.on_step(step, stamp_ns, positions, scan, plan=not arrived)
-        if status.phase in (MissionStatus.ARRIVED, MissionStatus.FAILED) and not self._ended_logged:
+            mode = self._region_in_force.mode if self._region_in_force is not None else None
+            self.master.on_step(step, stamp_ns, positions, scan, mode, float(status.distance_to_target))
+        if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
-
-    def _outputs_matched(self) -> bool:
-        """True once ``cmd_vel``'s writer has matched every subscriber the graph knows (at least one).
-
-        ``cmd_vel`` is reliable but volatile: a command published before our writer has matched the
-        sim's reader is delivered to nobody and never re-sent, and the sim waits for it forever. The
-        sim starts the clock when *its* reader has matched our writer, which says nothing about the
-        other direction (discovery is asymmetric), so the first step checks our side. Once matched,
-        later steps do not check again.
-        """
-        if self._outputs_ready:
-            return True
-        matched = self._cmd_pub.get_subscription_count()
-        self._outputs_ready = matched >= max(1, self.count_subscribers(self._cmd_pub.topic_name))
-        return self._outputs_ready
 
     def take_queued_latched(self) -> int:
         """Take every sample already queued on the latched subscriptions and handle it; returns the count.
@@ -441,7 +430,7 @@ class AgentNode(Node):
                     waits.append(f"/swarm/{name} {seq}")
         if self.sensing_source == "simulated" and self._sensor is None:
             waits.append("the /world/obstacles map")
-        if not self._outputs_matched():
+        if not self._cmd_gate.ready():
             waits.append(f"{self._cmd_pub.topic_name}'s subscribers to match")
         graph = (f"graph: {self.count_publishers('/swarm/status')} /swarm/status and "
                  f"{self.count_publishers('/swarm/poses')} /swarm/poses publisher(s), cmd_vel matched by "
@@ -494,12 +483,6 @@ class AgentNode(Node):
             if scan is not None:
                 self.master.add_own_scan(scan)
             self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
-
-
-def _trim(cache: dict) -> None:
-    """Keep the newest ``_KEEP`` entries of a step-keyed cache."""
-    while len(cache) > _KEEP:
-        del cache[min(cache)]
 
 
 def probe_agent_id() -> int | None:

@@ -5,8 +5,9 @@ virtual circle towards the target T and tells the swarm its centre (Sec. III end
 that is :class:`MasterRole`: it subscribes to every other agent's ``/robot_<j>/scan`` (the node hands
 it its own scan directly), fuses the scans of one step into world points (Eqs. 3-5, each scan with
 that agent's pose at the scan's stamp), runs :class:`swarm_core.roles.MasterPlanner` on the
-schedule of the headless mission, publishes ``/swarm/region`` (seq increasing) and then
-``/swarm/step_ack`` for every step it is in charge.
+protocol's schedule (:meth:`swarm_core.protocol.Schedule.master_plans`, the headless mission's),
+publishes ``/swarm/region`` (seq increasing) and then ``/swarm/step_ack`` for every step it is in
+charge.
 
 Because the role owns its subscriptions and publishers, a later designation (higher term) naming
 another agent simply destroys it here and creates it there: master failover needs no other change.
@@ -15,30 +16,19 @@ another agent simply destroys it here and creates it there: master failover need
 from __future__ import annotations
 
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
+from swarm_core.protocol import Schedule
 from swarm_core.roles import MasterPlanner
-from swarm_core.vocabulary import RegionResult
+from swarm_core.vocabulary import RegionResult, agent_name
 from swarm_msgs.msg import StepAck, VirtualRegion
 
-from swarm_agent import convert
-from swarm_agent.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS
-
-
-#: Wall s between checks that the ack writer has matched (until it has).
-MATCH_POLL_PERIOD = 0.02
-
-
-def is_replan_step(step: int, first_step: int, every: int) -> bool:
-    """Phase 2 planning schedule: the master plans at ``first_step, first_step + every, ...``.
-
-    ``first_step`` is the first sim step in which the designation is in force (the step after the
-    one in which the central node designated the master), ``every = params.replan_every``.
-    """
-    return step >= first_step and (step - first_step) % every == 0
+from swarm_ros import convert, topics
+from swarm_ros.matched import MatchGate
+from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS
+from swarm_ros.step_cache import StepCache
 
 
 class MasterRole:
@@ -50,25 +40,26 @@ class MasterRole:
         self.agent_id = int(agent_id)
         self.n_agents = int(n_agents)
         self.params = params
+        self.schedule = Schedule.of(params)
         self.term = int(term)
         self.bounds = bounds
         self.planner: MasterPlanner | None = None
         self.first_step: int | None = None
         self.region_seq = 0  # latest VirtualRegion.seq published by this role (0 = none)
         self.last_region: RegionResult | None = None
-        self._scans: dict[int, dict[int, LaserScan]] = {}  # stamp ns -> agent id -> scan
-        self._pending: tuple[int, int, np.ndarray, bool] | None = None  # (step, stamp ns, positions, may plan)
+        self._scans: StepCache = StepCache()  # stamp ns -> {agent id -> scan}
+        #: (step, stamp ns, positions, region mode in force, distance to target) of the step to finish
+        self._pending: tuple[int, int, np.ndarray, str | None, float] | None = None
         self._acked_step = -1
         self._last_plan_ns: int | None = None
-        self._subs = [node.create_subscription(LaserScan, convert.scan_topic(j),
+        self._subs = [node.create_subscription(LaserScan, topics.scan_topic(j),
                                                lambda data, j=j: self._on_scan_cdr(j, data), SENSOR_QOS, raw=True)
                       for j in range(self.n_agents) if j != self.agent_id]
-        self._region_pub = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
-        self._ack_pub = node.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
+        self._region_pub = node.create_publisher(VirtualRegion, topics.REGION, LATCHED_QOS)
+        self._ack_pub = node.create_publisher(StepAck, topics.STEP_ACK, ACK_QOS)
         # the ack is volatile: hold the first one until our writer has matched the sim's reader
-        self._ack_matched = False
-        self._match_timer = node.create_timer(MATCH_POLL_PERIOD, self._poll_ack_match,
-                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self._ack_gate = MatchGate(node, self._ack_pub)
+        self._ack_gate.when_ready(self.try_finish)
 
     # --- life cycle ---------------------------------------------------------------------------
 
@@ -92,31 +83,9 @@ class MasterRole:
             f"master (term {self.term}) active from step {first_step}, first region seq {first_region.seq} "
             f"at ({first_region.center[0]:.2f}, {first_region.center[1]:.2f})")
 
-    def ack_writer_matched(self) -> bool:
-        """True once the ack writer has matched every ``/swarm/step_ack`` subscriber the graph knows (>= 1).
-
-        Acks are volatile: one published before our writer has matched the sim's reader reaches
-        nobody and the barrier waits for ever (the sim seeing our writer does not mean we see its
-        reader). Checked until it first holds.
-        """
-        if not self._ack_matched:
-            known = self.node.count_subscribers(self._ack_pub.topic_name)
-            self._ack_matched = self._ack_pub.get_subscription_count() >= max(1, known)
-        return self._ack_matched
-
-    def _poll_ack_match(self) -> None:
-        if self.ack_writer_matched():
-            self._cancel_match_timer()
-            self.try_finish()
-
-    def _cancel_match_timer(self) -> None:
-        if self._match_timer is not None:
-            self.node.destroy_timer(self._match_timer)
-            self._match_timer = None
-
     def destroy(self) -> None:
         """Drop every subscription and publisher of the role (designation moved elsewhere)."""
-        self._cancel_match_timer()
+        self._ack_gate.cancel()
         for sub in self._subs:
             self.node.destroy_subscription(sub)
         self.node.destroy_publisher(self._region_pub)
@@ -130,7 +99,7 @@ class MasterRole:
         try:
             scan = convert.scan_cdr_to_data(data)
         except ConfigError as exc:
-            self.node.get_logger().error(f"ignoring {convert.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
+            self.node.get_logger().error(f"ignoring {topics.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
             return
         self.add_scan(agent_id, scan)
 
@@ -139,33 +108,33 @@ class MasterRole:
         stamp = convert.scan_stamp_ns(msg)
         if self._pending is not None and stamp < self._pending[1]:
             return
-        self._scans.setdefault(stamp, {})[agent_id] = msg
-        while len(self._scans) > 16:
-            del self._scans[min(self._scans)]
+        self._scans.slot(stamp)[agent_id] = msg
         self.try_finish()
 
     # --- lockstep -------------------------------------------------------------------------------
 
-    def on_step(self, step: int, stamp_ns: int, positions: np.ndarray, own_scan: LaserScan, plan: bool = True) -> None:
+    def on_step(self, step: int, stamp_ns: int, positions: np.ndarray, own_scan: LaserScan,
+                region_mode: str | None, distance_to_target: float) -> None:
         """The node has acted in step ``step`` (poses ``positions`` at ``stamp_ns``); plan and ack it.
 
-        ``plan`` false skips planning this step even on schedule (the swarm has arrived).
+        ``region_mode``: the mode of the region in force at the step (None before any);
+        ``distance_to_target`` (m): the step's ``MissionStatus.distance_to_target``. Together they
+        decide the arrival rule: once it holds the master acks without planning.
         """
-        self._pending = (int(step), int(stamp_ns), positions, bool(plan))
+        self._pending = (int(step), int(stamp_ns), positions, region_mode, float(distance_to_target))
         self._scans.setdefault(stamp_ns, {})[self.agent_id] = own_scan
-        for old in [s for s in self._scans if s < stamp_ns]:
-            del self._scans[old]
+        self._scans.drop_below(stamp_ns)
         self.try_finish()
 
     def try_finish(self) -> None:
         """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
-        if self._pending is None or not self.active or not self.ack_writer_matched():
+        if self._pending is None or not self.active or not self._ack_gate.ready():
             return
-        step, stamp_ns, positions, may_plan = self._pending
+        step, stamp_ns, positions, region_mode, distance = self._pending
         held = self._scans.get(stamp_ns, {})
         if len(held) < self.n_agents:
             return
-        if may_plan and is_replan_step(step, self.first_step, self.params.replan_every):
+        if self.schedule.master_plans(step, self.first_step, region_mode, distance):
             points = convert.scans_to_world_points([held[j] for j in range(self.n_agents)], positions)
             self._plan(points, convert.ns_to_stamp(stamp_ns))
         self._ack(step, convert.ns_to_stamp(stamp_ns))
@@ -185,7 +154,7 @@ class MasterRole:
         """
         if not self.active:
             return
-        if self._last_plan_ns is not None and now_ns - self._last_plan_ns < int(self.params.replan_period * 1e9):
+        if not self.schedule.replan_due(now_ns, self._last_plan_ns):
             return
         latest: dict[int, LaserScan] = {}
         for stamp in sorted(self._scans):
@@ -213,7 +182,7 @@ class MasterRole:
         self.last_region = region
 
     def _ack(self, step: int, stamp) -> None:
-        self._ack_pub.publish(StepAck(header=convert.header(stamp), node=convert.robot_ns(self.agent_id),
+        self._ack_pub.publish(StepAck(header=convert.header(stamp), node=agent_name(self.agent_id),
                                       step=int(step), goals_seq=0, region_seq=self.region_seq, load_seq=0,
                                       master_term=0))
         self._acked_step = step

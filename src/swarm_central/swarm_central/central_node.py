@@ -12,8 +12,9 @@ the master designation is in force, and acks every such step on ``/swarm/step_ac
   :meth:`CentralPlanner.choose_master`, latched) and steps back: from the first step whose status
   shows ``master_term >= 1`` the master acks instead.
 
-The decision steps follow :class:`swarm_core.mission.HeadlessMission` exactly (docs/ARCHITECTURE.md
-"Decision steps"), so a ROS run reproduces the headless one. At step 0 it also hands its fitter's
+The decision steps are :class:`swarm_core.protocol.Phase1Schedule`'s, the same object
+:class:`swarm_core.mission.HeadlessMission` follows (docs/ARCHITECTURE.md "Decision steps"), so a ROS
+run reproduces the headless one. At step 0 it also hands its fitter's
 obstacle points to the future master on ``/swarm/map_points`` (latched PointCloud2).
 
 Failure: when no free circle or not enough goals exist, the node logs one clear error and exits
@@ -33,28 +34,29 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.protocol import CentralAction, Phase1Schedule, planner_in_charge
 from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
-from swarm_core.vocabulary import Phase1Plan
+from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
 
-from swarm_agent import convert
-from swarm_agent.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
-from swarm_agent.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
-
-_KEEP = 16
+from swarm_ros import convert, topics
+from swarm_ros.matched import MatchGate
+from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
+from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.step_cache import StepCache
 
 
 class CentralNode(Node):
     """Phase 1 central controller: first circle, goals, loading, master designation.
 
     Parameters: the mission ones (``scenario``, ``n_agents``, ``seed``, ``overrides``, see
-    :mod:`swarm_agent.node_common`), ``lockstep`` (bool, default true); ``use_sim_time`` defaults
+    :mod:`swarm_ros.node_common`), ``lockstep`` (bool, default true); ``use_sim_time`` defaults
     to true.
     """
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("central", **kwargs)
+        super().__init__(CENTRAL, **kwargs)
         self.exit_code = 0
         default_sim_time(self)
         self.scenario: Scenario = declare_mission(self)
@@ -63,33 +65,32 @@ class CentralNode(Node):
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
         self.planner = CentralPlanner(self.scenario, self.scenario.seed)
 
+        #: the decision steps (plan at 0, load at k_c, designate at k_d) and what has been decided
+        self.schedule = Phase1Schedule.of(self.params)
         self.plan: Phase1Plan | None = None
         self.goals_seq = 0
         self.region_seq = 0
         self.load_seq = 0
         self.master_term = 0
-        self.load_time_ns: int | None = None  # stamp of the step in which the load was decided
-        self.load_step: int | None = None
-        self.designation_step: int | None = None
         self.last_step = -1
         self.stepped_back = False
 
-        self._scans: dict[int, dict[int, convert.ScanData]] = {}  # stamp ns -> agent id -> scan
-        self._poses: dict[int, np.ndarray] = {}
-        self._statuses: dict[int, MissionStatus] = {}
+        self._scans: StepCache = StepCache()  # stamp ns -> {agent id -> scan}
+        self._poses: StepCache = StepCache()  # stamp ns -> (N, 2) positions
+        self._statuses: StepCache = StepCache()  # step -> MissionStatus
         self._status_sub = None
         self._poses_sub = None
-        self._ack_matched = False
-        self._ack_timer = None
         self._held_ack: tuple[int, int] | None = None  # (step, stamp ns) decided but not acked yet
 
-        self._goals_pub = self.create_publisher(GoalAssignment, "/swarm/goals", LATCHED_QOS)
-        self._region_pub = self.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
-        self._load_pub = self.create_publisher(ObjectLoad, "/swarm/load", LATCHED_QOS)
-        self._master_pub = self.create_publisher(MasterDesignation, "/swarm/master", LATCHED_QOS)
-        self._ack_pub = self.create_publisher(StepAck, "/swarm/step_ack", ACK_QOS)
-        self._points_pub = self.create_publisher(PointCloud2, "/swarm/map_points", LATCHED_QOS)
-        self._scan_subs = [self.create_subscription(LaserScan, convert.scan_topic(i),
+        self._goals_pub = self.create_publisher(GoalAssignment, topics.GOALS, LATCHED_QOS)
+        self._region_pub = self.create_publisher(VirtualRegion, topics.REGION, LATCHED_QOS)
+        self._load_pub = self.create_publisher(ObjectLoad, topics.LOAD, LATCHED_QOS)
+        self._master_pub = self.create_publisher(MasterDesignation, topics.MASTER, LATCHED_QOS)
+        self._ack_pub = self.create_publisher(StepAck, topics.STEP_ACK, ACK_QOS)
+        #: acks are volatile: the first one waits until the ack writer has matched the sim's reader
+        self._ack_gate = MatchGate(self, self._ack_pub)
+        self._points_pub = self.create_publisher(PointCloud2, topics.MAP_POINTS, LATCHED_QOS)
+        self._scan_subs = [self.create_subscription(LaserScan, topics.scan_topic(i),
                                                     lambda data, i=i: self._on_scan(i, data), SENSOR_QOS, raw=True)
                            for i in range(self.n_agents)]
         self._started = time.monotonic()
@@ -114,35 +115,16 @@ class CentralNode(Node):
             if now - self._last_wait_log > 5.0:
                 self._last_wait_log = now
                 self.get_logger().info(f"waiting for scan publishers of {len(missing)} agents "
-                                       f"(e.g. {convert.scan_topic(missing[0])})")
+                                       f"(e.g. {topics.scan_topic(missing[0])})")
             return
         self.destroy_timer(self._match_timer)
         self.get_logger().info(f"all {self.n_agents} scan publishers matched after "
                                f"{time.monotonic() - self._started:.1f} s")
         self._subscribe_world()
 
-    def _ack_writer_matched(self) -> bool:
-        """True when the ack writer has matched every ``/swarm/step_ack`` subscriber the graph knows (>= 1).
-
-        Acks are volatile: an ack published before our writer has matched the sim's reader reaches
-        nobody and the sim waits for ever. The sim starts the clock once *its* reader has matched our
-        writer, which says nothing about our side (discovery is asymmetric), so check it here.
-        """
-        if not self._ack_matched:
-            known = self.count_subscribers(self._ack_pub.topic_name)
-            self._ack_matched = self._ack_pub.get_subscription_count() >= max(1, known)
-        return self._ack_matched
-
-    def _poll_ack_match(self) -> None:
-        """Steady timer while a decided step's ack is held back: ack it once the writer has matched."""
-        if self._ack_writer_matched():
-            self.destroy_timer(self._ack_timer)
-            self._ack_timer = None
-            self._try_step()
-
     def _subscribe_world(self) -> None:
-        self._poses_sub = self.create_subscription(PoseArray, "/swarm/poses", self._on_poses, STATE_QOS, raw=True)
-        self._status_sub = self.create_subscription(MissionStatus, "/swarm/status", self._on_status, STATE_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
+        self._status_sub = self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
 
     # --- inputs -------------------------------------------------------------------------------------
 
@@ -150,28 +132,22 @@ class CentralNode(Node):
         try:
             msg = convert.scan_cdr_to_data(data)
         except ConfigError as exc:
-            self.get_logger().error(f"ignoring {convert.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
+            self.get_logger().error(f"ignoring {topics.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
             return
-        self._scans.setdefault(convert.scan_stamp_ns(msg), {})[agent_id] = msg
-        while len(self._scans) > _KEEP:
-            del self._scans[min(self._scans)]
+        self._scans.slot(convert.scan_stamp_ns(msg))[agent_id] = msg
         self._try_step()
 
     def _on_poses(self, data: bytes) -> None:
         try:
             stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
-            self._poses[stamp_ns] = pos
         except ConfigError as exc:
-            self.get_logger().error(f"ignoring /swarm/poses: {exc}", throttle_duration_sec=5.0)
+            self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
             return
-        while len(self._poses) > _KEEP:
-            del self._poses[min(self._poses)]
+        self._poses.put(stamp_ns, pos)
         self._try_step()
 
     def _on_status(self, msg: MissionStatus) -> None:
-        self._statuses[int(msg.step)] = msg
-        while len(self._statuses) > _KEEP:
-            del self._statuses[min(self._statuses)]
+        self._statuses.put(int(msg.step), msg)
         self._try_step()
 
     # --- lockstep ------------------------------------------------------------------------------------
@@ -181,10 +157,8 @@ class CentralNode(Node):
             return
         while not self.stepped_back:
             if self._held_ack is not None:
-                if not self._ack_writer_matched():
-                    if self._ack_timer is None:
-                        self._ack_timer = self.create_timer(0.02, self._poll_ack_match,
-                                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
+                if not self._ack_gate.ready():
+                    self._ack_gate.when_ready(self._try_step)  # steady-timer poll until matched
                     return
                 step, stamp_ns = self._held_ack
                 self._held_ack = None
@@ -197,15 +171,16 @@ class CentralNode(Node):
             step = min(pending)
             status = self._statuses[step]
             stamp_ns = convert.stamp_to_ns(status.header.stamp)
-            if status.master_term >= 1:
+            if not planner_in_charge(int(status.master_term), int(status.master_id)).is_central:
                 self._step_back(step)
                 return
-            if status.phase in (MissionStatus.ARRIVED, MissionStatus.FAILED):
+            if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED):
                 self.last_step = step
                 continue
             if stamp_ns not in self._poses:
                 return
-            if self.plan is None and len(self._scans.get(stamp_ns, {})) < self.n_agents:
+            if self.schedule.action(step) is CentralAction.PLAN and \
+                    len(self._scans.get(stamp_ns, {})) < self.n_agents:
                 return
             self._decide(step, stamp_ns, self._poses[stamp_ns])
             if self.exit_code:
@@ -213,28 +188,18 @@ class CentralNode(Node):
             self._held_ack = (step, stamp_ns)  # acked at the top of the loop once the writer has matched
 
     def _decide(self, step: int, stamp_ns: int, positions: np.ndarray) -> None:
-        """All Phase 1 decisions from step-k data (they take effect at step k+1)."""
+        """The Phase 1 decision of step k (:meth:`Phase1Schedule.action`); it takes effect at step k+1."""
         stamp = convert.ns_to_stamp(stamp_ns)
-        if self.plan is None:
+        action = self.schedule.action(step)
+        if action is CentralAction.PLAN:
             held = self._scans[stamp_ns]
             points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
             self._plan(positions, points, stamp, step)
-            return
-        if self.load_seq == 0:
+        elif action is CentralAction.AWAIT_FORMATION:
             if self.planner.formation_converged(positions):
                 self._load(stamp, stamp_ns, step)
-            return
-        if self.master_term == 0 and self._designation_due(step, stamp_ns):
+        elif action is CentralAction.DESIGNATE:
             self._designate(stamp, step)
-
-    def _designation_due(self, step: int, stamp_ns: int) -> bool:
-        """True once the formation has held for ``load_duration`` (sim s).
-
-        Same rule as :class:`swarm_core.mission.HeadlessMission`: converged at step k_c (LOADING
-        from k_c + 1), the master is designated in the first step k > k_c with
-        ``(k - k_c) dt >= load_duration``.
-        """
-        return step > self.load_step and (step - self.load_step) * self.params.dt >= self.params.load_duration - 1e-9
 
     # --- decisions -----------------------------------------------------------------------------------
 
@@ -250,6 +215,7 @@ class CentralNode(Node):
         self.region_seq = region.seq
         self._goals_pub.publish(convert.plan_to_goal_msg(self.plan, 1, stamp))
         self.goals_seq = 1
+        self.schedule.planned(step)
         for sub in self._scan_subs:
             self.destroy_subscription(sub)
         self._scan_subs = []
@@ -261,15 +227,14 @@ class CentralNode(Node):
     def _load(self, stamp, stamp_ns: int, step: int) -> None:
         self._load_pub.publish(convert.load_msg(1, self.plan.center, 0.0, stamp))
         self.load_seq = 1
-        self.load_step = step
-        self.load_time_ns = stamp_ns
+        self.schedule.loaded(step, stamp_ns)
         self.get_logger().info(f"step {step}: formation converged, loading the object")
 
     def _designate(self, stamp, step: int) -> None:
         master = self.planner.choose_master()
         self._master_pub.publish(convert.master_msg(master, 1, self.scenario.seed, "initial random choice", stamp))
         self.master_term = 1
-        self.designation_step = step
+        self.schedule.designated(step)
         self.get_logger().info(f"step {step}: designated robot_{master} as master (term 1, seed {self.scenario.seed})")
 
     def _fail(self, reason: str) -> None:
@@ -280,7 +245,7 @@ class CentralNode(Node):
         rclpy.try_shutdown(context=self.context)
 
     def _ack(self, step: int, stamp_ns: int) -> None:
-        self._ack_pub.publish(StepAck(header=convert.header(convert.ns_to_stamp(stamp_ns)), node="central",
+        self._ack_pub.publish(StepAck(header=convert.header(convert.ns_to_stamp(stamp_ns)), node=CENTRAL,
                                       step=int(step), goals_seq=self.goals_seq, region_seq=self.region_seq,
                                       load_seq=self.load_seq, master_term=self.master_term))
 
@@ -306,7 +271,8 @@ class CentralNode(Node):
         positions = self._poses[stamp_ns]
         now = self.get_clock().now()
         step = int(self._statuses[max(self._statuses)].step) if self._statuses else 0
-        if self.plan is None:
+        action = self.schedule.action(step, now_ns=now.nanoseconds)
+        if action is CentralAction.PLAN:
             latest: dict[int, convert.ScanData] = {}
             for s in sorted(self._scans):
                 latest.update(self._scans[s])
@@ -314,13 +280,12 @@ class CentralNode(Node):
                 return
             points = convert.scans_to_world_points([latest[i] for i in range(self.n_agents)], positions)
             self._plan(positions, points, now.to_msg(), step)
-        elif self.load_seq == 0:
+        elif action is CentralAction.AWAIT_FORMATION:
             if self.planner.formation_converged(positions):
                 self._load(now.to_msg(), now.nanoseconds, step)
-        elif self.master_term == 0:
-            if (now.nanoseconds - self.load_time_ns) * 1e-9 >= self.params.load_duration:
-                self._designate(now.to_msg(), step)
-                self.stepped_back = True
+        elif action is CentralAction.DESIGNATE:
+            self._designate(now.to_msg(), step)
+            self.stepped_back = True
 
 
 def main(args: list[str] | None = None) -> None:

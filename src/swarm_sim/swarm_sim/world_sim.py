@@ -54,19 +54,21 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
-from swarm_agent.convert import array_to_polygon, ns_to_stamp
-from swarm_agent.node_common import declare_mission, executor_of, init_ros
-from swarm_agent.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from swarm_core.errors import ConfigError
 from swarm_core.phase2 import translate_goals
+from swarm_core.protocol import Schedule, distance_to_target, phase_in_force, planner_in_charge
+from swarm_core.reasons import broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
-from swarm_core.vocabulary import REGION_MODES, MissionPhase
+from swarm_core.vocabulary import CENTRAL, REGION_MODES, MissionPhase, agent_name
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             StepAck, VirtualRegion)
+from swarm_ros import topics
+from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
+from swarm_ros.convert import array_to_polygon, ns_to_stamp
+from swarm_ros.node_common import declare_mission, executor_of, init_ros
+from swarm_ros.qos import LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from visualization_msgs.msg import MarkerArray
-
-from swarm_sim.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 
 EXIT_ARRIVED = 0
 EXIT_FAILED = 1
@@ -75,7 +77,7 @@ EXIT_INTERRUPTED = 130
 
 MODES = ("lockstep", "realtime")
 EXECUTORS = ("events", "single_threaded")
-WORLD_FRAME = "world"
+WORLD_FRAME = topics.WORLD_FRAME
 _NS = 1_000_000_000
 
 
@@ -138,6 +140,7 @@ class WorldSimNode(Node):
         self.n = s.n_agents
         self.dt_ns = int(round(p.dt * _NS))
         self.world = WorldModel(s, self.seed)
+        self.schedule = Schedule.of(p)
         self.phase = MissionPhase.PLANNING
         self.failure = ""
         self.arrival_decided = False
@@ -224,20 +227,20 @@ class WorldSimNode(Node):
 
     # ------------------------------------------------------------------------------ set-up
     def _build_publishers(self) -> None:
-        self.clock_pub = self.create_publisher(ClockMsg, "/clock", STATE_QOS)
-        self.obstacles_pub = self.create_publisher(ObstacleMap, "/world/obstacles", LATCHED_QOS)
-        self.odom_pubs = [self.create_publisher(Odometry, f"/robot_{i}/odom", STATE_QOS) for i in range(self.n)]
-        self.poses_pub = self.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
-        self.object_pub = self.create_publisher(ObjectState, "/swarm/object", STATE_QOS)
-        self.status_pub = self.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
-        self.markers_pub = self.create_publisher(MarkerArray, "/swarm/markers", STATE_QOS)
+        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STATE_QOS)
+        self.obstacles_pub = self.create_publisher(ObstacleMap, topics.OBSTACLES, LATCHED_QOS)
+        self.odom_pubs = [self.create_publisher(Odometry, topics.odom_topic(i), STATE_QOS) for i in range(self.n)]
+        self.poses_pub = self.create_publisher(PoseArray, topics.POSES, STATE_QOS)
+        self.object_pub = self.create_publisher(ObjectState, topics.OBJECT, STATE_QOS)
+        self.status_pub = self.create_publisher(MissionStatus, topics.STATUS, STATE_QOS)
+        self.markers_pub = self.create_publisher(MarkerArray, topics.MARKERS, STATE_QOS)
         # reusable messages (mutated in place every step)
         q = yaw_quaternion(self.params.beta)
         self._odoms = []
         for i in range(self.n):
             o = Odometry()
             o.header.frame_id = WORLD_FRAME
-            o.child_frame_id = f"robot_{i}/base_link"
+            o.child_frame_id = topics.base_link_frame(i)
             o.pose.pose.orientation = q
             self._odoms.append(o)
         self._poses = PoseArray(header=Header(frame_id=WORLD_FRAME),
@@ -250,17 +253,17 @@ class WorldSimNode(Node):
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
         subs: list[tuple[str, str, QoSProfile, Any]] = []
         for i in range(self.n):
-            subs.append((f"/robot_{i}/cmd_vel", "geometry_msgs/msg/TwistStamped", RECORD_RELIABLE_QOS,
+            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", RECORD_RELIABLE_QOS,
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
-            subs.append((f"/robot_{i}/scan", "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
+            subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
         subs += [
-            ("/swarm/goals", "swarm_msgs/msg/GoalAssignment", RECORD_LATCHED_QOS, self._on_goals),
-            ("/swarm/region", "swarm_msgs/msg/VirtualRegion", RECORD_LATCHED_QOS, self._on_region),
-            ("/swarm/load", "swarm_msgs/msg/ObjectLoad", RECORD_LATCHED_QOS, self._on_load),
-            ("/swarm/master", "swarm_msgs/msg/MasterDesignation", RECORD_LATCHED_QOS, self._on_master),
-            ("/swarm/map_points", "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS, None),
-            ("/swarm/step_ack", "swarm_msgs/msg/StepAck", RECORD_RELIABLE_QOS, self._on_ack),
+            (topics.GOALS, "swarm_msgs/msg/GoalAssignment", RECORD_LATCHED_QOS, self._on_goals),
+            (topics.REGION, "swarm_msgs/msg/VirtualRegion", RECORD_LATCHED_QOS, self._on_region),
+            (topics.LOAD, "swarm_msgs/msg/ObjectLoad", RECORD_LATCHED_QOS, self._on_load),
+            (topics.MASTER, "swarm_msgs/msg/MasterDesignation", RECORD_LATCHED_QOS, self._on_master),
+            (topics.MAP_POINTS, "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS, None),
+            (topics.STEP_ACK, "swarm_msgs/msg/StepAck", RECORD_RELIABLE_QOS, self._on_ack),
         ]
         own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
                self.status_pub, self.markers_pub]
@@ -302,18 +305,18 @@ class WorldSimNode(Node):
         """Who the clock still waits for: one short phrase per missing node or endpoint."""
         missing: list[str] = []
         for i in range(self.n):
-            if self._subs[f"/robot_{i}/cmd_vel"].get_publisher_count() < 1:
-                missing.append(f"robot_{i} (no publisher on /robot_{i}/cmd_vel)")
-            elif self._subs[f"/robot_{i}/scan"].get_publisher_count() < 1:
-                missing.append(f"robot_{i} (no publisher on /robot_{i}/scan)")
-        need = {f"/robot_{i}" for i in range(self.n)}
+            if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() < 1:
+                missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)})")
+            elif self._subs[topics.scan_topic(i)].get_publisher_count() < 1:
+                missing.append(f"{agent_name(i)} (no publisher on {topics.scan_topic(i)})")
+        need = {"/" + agent_name(i) for i in range(self.n)}
         if self.expect_central:
-            if self._subs["/swarm/goals"].get_publisher_count() < 1:
-                missing.append("central (no publisher on /swarm/goals)")
-            if self._subs["/swarm/step_ack"].get_publisher_count() < 1:
-                missing.append("central (no publisher on /swarm/step_ack)")
-            need.add("/central")
-        for topic, pub in (("/swarm/status", self.status_pub), ("/swarm/poses", self.poses_pub)):
+            if self._subs[topics.GOALS].get_publisher_count() < 1:
+                missing.append(f"{CENTRAL} (no publisher on {topics.GOALS})")
+            if self._subs[topics.STEP_ACK].get_publisher_count() < 1:
+                missing.append(f"{CENTRAL} (no publisher on {topics.STEP_ACK})")
+            need.add("/" + CENTRAL)
+        for topic, pub in ((topics.STATUS, self.status_pub), (topics.POSES, self.poses_pub)):
             infos = self.get_subscriptions_info_by_topic(topic)
             present = {_endpoint_owner(e.node_namespace, e.node_name) for e in infos}
             absent = sorted(need - present, key=lambda x: (len(x), x))
@@ -354,7 +357,7 @@ class WorldSimNode(Node):
         stamp_ns, vx, vy = read_twist_stamped(data)
         v = (vx, vy)
         if not (math.isfinite(v[0]) and math.isfinite(v[1])):
-            self.get_logger().error(f"robot_{i}: non-finite cmd_vel ({v[0]}, {v[1]}) ignored, using zero",
+            self.get_logger().error(f"{agent_name(i)}: non-finite cmd_vel ({v[0]}, {v[1]}) ignored, using zero",
                                     throttle_duration_sec=5.0)
             v = (0.0, 0.0)
         self.latest_cmds[i] = v
@@ -409,8 +412,9 @@ class WorldSimNode(Node):
             self._try_advance()
 
     def _planner_in_charge(self) -> str:
-        """``"central"`` until the master designation is in force, then ``"robot_<master>"``."""
-        return f"robot_{self.master_id}" if self.in_force["master"] >= 1 and self.master_id >= 0 else "central"
+        """Name of the planner in charge (:func:`swarm_core.protocol.planner_in_charge`): ``"central"``
+        until the master designation is in force, then ``"robot_<master>"``."""
+        return planner_in_charge(self.in_force["master"], self.master_id).name
 
     # ------------------------------------------------------------------------------ stepping
     def _apply_plans_in_force(self, seqs: dict[str, int]) -> None:
@@ -434,17 +438,9 @@ class WorldSimNode(Node):
         if self.goals is not None and (self.world.goals is None or self.applied_region != self._goals_region):
             self.world.goals = self.goals.copy()
             self._goals_region = self.applied_region
-        phase = self.phase
-        if phase == MissionPhase.PLANNING and f["goals"]:
-            phase = MissionPhase.FORMING
-        if phase == MissionPhase.FORMING and f["load"]:
-            phase = MissionPhase.LOADING
-        if phase == MissionPhase.LOADING and f["master"]:
-            phase = MissionPhase.TRANSPORTING
-            center = self.loads.get(f["load"], self.plan_center)
-            self.world.load_object(center)
-        if self.arrival_decided:
-            phase = MissionPhase.ARRIVED
+        phase = phase_in_force(self.phase, f["goals"], f["load"], f["master"], self.arrival_decided)
+        if phase == MissionPhase.TRANSPORTING and self.phase != MissionPhase.TRANSPORTING:
+            self.world.load_object(self.loads.get(f["load"], self.plan_center))  # rests on the formation from now
         self.phase = phase
         self.world.phase = phase
 
@@ -456,7 +452,7 @@ class WorldSimNode(Node):
             self._finish(MissionPhase.ARRIVED, "")
             return
         if k >= self.max_steps:
-            self._finish_failed(f"timeout: not arrived after {self.params.max_time} s")
+            self._finish_failed(timeout_reason(self.params.max_time))
             return
         self.barrier.reset(k, t_ns)
         self.step_started_wall = time.monotonic()
@@ -465,14 +461,12 @@ class WorldSimNode(Node):
             self._decide_arrival()
 
     def _decide_arrival(self) -> None:
-        """At step k: region in force 'arrived' and object centre within arrival_tol -> ARRIVED at k+1."""
+        """At step k: the arrival rule (:meth:`swarm_core.protocol.Schedule.arrived`) -> ARRIVED at k+1."""
         if self.phase != MissionPhase.TRANSPORTING or self.arrival_decided:
             return
         region = self.regions.get(self.in_force["region"])
-        if region is None or REGION_MODES[region[2]] != "arrived":
-            return
-        st = self.world.object_status()
-        if float(np.hypot(*(st.center - self.target))) <= self.params.arrival_tol:
+        mode = REGION_MODES[region[2]] if region is not None else None
+        if self.schedule.arrived(mode, self._distance(self.world.object_status())):
             self.arrival_decided = True
 
     def _try_advance(self) -> None:
@@ -511,24 +505,25 @@ class WorldSimNode(Node):
     def _master_ack_ready(self, term: int) -> bool:
         """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
         mid = self.designations[term]
-        ns = f"/robot_{mid}"
-        infos = self.get_publishers_info_by_topic("/swarm/step_ack")
+        ns = "/" + agent_name(mid)
+        infos = self.get_publishers_info_by_topic(topics.STEP_ACK)
         if not any(e.node_namespace == ns for e in infos):
             if not self._waiting_master_pub:
                 self._waiting_master_pub = True
-                self.get_logger().info(f"waiting for the master robot_{mid}'s /swarm/step_ack publisher")
+                self.get_logger().info(f"waiting for the master {agent_name(mid)}'s {topics.STEP_ACK} publisher")
             return False
-        return self._subs["/swarm/step_ack"].get_publisher_count() >= len(infos)
+        return self._subs[topics.STEP_ACK].get_publisher_count() >= len(infos)
 
     def _advance(self, velocities: np.ndarray, named: dict[str, int]) -> None:
         """Integrate step k to t_{k+1}; check object and collisions; publish step k+1."""
         self.world.step(velocities)
         st = self.world.object_status()
         if st.broken:
-            self._finish_failed(f"object broken: {st.reason}")
+            self._finish_failed(broken_reason(st.reason))
             return
         if self.world.collisions:
-            self._finish_failed(self._collision_reason())
+            m = self.world.metrics
+            self._finish_failed(collision_reason(m.obstacle_collision_agents, m.agent_collision_pairs, self.world.t))
             return
         self._apply_plans_in_force(named)
         self._begin_step()
@@ -551,13 +546,6 @@ class WorldSimNode(Node):
                 f"real time x{self.rate:g} is not sustained: the sim is {behind:.1f} sim s behind the wall clock "
                 "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep",
                 throttle_duration_sec=10.0)
-
-    def _collision_reason(self) -> str:
-        m, t = self.world.metrics, self.world.t
-        if m.obstacle_collision_agents:
-            return f"collision: agent(s) {sorted(m.obstacle_collision_agents)} hit an obstacle at t = {t:.2f} s"
-        pairs = sorted(m.agent_collision_pairs)
-        return f"collision: agents {list(pairs[0])} touched at t = {t:.2f} s"
 
     # ------------------------------------------------------------------------------ outputs
     def _publish_state(self, t_ns: int, failure: str = "") -> None:
@@ -593,27 +581,18 @@ class WorldSimNode(Node):
             speed_spread_tolerance=float(p.speed_spread_tol), clearance=float(st.clearance))
 
     def _distance(self, st: Any) -> float:
-        """Distance (m) of the object (once loaded), else the Phase 1 circle or the swarm centre, to T."""
-        if st.loaded:
-            c = st.center
-        elif self.plan_center is not None:
-            c = self.plan_center
-        else:
-            c = self.world.positions.mean(axis=0)
-        return float(np.hypot(*(c - self.target)))
+        """``MissionStatus.distance_to_target`` (m): :func:`swarm_core.protocol.distance_to_target`."""
+        return distance_to_target(self.target, st.center if st.loaded else None, self.plan_center,
+                                  self.world.positions)
 
     def _status_msg(self, st: Any, stamp: Time, failure: str = "") -> MissionStatus:
         dist = self._distance(st)
-        p = self.params
-        eta = -1.0
-        if self.phase == MissionPhase.TRANSPORTING:
-            eta = dist / min(p.v_max, p.phase2_step / p.replan_period)
-        elif self.phase == MissionPhase.ARRIVED:
-            eta = 0.0
+        eta = self.schedule.eta_s(self.phase, dist)
+        eta = -1.0 if eta is None else eta  # MissionStatus: -1 = no estimate
         progress = 1.0 - dist / self.start_distance if self.start_distance > 0 else 1.0
         return MissionStatus(
             header=Header(stamp=stamp, frame_id=WORLD_FRAME), phase=int(self.phase),
-            phase_name=self.phase.name.lower(), step=int(self.world.step_index),
+            phase_name=self.phase.label, step=int(self.world.step_index),
             progress=float(min(1.0, max(0.0, progress))), distance_to_target=dist, eta_s=float(eta),
             goals_seq=self.in_force["goals"], region_seq=self.in_force["region"], load_seq=self.in_force["load"],
             master_term=self.in_force["master"], master_id=int(self.master_id),
@@ -645,13 +624,13 @@ class WorldSimNode(Node):
                 return
         if now - self._last_liveness_check >= 1.0:
             self._last_liveness_check = now
-            gone = [i for i in range(self.n) if self._subs[f"/robot_{i}/cmd_vel"].get_publisher_count() == 0]
+            gone = [i for i in range(self.n) if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0]
             if gone:
-                self._finish_failed(f"node died: {', '.join(f'robot_{i}' for i in gone[:8])} left the graph "
-                                    f"(no publisher on /robot_{gone[0]}/cmd_vel)")
+                self._finish_failed(f"node died: {', '.join(agent_name(i) for i in gone[:8])} left the graph "
+                                    f"(no publisher on {topics.cmd_vel_topic(gone[0])})")
                 return
-            if self.expect_central and self._planner_in_charge() == "central" and \
-                    self.count_publishers("/swarm/goals") == 0:
+            if self.expect_central and self._planner_in_charge() == CENTRAL and \
+                    self.count_publishers(topics.GOALS) == 0:
                 self._finish_failed("central node exited: Phase 1 planning failed (see its log)")
                 return
         if self.mode == "lockstep" and now - self.last_publish_wall > self.resend_period and \
@@ -659,7 +638,7 @@ class WorldSimNode(Node):
             # a subscriber matched late may have missed this step's state (volatile topics): send it again;
             # agents ignore a status or poses of a step they have already acted on
             self.resends += 1
-            missing = [f"robot_{i}" for i in np.flatnonzero(np.isnan(self.barrier.cmds[:, 0]))]
+            missing = [agent_name(i) for i in np.flatnonzero(np.isnan(self.barrier.cmds[:, 0]))]
             self.get_logger().warning(f"step {self.barrier.step}: no cmd_vel from {', '.join(missing[:6])} after "
                                       f"{self.resend_period:.1f} s; re-sending the step's state",
                                       throttle_duration_sec=5.0)
@@ -669,7 +648,7 @@ class WorldSimNode(Node):
             self._publish_state(self.barrier.stamp_ns)
         if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
             b = self.barrier
-            silent = [f"robot_{i}" for i in np.flatnonzero(np.isnan(b.cmds[:, 0]))]
+            silent = [agent_name(i) for i in np.flatnonzero(np.isnan(b.cmds[:, 0]))]
             if b.ack is None:
                 silent.append(f"{self._planner_in_charge()} (no step ack)")
             self._finish_failed(f"node died or stalled: no progress for {self.step_timeout:.0f} s at step {b.step}; "
@@ -700,7 +679,7 @@ class WorldSimNode(Node):
             self.recorder.record(self.status_pub, msg, t_ns)
         wall = time.monotonic() - self.wall_start if self.wall_start else 0.0
         level = self.get_logger().info if phase == MissionPhase.ARRIVED else self.get_logger().error
-        level(f"mission {phase.name.lower()} at t = {self.world.t:.2f} s (step {self.world.step_index}, "
+        level(f"mission {phase.label} at t = {self.world.t:.2f} s (step {self.world.step_index}, "
               f"{wall:.1f} s wall{f', {self.world.t / wall:.1f}x real time' if wall > 0 else ''})"
               f"{': ' + reason if reason else ''}")
         self.close_recording()

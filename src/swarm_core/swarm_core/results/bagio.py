@@ -34,7 +34,7 @@ make the finished file unreadable. The writer notices (the call did not return),
 message not yet in a chunk on disk in memory (at most one chunk, ``chunk_size`` bytes) and, at
 :meth:`BagWriter.close`, rebuilds the bag from the complete records on disk plus those messages:
 nothing accepted by :meth:`BagWriter.write` is lost and the result is consistent. (The swarm's
-nodes never raise from a signal in the first place: ``swarm_agent.node_common.init_ros``.)
+nodes never raise from a signal in the first place: ``swarm_ros.node_common.init_ros``.)
 """
 
 from __future__ import annotations

@@ -28,23 +28,14 @@ from swarm_core.sensing import scan_points
 from swarm_core.vocabulary import REGION_MODES, Phase1Plan, RegionResult, region_mode_code
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, VirtualRegion
 
-WORLD_FRAME = "world"
+from swarm_ros.cdr import CDR_ORIGIN, align, read_header
+from swarm_ros.topics import WORLD_FRAME, base_link_frame, scan_topic
 
 #: RegionResult.mode (swarm_core.vocabulary.REGION_MODES) -> VirtualRegion.MODE_<MODE> constant, by name.
 REGION_MODE_CODES: dict[str, int] = {mode: int(getattr(VirtualRegion, "MODE_" + mode.upper())) for mode in REGION_MODES}
 REGION_MODE_NAMES: dict[int, str] = {v: k for k, v in REGION_MODE_CODES.items()}
 
 _NS_PER_S = 1_000_000_000
-
-
-def robot_ns(agent_id: int) -> str:
-    """Namespace of agent ``agent_id`` (0-based): ``robot_<i>``."""
-    return f"robot_{int(agent_id)}"
-
-
-def scan_topic(agent_id: int) -> str:
-    """Absolute scan topic of an agent: ``/robot_<i>/scan``."""
-    return f"/{robot_ns(agent_id)}/scan"
 
 
 def stamp_to_ns(stamp: Time) -> int:
@@ -90,24 +81,26 @@ def pose_array_cdr_to_array(data: bytes, n_agents: int | None = None) -> tuple[i
     """Serialized (CDR) geometry_msgs/PoseArray -> (stamp ns, ``(N, 2)`` positions), without building
     N Python Pose objects (about 100x faster than deserialising at N = 100; used every step).
 
-    Reads the classic little-endian CDR that rmw_fastrtps writes (encapsulation 0x0001); any other
-    encoding falls back to :func:`rclpy.serialization.deserialize_message`.
+    Reads the classic little-endian CDR that rmw_fastrtps writes (encapsulation 0x0001, header by
+    :func:`swarm_ros.cdr.read_header`); any other encoding falls back to :func:`rclpy.serialization.deserialize_message`.
     """
     buf = memoryview(data)
-    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
+    head = read_header(buf)
+    if head is None:
         from rclpy.serialization import deserialize_message
 
         msg = deserialize_message(bytes(data), PoseArray)
         return stamp_to_ns(msg.header.stamp), poses_to_array(msg, n_agents)
-    body = buf[4:]
-    sec, nsec, slen = struct.unpack_from("<iII", body, 0)
-    frame = bytes(body[12:12 + max(slen - 1, 0)]).decode("utf-8", "replace")
-    if frame not in ("", WORLD_FRAME):
-        raise ConfigError("/swarm/poses.header.frame_id", f"expected '{WORLD_FRAME}', got '{frame}'",
+    if head.frame_id not in ("", WORLD_FRAME):
+        raise ConfigError("/swarm/poses.header.frame_id", f"expected '{WORLD_FRAME}', got '{head.frame_id}'",
                           "publish the poses in the world frame")
-    off = (12 + slen + 3) & ~3
+    body = buf[CDR_ORIGIN:]
+    off = align(head.end, 4)
+    if off + 4 > len(body):
+        raise ConfigError("/swarm/poses", f"truncated message: no pose count in {len(body)} bytes",
+                          "publish a valid geometry_msgs/PoseArray")
     (count,) = struct.unpack_from("<I", body, off)
-    off = (off + 4 + 7) & ~7
+    off = align(off + 4, 8)
     if off + 56 * count > len(body):
         raise ConfigError("/swarm/poses", f"truncated message: {count} poses do not fit in {len(body)} bytes",
                           "publish a valid geometry_msgs/PoseArray")
@@ -118,7 +111,7 @@ def pose_array_cdr_to_array(data: bytes, n_agents: int | None = None) -> tuple[i
                           "publish one pose per agent, index = agent id")
     if not np.all(np.isfinite(pos)):
         raise ConfigError("/swarm/poses.poses", "positions must be finite", "publish finite positions in metres")
-    return int(sec) * _NS_PER_S + int(nsec), pos
+    return head.stamp_ns, pos
 
 
 def array_to_pose_array(positions: np.ndarray, stamp: Time) -> PoseArray:
@@ -146,7 +139,7 @@ def ranges_to_scan(ranges: np.ndarray, stamp: Time, agent_id: int, beta: float, 
     m = d.size
     inc = 2.0 * math.pi / m
     out = np.where(np.isfinite(d) & (d < max_range), d, np.inf)
-    msg = LaserScan(header=header(stamp, f"{robot_ns(agent_id)}/base_link"))
+    msg = LaserScan(header=header(stamp, base_link_frame(agent_id)))
     msg.angle_min = float(beta)
     msg.angle_increment = inc
     msg.angle_max = float(beta + (m - 1) * inc)
@@ -182,18 +175,18 @@ def scan_stamp_ns(msg: "LaserScan | ScanData") -> int:
 def scan_cdr_to_data(data: bytes) -> "ScanData | LaserScan":
     """Serialized (CDR) sensor_msgs/LaserScan -> :class:`ScanData` without Python message objects.
 
-    Classic little-endian CDR (rmw_fastrtps, encapsulation 0x0001); anything else is deserialised
+    Classic little-endian CDR (rmw_fastrtps, encapsulation 0x0001, header by :func:`swarm_ros.cdr.read_header`);
+    anything else is deserialised
     normally and returned as a LaserScan. Raises ConfigError for a truncated message.
     """
     buf = memoryview(data)
-    if len(buf) < 16 or buf[0] != 0 or buf[1] != 1:
+    head = read_header(buf)
+    if head is None:
         from rclpy.serialization import deserialize_message
 
         return deserialize_message(bytes(data), LaserScan)
-    body = buf[4:]
-    sec, nsec, slen = struct.unpack_from("<iII", body, 0)
-    frame = bytes(body[12:12 + max(slen - 1, 0)]).decode("utf-8", "replace")
-    off = (12 + slen + 3) & ~3
+    body = buf[CDR_ORIGIN:]
+    off = align(head.end, 4)
     if off + 32 > len(body):
         raise ConfigError("scan", "truncated LaserScan", "publish a valid sensor_msgs/LaserScan")
     a_min, _a_max, a_inc, _t_inc, _scan_t, r_min, r_max, count = struct.unpack_from("<7fI", body, off)
@@ -202,7 +195,7 @@ def scan_cdr_to_data(data: bytes) -> "ScanData | LaserScan":
         raise ConfigError("scan.ranges", f"truncated: {count} ranges do not fit in {len(body)} bytes",
                           "publish a valid sensor_msgs/LaserScan")
     ranges = np.frombuffer(body, dtype="<f4", count=count, offset=off).copy()
-    return ScanData(stamp_ns=int(sec) * _NS_PER_S + int(nsec), frame_id=frame, angle_min=a_min,
+    return ScanData(stamp_ns=head.stamp_ns, frame_id=head.frame_id, angle_min=a_min,
                     angle_increment=a_inc, range_min=r_min, range_max=r_max, ranges=ranges)
 
 

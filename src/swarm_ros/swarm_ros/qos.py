@@ -18,7 +18,7 @@ Recorder side (``world_sim``'s raw subscriptions, deep queues so a burst loses n
 * ``RECORD_SENSOR_QOS`` scans: best effort (a reliable reader would not match sensor data),
   volatile, depth 50.
 
-This module is the single source of the swarm's QoS: ``swarm_central`` and ``swarm_sim`` import it.
+This module is the single source of the swarm's QoS: every node imports it.
 """
 
 from __future__ import annotations

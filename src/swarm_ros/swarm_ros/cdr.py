@@ -1,21 +1,27 @@
-"""Fast CDR paths for the messages world_sim handles every step (no Python message objects).
+"""Fast CDR paths for the messages the nodes handle every step (no Python message objects).
 
-The lockstep loop publishes N odometries and a PoseArray and reads N commands every step; building
+world_sim's lockstep loop publishes N odometries and a PoseArray and reads N commands every step; building
 and converting rclpy message objects dominates its cost. Here:
 
 * :class:`OdometryTemplate` / :class:`PoseArrayTemplate`: a message serialised once (rclpy's own
   serializer, so the bytes are exactly what rclpy would publish), whose stamp and numbers are then
   patched in place. Field offsets are found by serialising sentinel values, not hard-coded.
+* :func:`read_header`: the one parser of a leading ``std_msgs/Header`` (stamp, frame_id, where the
+  next field starts), used by :func:`read_stamp`, :func:`read_twist_stamped` and the PoseArray /
+  LaserScan readers of :mod:`swarm_ros.convert`;
 * :func:`read_twist_stamped` / :func:`read_stamp`: the stamp and the planar velocity straight from
   the CDR bytes of a ``geometry_msgs/TwistStamped`` / any message that starts with a Header.
 
-Little-endian CDR (what every ROS 2 RMW writes on x86/ARM) is parsed directly; anything else falls
-back to ``rclpy.serialization.deserialize_message``.
+Little-endian CDR (what every ROS 2 RMW writes on x86/ARM; encapsulation ``00 01``) is parsed
+directly; anything else falls back to ``rclpy.serialization.deserialize_message``. Offsets called
+*body* offsets count from :data:`CDR_ORIGIN` (after the 4-byte encapsulation header), which is
+where CDR alignment is measured from.
 """
 
 from __future__ import annotations
 
 import struct
+from typing import NamedTuple
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
@@ -23,13 +29,40 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 
 _STAMP = struct.Struct("<iI")
+_HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length (incl. the NUL)
 _XY = struct.Struct("<dd")
-_U32 = struct.Struct("<I")
 _SENTINEL = 1.2345678901234567e-301  # never a real coordinate
+_NS_PER_S = 1_000_000_000
+
+#: Bytes of the encapsulation header before the CDR body.
+CDR_ORIGIN = 4
 
 
-def _is_le_cdr(data: bytes) -> bool:
-    return len(data) >= 12 and data[0] == 0 and data[1] == 1
+class CdrHeader(NamedTuple):
+    """A message's leading std_msgs/Header read from its CDR bytes."""
+
+    stamp_ns: int  # header.stamp, integer ns
+    frame_id: str  # "" when not asked for
+    end: int  # body offset just past frame_id's terminating NUL (unaligned)
+
+
+def align(offset: int, size: int) -> int:
+    """``offset`` rounded up to a multiple of ``size`` (1, 2, 4 or 8): CDR's alignment of a field."""
+    return (offset + size - 1) & ~(size - 1)
+
+
+def read_header(data: bytes | memoryview, frame: bool = True) -> CdrHeader | None:
+    """The leading std_msgs/Header of classic little-endian CDR ``data``; None for any other encoding.
+
+    ``frame`` false skips decoding ``frame_id`` (returned as ""). Raises nothing: a buffer too short
+    to hold a header also gives None, so the caller falls back to rclpy's deserialiser, which reports it.
+    """
+    if len(data) < CDR_ORIGIN + _HEADER.size or data[0] != 0 or data[1] != 1:
+        return None
+    sec, nsec, slen = _HEADER.unpack_from(data, CDR_ORIGIN)
+    start = CDR_ORIGIN + _HEADER.size
+    frame_id = bytes(data[start:start + max(slen - 1, 0)]).decode("utf-8", "replace") if frame else ""
+    return CdrHeader(int(sec) * _NS_PER_S + int(nsec), frame_id, _HEADER.size + slen)
 
 
 def _offset_of(data: bytes, value: float) -> int:
@@ -41,26 +74,24 @@ def _offset_of(data: bytes, value: float) -> int:
 
 
 def read_stamp(data: bytes, cls: type) -> int:
-    """Header stamp (ns) of a serialised message whose first field is a std_msgs/Header."""
-    if _is_le_cdr(data):
-        sec, nsec = _STAMP.unpack_from(data, 4)
-        return sec * 1_000_000_000 + nsec
+    """Header stamp (ns) of a serialised message of type ``cls`` whose first field is a std_msgs/Header."""
+    head = read_header(data, frame=False)
+    if head is not None:
+        return head.stamp_ns
     msg = deserialize_message(data, cls)
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    return int(msg.header.stamp.sec) * _NS_PER_S + int(msg.header.stamp.nanosec)
 
 
 def read_twist_stamped(data: bytes) -> tuple[int, float, float]:
     """``(stamp ns, linear.x, linear.y)`` of a serialised geometry_msgs/TwistStamped."""
-    if _is_le_cdr(data):
-        sec, nsec = _STAMP.unpack_from(data, 4)
-        (length,) = _U32.unpack_from(data, 12)
-        pos = 16 + length  # after header.frame_id (length includes the terminating NUL)
-        pos = 4 + ((pos - 4 + 7) & ~7)  # float64 alignment, relative to the CDR origin after the 4-byte header
+    head = read_header(data, frame=False)
+    if head is not None:
+        pos = CDR_ORIGIN + align(head.end, 8)  # twist.linear.x: the first float64 after the header
         if pos + 16 <= len(data):
             x, y = _XY.unpack_from(data, pos)
-            return sec * 1_000_000_000 + nsec, x, y
+            return head.stamp_ns, x, y
     msg = deserialize_message(data, TwistStamped)
-    return (int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec),
+    return (int(msg.header.stamp.sec) * _NS_PER_S + int(msg.header.stamp.nanosec),
             float(msg.twist.linear.x), float(msg.twist.linear.y))
 
 
@@ -83,7 +114,7 @@ class OdometryTemplate:
 
     def serialize(self, stamp_ns: int, x: float, y: float, vx: float, vy: float) -> bytes:
         b = self._buf
-        _STAMP.pack_into(b, 4, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        _STAMP.pack_into(b, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
         _XY.pack_into(b, self._pos, x, y)
         _XY.pack_into(b, self._vel, vx, vy)
         return bytes(b)
@@ -111,7 +142,7 @@ class PoseArrayTemplate:
             self._xy = np.ndarray((n, 2), dtype="<f8", buffer=self._buf, offset=offs[0], strides=(stride, 8))
 
     def serialize(self, stamp_ns: int, positions: np.ndarray) -> bytes:
-        _STAMP.pack_into(self._buf, 4, stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+        _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
         if self.n:
             self._xy[:] = positions
         return bytes(self._buf)

@@ -1,0 +1,1 @@
+"""ROS glue every node of the swarm shares: message conversions, QoS, topic names, node set-up, CDR fast paths."""

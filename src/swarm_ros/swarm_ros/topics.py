@@ -1,0 +1,52 @@
+"""The swarm's ROS names: every topic and frame, as constants and functions of the agent id.
+
+Agent ids are 0-based; agent ``i`` lives in namespace ``robot_<i>``
+(:func:`swarm_core.vocabulary.agent_name`). All positions are metres in frame ``world``. The table of
+types, publishers and QoS is docs/ARCHITECTURE.md "ROS names"; the QoS profiles are
+:mod:`swarm_ros.qos`.
+"""
+
+from __future__ import annotations
+
+from swarm_core.vocabulary import agent_name
+
+#: The world frame of every position, velocity, plan and map.
+WORLD_FRAME = "world"
+
+CLOCK = "/clock"  # rosgraph_msgs/Clock, world_sim
+OBSTACLES = "/world/obstacles"  # swarm_msgs/ObstacleMap, world_sim, latched
+POSES = "/swarm/poses"  # geometry_msgs/PoseArray (index = agent id), world_sim
+STATUS = "/swarm/status"  # swarm_msgs/MissionStatus, world_sim
+OBJECT = "/swarm/object"  # swarm_msgs/ObjectState, world_sim
+MARKERS = "/swarm/markers"  # visualization_msgs/MarkerArray, world_sim
+GOALS = "/swarm/goals"  # swarm_msgs/GoalAssignment, central, latched
+REGION = "/swarm/region"  # swarm_msgs/VirtualRegion, central then the master, latched
+MASTER = "/swarm/master"  # swarm_msgs/MasterDesignation, central, latched
+LOAD = "/swarm/load"  # swarm_msgs/ObjectLoad, central, latched
+MAP_POINTS = "/swarm/map_points"  # sensor_msgs/PointCloud2, central, latched
+STEP_ACK = "/swarm/step_ack"  # swarm_msgs/StepAck, central then the master
+
+
+def robot_ns(agent_id: int) -> str:
+    """Namespace of agent ``agent_id`` (0-based), without the leading slash: ``robot_<i>``."""
+    return agent_name(agent_id)
+
+
+def scan_topic(agent_id: int) -> str:
+    """``/robot_<i>/scan``: sensor_msgs/LaserScan of agent ``i`` (simulated, or its real lidar republished)."""
+    return f"/{robot_ns(agent_id)}/scan"
+
+
+def cmd_vel_topic(agent_id: int) -> str:
+    """``/robot_<i>/cmd_vel``: geometry_msgs/TwistStamped (frame ``world``) of agent ``i``."""
+    return f"/{robot_ns(agent_id)}/cmd_vel"
+
+
+def odom_topic(agent_id: int) -> str:
+    """``/robot_<i>/odom``: nav_msgs/Odometry of agent ``i`` (``world`` -> ``robot_<i>/base_link``)."""
+    return f"/{robot_ns(agent_id)}/odom"
+
+
+def base_link_frame(agent_id: int) -> str:
+    """``robot_<i>/base_link``: agent ``i``'s body frame (axes parallel to ``world``, heading beta)."""
+    return f"{robot_ns(agent_id)}/base_link"
