@@ -16,80 +16,47 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_harness import Harness, domain_id  # noqa: E402  (first: names the fix when the workspace is not built)
 from workspace_check import executable  # noqa: E402
+from lockstep_world import FakePeers, FakeWorld  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
-from swarm_ros.qos import ACK_QOS, COMMAND_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS  # noqa: E402
+from swarm_ros.qos import SENSOR_QOS  # noqa: E402
 from swarm_core.dynamics import eq1_velocity  # noqa: E402
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
-from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
+from swarm_core.sensing import scan_points  # noqa: E402
 from swarm_core.vocabulary import RegionResult  # noqa: E402
-from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, StepAck,  # noqa: E402
-                            VirtualRegion)
-from geometry_msgs.msg import PoseArray  # noqa: E402
-from sensor_msgs.msg import PointCloud2  # noqa: E402
+from swarm_msgs.msg import MasterDesignation, StepAck, VirtualRegion  # noqa: E402
 
 AGENT = 3
 
 
-class FakeSim:
-    """Publishes what world_sim and central_node would, records the agent's outputs."""
+class Rig:
+    """The shared fake world (lockstep_world.FakeWorld, recording robot_<AGENT>'s outputs) and the fake
+    central node and other agents (lockstep_world.FakePeers) around the agent under test."""
 
     def __init__(self, h: Harness, scenario) -> None:
-        self.h, self.s, self.p = h, scenario, scenario.params
-        node = h.fake
-        self.obstacles = node.create_publisher(ObstacleMap, "/world/obstacles", LATCHED_QOS)
-        self.poses = node.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
-        self.status = node.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
-        self.goals = node.create_publisher(GoalAssignment, "/swarm/goals", LATCHED_QOS)
-        self.region = node.create_publisher(VirtualRegion, "/swarm/region", LATCHED_QOS)
-        self.master = node.create_publisher(MasterDesignation, "/swarm/master", LATCHED_QOS)
-        self.points = node.create_publisher(PointCloud2, "/swarm/map_points", LATCHED_QOS)
-        self.scan_pubs = {j: node.create_publisher(LaserScan, topics.scan_topic(j), SENSOR_QOS)
-                          for j in range(scenario.n_agents) if j != AGENT}
-        self.cmds: list[TwistStamped] = []
-        self.scans: list[LaserScan] = []
-        self.acks: list[StepAck] = []
-        self.regions: list[VirtualRegion] = []
-        node.create_subscription(TwistStamped, f"/robot_{AGENT}/cmd_vel", self.cmds.append, COMMAND_QOS)
-        node.create_subscription(LaserScan, f"/robot_{AGENT}/scan", self.scans.append, SENSOR_QOS)
-        node.create_subscription(StepAck, "/swarm/step_ack", self.acks.append, ACK_QOS)
-        node.create_subscription(VirtualRegion, "/swarm/region", self._on_region, LATCHED_QOS)
-        self.sensor = RangeSensor(scenario.obstacles, scenario.bounds, self.p.sensor_range, self.p.m)
-
-    def _on_region(self, msg: VirtualRegion) -> None:
-        if msg.planner_id == AGENT:
-            self.regions.append(msg)
-
-    def publish_map(self) -> None:
-        self.obstacles.publish(ObstacleMap(header=convert.header(convert.ns_to_stamp(0)), scenario=self.s.name,
-                                           bounds=convert.array_to_polygon(self.s.bounds),
-                                           obstacles=[convert.array_to_polygon(o) for o in self.s.obstacles]))
-
-    def step(self, k: int, positions: np.ndarray, goals_seq=0, region_seq=0, master_term=0, master_id=-1,
-             distance=50.0) -> None:
-        stamp = convert.ns_to_stamp(int(round(k * self.p.dt * 1e9)))
-        self.poses.publish(convert.array_to_pose_array(positions, stamp))
-        self.status.publish(MissionStatus(header=convert.header(stamp), step=k, goals_seq=goals_seq,
-                                          region_seq=region_seq, master_term=master_term, master_id=master_id,
-                                          phase=1, distance_to_target=distance))
-
-    def stamp_ns(self, k: int) -> int:
-        return int(round(k * self.p.dt * 1e9))
+        self.world = FakeWorld(h, scenario, agents=[AGENT], scans_of=[AGENT])
+        self.peers = FakePeers(h, scenario, scanners=[j for j in range(scenario.n_agents) if j != AGENT])
 
     def cmds_at(self, k: int) -> list[TwistStamped]:
-        return [c for c in self.cmds if convert.stamp_to_ns(c.header.stamp) == self.stamp_ns(k)]
+        return self.world.cmds_at(k, AGENT)
+
+    def acks_at(self, k: int) -> list[StepAck]:
+        return self.world.acks_at(k)
+
+    def regions_by_agent(self) -> list[VirtualRegion]:
+        return [r for r in self.world.region_log if r.planner_id == AGENT]
 
 
 @pytest.fixture()
 def rig():
     h = Harness(offset=11)
     scenario = load_scenario("narrow_corners", check_path=False)
-    sim = FakeSim(h, scenario)
+    sim = Rig(h, scenario)
     agent = h.add(AgentNode(AGENT, context=h.ctx))
     yield h, scenario, sim, agent
     h.close()
@@ -102,29 +69,29 @@ def _vel(msg: TwistStamped) -> np.ndarray:
 def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     h, s, sim, agent = rig
     p = s.params
-    h.spin_until(lambda: sim.status.get_subscription_count() >= 1 and sim.poses.get_subscription_count() >= 1
-                 and sim.goals.get_subscription_count() >= 1 and len(h.fake.get_publishers_info_by_topic(
-                     f"/robot_{AGENT}/cmd_vel")) >= 1, what="agent matched")
-    sim.publish_map()
+    h.spin_until(lambda: sim.world.status.get_subscription_count() >= 1
+                 and sim.world.poses.get_subscription_count() >= 1 and sim.peers.goals.get_subscription_count() >= 1
+                 and len(h.fake.get_publishers_info_by_topic(topics.cmd_vel_topic(AGENT))) >= 1, what="agent matched")
+    sim.world.publish_map()
     pos = np.asarray(s.starts, dtype=np.float64).copy()
 
     # step 0: no goal yet -> zero command; scan has m beams and equals the core's sensor
-    sim.step(0, pos)
-    h.spin_until(lambda: len(sim.cmds_at(0)) == 1 and len(sim.scans) >= 1, what="step-0 scan and cmd_vel")
-    scan = sim.scans[0]
+    sim.world.publish_step(0, pos)
+    h.spin_until(lambda: len(sim.cmds_at(0)) == 1 and len(sim.world.scans[AGENT]) >= 1, what="step-0 scan and cmd_vel")
+    scan = sim.world.scans[AGENT][0]
     assert len(scan.ranges) == p.m and scan.header.frame_id == f"robot_{AGENT}/base_link"
     assert convert.stamp_to_ns(scan.header.stamp) == 0
-    expected = sim.sensor.scan(pos[AGENT:AGENT + 1], p.beta)[0]
+    expected = sim.peers.sensor.scan(pos[AGENT:AGENT + 1], p.beta)[0]
     np.testing.assert_array_equal(convert.scan_ranges(scan), expected.astype(np.float32).astype(np.float64))
     np.testing.assert_array_equal(_vel(sim.cmds_at(0)[0]), [0.0, 0.0])
     assert sim.cmds_at(0)[0].header.frame_id == "world"
 
     # the central's plan (seq 1) and Phase 1 region (seq 1)
-    pts = scan_points(pos, sim.sensor.scan(pos, p.beta), p.beta, p.sensor_range)
+    pts = scan_points(pos, sim.peers.sensor.scan(pos, p.beta), p.beta, p.sensor_range)
     central = CentralPlanner(s, s.seed)
     plan = central.plan(pos, pts)
-    sim.goals.publish(convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0)))
-    sim.region.publish(convert.region_to_msg(central.first_region(), convert.ns_to_stamp(0), -1))
+    sim.peers.goals.publish(convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0)))
+    sim.peers.region.publish(convert.region_to_msg(central.first_region(), convert.ns_to_stamp(0), -1))
 
     # step 1: goal in force -> Eq. 1 for its own row (AgentBrain: Phase 1 synchronised speed
     # limit, see roles.AgentBrain), stamped t_1, exactly once
@@ -132,7 +99,7 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     ref.set_goal(plan.goals[AGENT], center=plan.center)
     ref.on_region(central.first_region())
     pos = pos + 0.01
-    sim.step(1, pos, goals_seq=1, region_seq=1)
+    sim.world.publish_step(1, pos, goals_seq=1, region_seq=1)
     h.spin_until(lambda: len(sim.cmds_at(1)) == 1, what="step-1 cmd_vel")
     want = ref.command(pos)
     np.testing.assert_array_equal(_vel(sim.cmds_at(1)[0]), want)
@@ -143,14 +110,14 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     # step 2: status names goals seq 2 which has not arrived: the agent must wait for it
     goals2 = plan.goals + np.array([0.5, -0.25])
     plan2 = dataclasses.replace(plan, goals=goals2)
-    sim.step(2, pos, goals_seq=2, region_seq=1)
+    sim.world.publish_step(2, pos, goals_seq=2, region_seq=1)
     h.spin_for(0.4)
     assert sim.cmds_at(2) == []
-    sim.goals.publish(convert.plan_to_goal_msg(plan2, 2, convert.ns_to_stamp(0)))
+    sim.peers.goals.publish(convert.plan_to_goal_msg(plan2, 2, convert.ns_to_stamp(0)))
     h.spin_until(lambda: len(sim.cmds_at(2)) == 1, what="step-2 cmd_vel after goals seq 2")
     ref.set_goal(goals2[AGENT], center=plan.center)
     np.testing.assert_array_equal(_vel(sim.cmds_at(2)[0]), ref.command(pos))
-    sim.step(2, pos, goals_seq=2, region_seq=1)  # a duplicate status must not give a second command
+    sim.world.publish_step(2, pos, goals_seq=2, region_seq=1)  # a duplicate status must not give a second command
     h.spin_for(0.3)
     assert len(sim.cmds_at(2)) == 1
 
@@ -158,45 +125,45 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     # runs at the full top speed, i.e. plain Eq. 1 saturated at v_max
     shift = np.array([0.6, 0.2])
     region2 = RegionResult(center=plan.center + shift, radius=p.r_c, seq=2, mode="direct")
-    sim.region.publish(convert.region_to_msg(region2, convert.ns_to_stamp(0), 7))
-    sim.step(3, pos, goals_seq=2, region_seq=2)
+    sim.peers.region.publish(convert.region_to_msg(region2, convert.ns_to_stamp(0), 7))
+    sim.world.publish_step(3, pos, goals_seq=2, region_seq=2)
     h.spin_until(lambda: len(sim.cmds_at(3)) == 1, what="step-3 cmd_vel")
     np.testing.assert_allclose(_vel(sim.cmds_at(3)[0]), eq1_velocity(pos, goals2 + shift, p, rows=[AGENT])[0],
                                rtol=0, atol=1e-12)
 
     # step 4: designated master (term 1, in force): fuses all N scans, plans (first master step), acks
     map_pts = central.fitter.points
-    sim.points.publish(convert.points_to_cloud(map_pts, convert.ns_to_stamp(0)))
-    sim.master.publish(MasterDesignation(header=convert.header(convert.ns_to_stamp(0)), master_id=AGENT, term=1))
-    h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.scan_pubs.values()),
+    sim.peers.points.publish(convert.points_to_cloud(map_pts, convert.ns_to_stamp(0)))
+    sim.peers.master.publish(MasterDesignation(header=convert.header(convert.ns_to_stamp(0)), master_id=AGENT, term=1))
+    h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions")
-    sim.step(4, pos, goals_seq=2, region_seq=2, master_term=1, master_id=AGENT)
+    sim.world.publish_step(4, pos, goals_seq=2, region_seq=2, master_term=1, master_id=AGENT)
     h.spin_until(lambda: len(sim.cmds_at(4)) == 1, what="step-4 cmd_vel")
     h.spin_for(0.2)
-    assert not [a for a in sim.acks if a.step == 4], "the master acked before it had every scan"
-    ranges = sim.sensor.scan(pos, p.beta)
-    stamp4 = convert.ns_to_stamp(sim.stamp_ns(4))
-    for j, pub in sim.scan_pubs.items():
+    assert not sim.acks_at(4), "the master acked before it had every scan"
+    ranges = sim.peers.sensor.scan(pos, p.beta)
+    stamp4 = convert.ns_to_stamp(sim.world.stamp_ns(4))
+    for j, pub in sim.peers.scan_pubs.items():
         pub.publish(convert.ranges_to_scan(ranges[j], stamp4, j, p.beta, p.sensor_range))
-    h.spin_until(lambda: [a for a in sim.acks if a.step == 4], what="master's step-4 ack")
-    ack = [a for a in sim.acks if a.step == 4][0]
+    h.spin_until(lambda: sim.acks_at(4), what="master's step-4 ack")
+    ack = sim.acks_at(4)[0]
     assert ack.node == f"robot_{AGENT}" and ack.region_seq == 3
-    h.spin_until(lambda: sim.regions, what="the region the ack names (latched)")
-    assert len(sim.regions) == 1 and sim.regions[0].seq == 3
+    h.spin_until(lambda: sim.regions_by_agent(), what="the region the ack names (latched)")
+    assert len(sim.regions_by_agent()) == 1 and sim.regions_by_agent()[0].seq == 3
     ref = MasterPlanner(p, region2, bounds=s.bounds, agent_id=AGENT)
     ref.fitter.add_points(map_pts)
     want_region = ref.plan(scan_points(pos, ranges.astype(np.float32).astype(np.float64), p.beta, p.sensor_range))
-    np.testing.assert_array_equal(convert.msg_to_region(sim.regions[0]).center, want_region.center)
+    np.testing.assert_array_equal(convert.msg_to_region(sim.regions_by_agent()[0]).center, want_region.center)
 
     # step 5 is not on the schedule (replan_every steps): ack without a new region
     assert p.replan_every > 1
-    sim.step(5, pos, goals_seq=2, region_seq=3, master_term=1, master_id=AGENT)
-    stamp5 = convert.ns_to_stamp(sim.stamp_ns(5))
+    sim.world.publish_step(5, pos, goals_seq=2, region_seq=3, master_term=1, master_id=AGENT)
+    stamp5 = convert.ns_to_stamp(sim.world.stamp_ns(5))
     h.spin_until(lambda: len(sim.cmds_at(5)) == 1, what="step-5 cmd_vel")
-    for j, pub in sim.scan_pubs.items():
+    for j, pub in sim.peers.scan_pubs.items():
         pub.publish(convert.ranges_to_scan(ranges[j], stamp5, j, p.beta, p.sensor_range))
-    h.spin_until(lambda: [a for a in sim.acks if a.step == 5], what="master's step-5 ack")
-    assert [a for a in sim.acks if a.step == 5][0].region_seq == 3 and len(sim.regions) == 1
+    h.spin_until(lambda: sim.acks_at(5), what="master's step-5 ack")
+    assert sim.acks_at(5)[0].region_seq == 3 and len(sim.regions_by_agent()) == 1
 
     # every step got exactly one command
     for k in range(6):
@@ -206,13 +173,13 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
 
 def test_master_role_moves_with_a_higher_term(rig):
     h, s, sim, agent = rig
-    sim.master.publish(MasterDesignation(master_id=AGENT, term=1))
+    sim.peers.master.publish(MasterDesignation(master_id=AGENT, term=1))
     h.spin_until(lambda: agent.master is not None, what="master role created")
-    h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.scan_pubs.values()),
+    h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions")
-    sim.master.publish(MasterDesignation(master_id=AGENT + 1, term=2, reason="failover test"))
+    sim.peers.master.publish(MasterDesignation(master_id=AGENT + 1, term=2, reason="failover test"))
     h.spin_until(lambda: agent.master is None, what="master role destroyed")
-    h.spin_until(lambda: all(pub.get_subscription_count() == 0 for pub in sim.scan_pubs.values()),
+    h.spin_until(lambda: all(pub.get_subscription_count() == 0 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions gone")
 
 
@@ -273,23 +240,24 @@ def test_topic_sensing_waits_for_the_lidar_and_republishes_it():
     h = Harness(offset=43)
     try:
         s = load_scenario("narrow_corners", check_path=False)
-        sim = FakeSim(h, s)
+        sim = Rig(h, s)
         lidar = h.fake.create_publisher(LaserScan, "/lidar_front", SENSOR_QOS)
         agent = h.add(AgentNode(AGENT, context=h.ctx, parameter_overrides=[
             Parameter("sensing_source", Parameter.Type.STRING, "topic"),
             Parameter("scan_input_topic", Parameter.Type.STRING, "/lidar_front")]))
-        h.spin_until(lambda: sim.status.get_subscription_count() >= 1 and lidar.get_subscription_count() >= 1
+        h.spin_until(lambda: sim.world.status.get_subscription_count() >= 1 and lidar.get_subscription_count() >= 1
                      and h.fake.count_publishers(f"/robot_{AGENT}/scan") == 1, what="agent matched")
         pos = np.asarray(s.starts, dtype=np.float64)
-        sim.step(0, pos)
+        sim.world.publish_step(0, pos)
         h.spin_for(0.4)
         assert sim.cmds_at(0) == [] and agent.steps_done == 0  # no lidar scan for t_0 yet
         scan = LaserScan(header=convert.header(convert.ns_to_stamp(0), "robot_3/lidar"), angle_min=-1.0,
                          angle_increment=0.5, range_min=0.1, range_max=12.0)
         scan.ranges = [1.0, 2.0, float("inf"), 3.0, 4.0]
         lidar.publish(scan)
-        h.spin_until(lambda: len(sim.cmds_at(0)) == 1 and sim.scans, what="step-0 cmd_vel and republished scan")
-        got = sim.scans[-1]
+        h.spin_until(lambda: len(sim.cmds_at(0)) == 1 and sim.world.scans[AGENT],
+                     what="step-0 cmd_vel and republished scan")
+        got = sim.world.scans[AGENT][-1]
         assert got.header.frame_id == "robot_3/lidar" and len(got.ranges) == 5
         np.testing.assert_allclose(convert.scan_to_world_points(got, pos[AGENT]),
                                    convert.scan_to_world_points(scan, pos[AGENT]), atol=1e-6)

@@ -1,5 +1,6 @@
 """swarm_central.CentralNode with fake scans/poses (in-process, own domain), and the central node plus
-N agent nodes driven by a minimal lockstep world (WorldModel) reproducing HeadlessMission step by step."""
+N agent nodes driven by the test lockstep world (lockstep_world.LockstepWorld: WorldModel under the
+sim's barrier, decisions from swarm_core.protocol) reproducing HeadlessMission step by step."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ros_harness import Harness, domain_id  # noqa: E402  (first: names the fix when the workspace is not built)
 from workspace_check import executable  # noqa: E402
+from lockstep_world import LockstepWorld  # noqa: E402
 
 from geometry_msgs.msg import PoseArray, TwistStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
@@ -28,8 +30,8 @@ from swarm_core.roles import CentralPlanner, WorldModel  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_core.sensing import RangeSensor, scan_points  # noqa: E402
 from swarm_core.vocabulary import MissionPhase  # noqa: E402
-from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObstacleMap,  # noqa: E402
-                            StepAck, VirtualRegion)
+from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck,  # noqa: E402
+                            VirtualRegion)
 
 
 def _stamp(k: int, dt: float):
@@ -136,115 +138,6 @@ def test_central_plans_latches_loads_designates_and_steps_back():
         h.close()
 
 
-class MiniLockstepWorld:
-    """The world side of the lockstep protocol around :class:`WorldModel`, as docs/ARCHITECTURE.md says.
-
-    Only what the node test needs: no recording, no markers, no /clock (nodes stamp from the status).
-    """
-
-    def __init__(self, h: Harness, scenario) -> None:
-        self.h, self.s, self.p = h, scenario, scenario.params
-        self.n = scenario.n_agents
-        self.world = WorldModel(scenario, scenario.seed)
-        node = h.fake
-        self.obstacles = node.create_publisher(ObstacleMap, "/world/obstacles", LATCHED_QOS)
-        self.poses = node.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
-        self.status = node.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
-        self.cmds: dict[int, dict[int, np.ndarray]] = {}
-        self.acks: dict[int, list[StepAck]] = {}
-        self.goals: dict[int, GoalAssignment] = {}
-        self.regions: dict[int, VirtualRegion] = {}
-        self.loads: dict[int, ObjectLoad] = {}
-        self.masters: dict[int, MasterDesignation] = {}
-        for i in range(self.n):
-            node.create_subscription(TwistStamped, f"/robot_{i}/cmd_vel", lambda m, i=i: self._on_cmd(i, m),
-                                     COMMAND_QOS)
-        node.create_subscription(StepAck, "/swarm/step_ack", lambda m: self.acks.setdefault(m.step, []).append(m),
-                                 ACK_QOS)
-        node.create_subscription(GoalAssignment, "/swarm/goals", lambda m: self.goals.__setitem__(m.seq, m),
-                                 LATCHED_QOS)
-        node.create_subscription(VirtualRegion, "/swarm/region", lambda m: self.regions.__setitem__(m.seq, m),
-                                 LATCHED_QOS)
-        node.create_subscription(ObjectLoad, "/swarm/load", lambda m: self.loads.__setitem__(m.seq, m), LATCHED_QOS)
-        node.create_subscription(MasterDesignation, "/swarm/master", lambda m: self.masters.__setitem__(m.term, m),
-                                 LATCHED_QOS)
-        self.in_force = dict(goals_seq=0, region_seq=0, load_seq=0, master_term=0)
-        self.phase = MissionPhase.PLANNING
-        self.positions: list[np.ndarray] = []
-        self.phase_log: list[int] = []
-
-    def _on_cmd(self, i: int, msg: TwistStamped) -> None:
-        self.cmds.setdefault(convert.stamp_to_ns(msg.header.stamp), {})[i] = np.array([msg.twist.linear.x,
-                                                                                      msg.twist.linear.y])
-
-    def wait_matched(self, timeout: float) -> None:
-        self.h.spin_until(lambda: self.status.get_subscription_count() >= self.n + 1
-                          and self.poses.get_subscription_count() >= self.n + 1, timeout, "every node matched")
-        self.obstacles.publish(ObstacleMap(header=convert.header(_stamp(0, self.p.dt)), scenario=self.s.name,
-                                           bounds=convert.array_to_polygon(self.s.bounds),
-                                           obstacles=[convert.array_to_polygon(o) for o in self.s.obstacles]))
-
-    def run(self, max_steps: int, timeout_per_step: float = 20.0) -> int:
-        """Step until ARRIVED/FAILED or ``max_steps``; returns the number of steps integrated."""
-        w, p = self.world, self.p
-        load_center = None
-        for k in range(max_steps):
-            # 1. plans acknowledged at step k-1 are in force at k
-            if self.in_force["master_term"] >= 1 and self.phase == MissionPhase.LOADING:
-                self.phase = MissionPhase.TRANSPORTING
-                w.load_object(load_center)
-            elif self.in_force["load_seq"] >= 1 and self.phase == MissionPhase.FORMING:
-                self.phase = MissionPhase.LOADING
-            elif self.in_force["goals_seq"] >= 1 and self.phase == MissionPhase.PLANNING:
-                self.phase = MissionPhase.FORMING
-            w.phase = self.phase
-            self.positions.append(w.positions.copy())
-            self.phase_log.append(int(self.phase))
-            st = w.object_status()
-            dist = float(np.hypot(*(st.center - self.s.target))) if st.loaded else 1e9
-            stamp = _stamp(k, p.dt)
-            self.poses.publish(convert.array_to_pose_array(w.positions, stamp))
-            self.status.publish(MissionStatus(header=convert.header(stamp), step=k, phase=int(self.phase),
-                                              distance_to_target=dist, **self.in_force))
-            charge = "central" if self.in_force["master_term"] == 0 else None
-            stamp_ns = convert.stamp_to_ns(stamp)
-
-            def done() -> bool:
-                if len(self.cmds.get(stamp_ns, {})) < self.n:
-                    return False
-                acks = [a for a in self.acks.get(k, []) if charge is None or a.node == charge]
-                if not acks:
-                    return False
-                a = acks[-1]
-                return ((a.goals_seq == 0 or a.goals_seq in self.goals) and (a.region_seq == 0 or a.region_seq in
-                        self.regions) and (a.load_seq == 0 or a.load_seq in self.loads)
-                        and (a.master_term == 0 or a.master_term in self.masters))
-
-            self.h.spin_until(done, timeout_per_step, f"step {k} to complete")
-            a = [a for a in self.acks[k] if charge is None or a.node == charge][-1]
-            if self.phase == MissionPhase.TRANSPORTING:
-                region = self.regions.get(self.in_force["region_seq"])
-                if region is not None and region.mode == VirtualRegion.MODE_ARRIVED and dist <= p.arrival_tol:
-                    self.phase = MissionPhase.ARRIVED  # as headless: this step is still integrated
-                    w.step(np.array([self.cmds[stamp_ns][i] for i in range(self.n)]))
-                    return k + 1
-                if a.region_seq and self.regions[a.region_seq].mode == VirtualRegion.MODE_BLOCKED:
-                    self.phase = MissionPhase.FAILED
-                    return k
-            for key in self.in_force:
-                self.in_force[key] = max(self.in_force[key], getattr(a, key))
-            if self.in_force["load_seq"] and load_center is None:
-                c = self.loads[self.in_force["load_seq"]].center
-                load_center = np.array([c.x, c.y])
-            v = np.array([self.cmds[stamp_ns][i] for i in range(self.n)])
-            del self.cmds[stamp_ns]
-            w.step(v)
-            if w.object_status().broken or w.collisions:
-                self.phase = MissionPhase.FAILED
-                return k + 1
-        return max_steps
-
-
 def test_central_and_agents_reproduce_the_headless_mission():
     """N = 10 agents + central in one process, lockstep: same trajectory as HeadlessMission.
 
@@ -263,7 +156,7 @@ def test_central_and_agents_reproduce_the_headless_mission():
 
     h = Harness(offset=23)
     try:
-        world = MiniLockstepWorld(h, s)
+        world = LockstepWorld(h, s)
         central = h.add(CentralNode(context=h.ctx))
         agents = [h.add(AgentNode(i, context=h.ctx)) for i in range(s.n_agents)]
         world.wait_matched(timeout=30.0)
@@ -317,7 +210,7 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
                               start_new_session=True) for c in cmds]
     h = Harness(domain=domain)
     try:
-        world = MiniLockstepWorld(h, s)
+        world = LockstepWorld(h, s)
         world.wait_matched(timeout=60.0)
         t0 = time.perf_counter()
         steps = world.run(max_steps)
@@ -409,7 +302,7 @@ def test_real_time_mode_forms_loads_designates_and_moves_on():
         fake = h.fake
         w = WorldModel(s, s.seed)
         clock_pub = fake.create_publisher(ClockMsg, "/clock", 10)
-        world = MiniLockstepWorld(h, s)  # reuse its publishers/recorders; stepping is done here instead
+        world = LockstepWorld(h, s)  # reuse its publishers/recorders; stepping is done here instead
         latest_cmd = np.zeros((n, 2))
 
         def on_cmd(i, msg):
