@@ -1,0 +1,42 @@
+"""Package boundaries: swarm_core imports no ROS, swarm_ros no node package, the node packages not each other."""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+NODE_PACKAGES = ("swarm_agent", "swarm_central", "swarm_sim")
+_IMPORT = re.compile(r"^\s*(?:from|import)\s+([A-Za-z_][\w]*)", re.MULTILINE)
+
+
+def _exec_depends(pkg: str) -> set[str]:
+    root = ET.parse(SRC / pkg / "package.xml").getroot()
+    return {e.text.strip() for e in root if e.tag in ("exec_depend", "depend")}
+
+
+def _imported(pkg: str) -> set[str]:
+    names: set[str] = set()
+    for path in (SRC / pkg).rglob("*.py"):
+        names.update(_IMPORT.findall(path.read_text(encoding="utf-8")))
+    return names
+
+
+@pytest.mark.parametrize("pkg", NODE_PACKAGES)
+def test_node_packages_depend_on_swarm_ros_and_not_on_each_other(pkg):
+    deps = _exec_depends(pkg)
+    assert {"swarm_ros", "swarm_core", "swarm_msgs"} <= deps
+    others = set(NODE_PACKAGES) - {pkg}
+    assert not deps & others, f"{pkg}/package.xml depends on {deps & others}"
+    imported = _imported(pkg) - {pkg}
+    assert not imported & others, f"{pkg} imports {imported & others}"
+    assert "swarm_ros" in imported
+
+
+def test_swarm_ros_depends_on_no_node_package_and_swarm_core_on_no_ros():
+    assert not (_exec_depends("swarm_ros") | _imported("swarm_ros")) & set(NODE_PACKAGES)
+    core = _imported("swarm_core")
+    assert not core & {"rclpy", "swarm_ros", "swarm_msgs", *NODE_PACKAGES}, core
