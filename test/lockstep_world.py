@@ -188,7 +188,7 @@ class LockstepWorld(FakeWorld):
 
             self.h.spin_until(done, timeout_per_step, f"step {k} to complete")
             ack = self.acks_at(k, charge)[-1]
-            if any(q in self.regions and self.regions[q].mode == VirtualRegion.MODE_BLOCKED
+            if any(q in self.regions and self.schedule.region_blocked(REGION_MODES[self.regions[q].mode])
                    for q in range(f["region_seq"] + 1, ack.region_seq + 1)):
                 self.phase = MissionPhase.FAILED
                 return k

@@ -114,6 +114,7 @@ def test_replan_steps_arrival_and_master_plans():
     assert not sc.master_plans(24, 13, "direct", 0.1)
     assert not sc.master_plans(23, 13, "arrived", 0.1)  # arrived: the master stops planning
     assert sc.master_plans(23, 13, "arrived", 0.6)  # centred on T but the object is not there yet
+    assert sc.region_blocked("blocked") and not any(sc.region_blocked(m) for m in ("initial", "direct", None))
 
 
 def test_real_time_replan_period():

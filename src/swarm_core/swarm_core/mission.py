@@ -194,7 +194,7 @@ class HeadlessMission:
                     mode_counts[new_region.mode] = mode_counts.get(new_region.mode, 0) + 1
                     regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
                                         region_mode_code(new_region.mode), k))
-                    if new_region.mode == "blocked":
+                    if schedule.region_blocked(new_region.mode):
                         phase, failure = MissionPhase.FAILED, f"no free circle: {master.blocked_reason}"
                         break
                     pending.append(("region", new_region))

@@ -15,7 +15,8 @@ Phase 1 schedule (the central controller, :class:`Phase1Schedule`)::
 Phase 2 (the master, :class:`Schedule`): from ``k_1 = k_d + 1`` the master plans at every step with
 ``(k - k_1) % replan_every == 0`` (:meth:`Schedule.is_replan_step`), except once the arrival rule
 holds (:meth:`Schedule.arrived`: the region in force has mode ``arrived`` and the object's centre is
-within ``arrival_tol`` of T); then the mission is ARRIVED from k + 1.
+within ``arrival_tol`` of T); then the mission is ARRIVED from k + 1. A region of mode ``blocked``
+fails it (:meth:`Schedule.region_blocked`).
 
 Planner in charge at step k (:func:`planner_in_charge`): the central controller until a master
 designation (term >= 1) is in force at k, then the master of the term in force. It is the one
@@ -162,6 +163,12 @@ class Schedule:
         """Arrival rule at step k: the region in force has mode ``arrived`` and the object's centre is
         within ``arrival_tol`` (m) of T (``distance_to_target``, :func:`distance_to_target`)."""
         return region_mode == "arrived" and distance_to_target <= self.arrival_tol
+
+    @staticmethod
+    def region_blocked(region_mode: str | None) -> bool:
+        """A region of mode ``blocked`` (no free circle ahead, Assumption 2 failed) fails the mission in
+        the step it is decided (headless) or named in an ack (ROS)."""
+        return region_mode == "blocked"
 
     def master_plans(self, step: int, first_step: int, region_mode: str | None, distance: float) -> bool:
         """Lockstep: the master fits a new region at step k (on the schedule and not arrived)."""

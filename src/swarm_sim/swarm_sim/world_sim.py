@@ -485,7 +485,7 @@ class WorldSimNode(Node):
                 (named["master"] and named["master"] not in self.designations):
             return
         for seq in range(self.in_force["region"] + 1, named["region"] + 1):
-            if REGION_MODES[self.regions[seq][2]] == "blocked":
+            if self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
                 self._finish_failed(f"no free circle: the master's region seq {seq} is blocked "
                                     "(Assumption 2 failed: no free circle of radius r_c ahead)")
                 return
@@ -535,7 +535,7 @@ class WorldSimNode(Node):
         named = {"goals": max(self.goal_plans, default=0), "region": max(self.regions, default=0),
                  "load": max(self.loads, default=0), "master": max(self.designations, default=0)}
         for seq in range(self.in_force["region"] + 1, named["region"] + 1):
-            if seq in self.regions and REGION_MODES[self.regions[seq][2]] == "blocked":
+            if seq in self.regions and self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
                 self._finish_failed(f"no free circle: region seq {seq} is blocked")
                 return
         self._decide_arrival()
