@@ -6,9 +6,9 @@ and converting rclpy message objects dominates its cost. Here:
 * :class:`OdometryTemplate` / :class:`PoseArrayTemplate`: a message serialised once (rclpy's own
   serializer, so the bytes are exactly what rclpy would publish), whose stamp and numbers are then
   patched in place. Field offsets are found by serialising sentinel values, not hard-coded.
-* :func:`read_header`: the one parser of a leading ``std_msgs/Header`` (stamp, frame_id, where the
-  next field starts), used by :func:`read_stamp`, :func:`read_twist_stamped` and the PoseArray /
-  LaserScan readers of :mod:`swarm_ros.convert`;
+* :func:`read_header` (from the ROS-free :mod:`swarm_core.cdr_header`): the one parser of a leading
+  ``std_msgs/Header`` (stamp, frame_id, where the next field starts), used by :func:`read_stamp`,
+  :func:`read_twist_stamped` and the PoseArray / LaserScan readers of :mod:`swarm_ros.convert`;
 * :func:`read_twist_stamped` / :func:`read_stamp`: the stamp and the planar velocity straight from
   the CDR bytes of a ``geometry_msgs/TwistStamped`` / any message that starts with a Header.
 
@@ -21,48 +21,20 @@ where CDR alignment is measured from.
 from __future__ import annotations
 
 import struct
-from typing import NamedTuple
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
+from swarm_core.cdr_header import CDR_ORIGIN, CdrHeader, align, read_header
+
+__all__ = ["CDR_ORIGIN", "CdrHeader", "align", "read_header", "read_stamp", "read_twist_stamped",
+           "OdometryTemplate", "PoseArrayTemplate"]
 
 _STAMP = struct.Struct("<iI")
-_HEADER = struct.Struct("<iII")  # stamp.sec, stamp.nanosec, frame_id length (incl. the NUL)
 _XY = struct.Struct("<dd")
 _SENTINEL = 1.2345678901234567e-301  # never a real coordinate
 _NS_PER_S = 1_000_000_000
-
-#: Bytes of the encapsulation header before the CDR body.
-CDR_ORIGIN = 4
-
-
-class CdrHeader(NamedTuple):
-    """A message's leading std_msgs/Header read from its CDR bytes."""
-
-    stamp_ns: int  # header.stamp, integer ns
-    frame_id: str  # "" when not asked for
-    end: int  # body offset just past frame_id's terminating NUL (unaligned)
-
-
-def align(offset: int, size: int) -> int:
-    """``offset`` rounded up to a multiple of ``size`` (1, 2, 4 or 8): CDR's alignment of a field."""
-    return (offset + size - 1) & ~(size - 1)
-
-
-def read_header(data: bytes | memoryview, frame: bool = True) -> CdrHeader | None:
-    """The leading std_msgs/Header of classic little-endian CDR ``data``; None for any other encoding.
-
-    ``frame`` false skips decoding ``frame_id`` (returned as ""). Raises nothing: a buffer too short
-    to hold a header also gives None, so the caller falls back to rclpy's deserialiser, which reports it.
-    """
-    if len(data) < CDR_ORIGIN + _HEADER.size or data[0] != 0 or data[1] != 1:
-        return None
-    sec, nsec, slen = _HEADER.unpack_from(data, CDR_ORIGIN)
-    start = CDR_ORIGIN + _HEADER.size
-    frame_id = bytes(data[start:start + max(slen - 1, 0)]).decode("utf-8", "replace") if frame else ""
-    return CdrHeader(int(sec) * _NS_PER_S + int(nsec), frame_id, _HEADER.size + slen)
 
 
 def _offset_of(data: bytes, value: float) -> int:
