@@ -34,10 +34,10 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
-from swarm_core.protocol import CentralAction, Phase1Schedule, planner_in_charge
+from swarm_core.protocol import CentralAction, Phase1Schedule, first_term, planner_in_charge
 from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
-from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan
+from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan, agent_name
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
@@ -231,11 +231,12 @@ class CentralNode(Node):
         self.get_logger().info(f"step {step}: formation converged, loading the object")
 
     def _designate(self, stamp, step: int) -> None:
-        master = self.planner.choose_master()
-        self._master_pub.publish(convert.master_msg(master, 1, self.scenario.seed, "initial random choice", stamp))
-        self.master_term = 1
+        term = first_term(self.planner.choose_master(), step)
+        self._master_pub.publish(convert.master_msg(term.master_id, term.number, self.scenario.seed, term.reason, stamp))
+        self.master_term = term.number
         self.schedule.designated(step)
-        self.get_logger().info(f"step {step}: designated robot_{master} as master (term 1, seed {self.scenario.seed})")
+        self.get_logger().info(f"step {step}: designated {agent_name(term.master_id)} as master (term {term.number}, "
+                               f"seed {self.scenario.seed})")
 
     def _fail(self, reason: str) -> None:
         """Planning failure: one clear log line, exit code 1 (the sim fails the mission)."""

@@ -31,8 +31,8 @@ import numpy as np
 
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.metrics import convergence_time
-from swarm_core.protocol import (CentralAction, Phase1Schedule, Schedule, distance_to_target, phase_in_force,
-                                 planner_in_charge)
+from swarm_core.protocol import (CentralAction, Phase1Schedule, Schedule, distance_to_target, first_term,
+                                 phase_in_force, planner_in_charge)
 from swarm_core.reasons import broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
@@ -140,7 +140,7 @@ class HeadlessMission:
                 elif kind == "load":
                     load_center, load_seq = value, 1
                 elif kind == "master":
-                    master_id, master_term = value, 1
+                    master_id, master_term = value.master_id, value.number
                 elif kind == "arrived":
                     arrival_decided = True
             pending = []
@@ -178,10 +178,10 @@ class HeadlessMission:
                         phase1.loaded(k)
                         pending.append(("load", plan.center.copy()))
                 elif action is CentralAction.DESIGNATE:
-                    master_id_new = central.choose_master()
+                    term = first_term(central.choose_master(), k)
                     phase1.designated(k)
-                    pending.append(("master", master_id_new))
-                    master = MasterPlanner(p, central.first_region(), bounds=s.bounds, agent_id=master_id_new)
+                    pending.append(("master", term))
+                    master = MasterPlanner(p, central.first_region(), bounds=s.bounds, agent_id=term.master_id)
                     master.fitter.add_points(central.fitter.points)
             else:
                 st = world.object_status()
