@@ -39,7 +39,7 @@ from swarm_core.protocol import Planner, planner_in_charge
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
-from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult
+from swarm_core.vocabulary import MissionPhase, RegionResult
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, topics
 from swarm_ros.matched import MatchGate

@@ -17,7 +17,6 @@ the roles hold no timing policy beyond that, the caller (mission or node) applie
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from typing import Sequence
 
