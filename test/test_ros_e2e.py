@@ -238,3 +238,42 @@ def test_bad_scenario_file_fails_fast(tmp_path):
         err.close()
     text = (tmp_path / "stderr.txt").read_text().strip()
     assert code == 2 and "YAML" in text and "Fix:" in text and "Traceback" not in text, text
+
+
+def test_late_subscriber_gets_the_region_in_force_not_the_stale_phase1_circle(tmp_path):
+    """A transient-local subscriber that joins in Phase 2 gets the master's region, never the central
+    node's seq 1 (the central node withdraws its latched writer once the master is in charge)."""
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from ros_harness import Harness
+    from swarm_msgs.msg import MissionStatus, VirtualRegion
+
+    domain = _domain(74)
+    out = tmp_path / "run"
+    proc, err = _start(["--scenario", "open_field", "--agents", "4", "--out", str(out), "--domain-id", str(domain)],
+                       tmp_path / "stderr.txt")
+    h = Harness(domain=domain)
+    try:
+        statuses: list = []
+        h.fake.create_subscription(MissionStatus, "/swarm/status", statuses.append, 50)
+        h.spin_until(lambda: bool(statuses) and statuses[-1].region_seq >= 3, timeout=180,
+                     what="the master's second region in force")
+        got: list = []
+        late = h.add(Node("late_joiner", context=h.ctx))
+        late.create_subscription(VirtualRegion, "/swarm/region", got.append,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                                            durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        h.spin_until(lambda: bool(got), timeout=30, what="a latched /swarm/region sample")
+        h.spin_for(1.0)  # every writer's latched sample has arrived by now
+        assert [m.seq for m in got if m.seq < 2] == [], f"stale Phase 1 region delivered: {[m.seq for m in got]}"
+        assert max(m.seq for m in got) >= 3
+    finally:
+        h.close()
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                pass
+        _kill_group(proc)
+        err.close()

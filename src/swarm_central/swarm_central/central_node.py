@@ -260,7 +260,20 @@ class CentralNode(Node):
             self._status_sub = self._poses_sub = None
         self._poses.clear()
         self._statuses.clear()
+        self._retire_region_writer()
         self.get_logger().info(f"step {step}: master designation in force, central controller steps back")
+
+    def _retire_region_writer(self) -> None:
+        """The master publishes ``/swarm/region`` from now on: withdraw this node's latched seq 1.
+
+        Two transient-local writers on one topic would both hand their last sample to a subscriber
+        that joins late (RViz, ``ros2 topic echo``, a restarted node), the stale Phase 1 circle among
+        them; with only the master's writer left it gets the plan in force. Readers that were there
+        already keep what they received.
+        """
+        if self._region_pub is not None:
+            self.destroy_publisher(self._region_pub)
+            self._region_pub = None
 
     # --- real time -------------------------------------------------------------------------------------
 
@@ -287,6 +300,7 @@ class CentralNode(Node):
         elif action is CentralAction.DESIGNATE:
             self._designate(now.to_msg(), step)
             self.stepped_back = True
+            self._retire_region_writer()
 
 
 def main(args: list[str] | None = None) -> None:
