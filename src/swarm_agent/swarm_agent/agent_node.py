@@ -50,7 +50,7 @@ from swarm_ros.step_cache import StepCache
 from swarm_agent.master_role import MasterRole
 
 SENSING_SOURCES = ("simulated", "topic")
-#: Scan re-sends per stalled step (lockstep), every ``resend_period`` wall seconds.
+#: Scan re-sends per stalled step (lockstep), every ``scan_resend_period`` wall seconds.
 MAX_RESENDS = 30
 #: Wall s between start-up checks (lockstep, until the first step is done).
 STARTUP_PERIOD = 0.02
@@ -64,7 +64,7 @@ class AgentNode(Node):
     Parameters (besides the mission ones of :func:`swarm_ros.node_common.declare_mission`):
     ``agent_id`` (int, 0..N-1), ``sensing_source`` ("simulated" | "topic"), ``scan_input_topic``
     (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
-    ``resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
+    ``scan_resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
     because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
     time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent), ``executor`` ("events" | "single_threaded", see
     :func:`~swarm_ros.node_common.make_executor`). ``use_sim_time`` defaults to true.
@@ -97,8 +97,8 @@ class AgentNode(Node):
             raise ConfigError("scan_input_topic", "is empty but sensing_source is 'topic'",
                               "pass scan_input_topic:=/your_robot/scan (a sensor_msgs/LaserScan topic)")
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
-        self.resend_period = check_positive("resend_period", self.declare_parameter("resend_period", 1.0).value,
-                                            "pass resend_period:=1.0 (wall seconds)")
+        self.resend_period = check_positive("scan_resend_period", self.declare_parameter("scan_resend_period", 1.0).value,
+                                            "pass scan_resend_period:=1.0 (wall seconds)")
         latency = float(self.declare_parameter("plan_latency", -1.0).value)
         if latency < 0 and latency != -1.0:
             raise ConfigError("plan_latency", f"must be >= 0 s or -1 (= 2 dt), got {latency}", "pass plan_latency:=0.1")
@@ -394,7 +394,7 @@ class AgentNode(Node):
 
     def _startup_tick(self) -> None:
         """Lockstep, until the first step is done: retry the step (waiting on the cmd_vel match) and, once
-        the executor runs and then every ``resend_period`` while stalled, take queued latched samples."""
+        the executor runs and then every ``scan_resend_period`` while stalled, take queued latched samples."""
         if self.last_step >= 0:
             self.destroy_timer(self._startup_timer)
             self._startup_timer = None
