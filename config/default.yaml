@@ -10,8 +10,6 @@ rate: 0                       # 0 = lockstep, as fast as the nodes go (determini
 out: ""                       # output directory (bag/ and summary.json); empty = runs/<UTC timestamp>
 agents_per_process: 1         # 1 = one process per agent; K > 1 = agent_group processes of K agents
 overrides: {}                 # Params fields for every node, e.g. {v_max: 1.0, max_time: 600.0}
-dds_transports: UDPv4         # FASTDDS_BUILTIN_TRANSPORTS of every node (UDPv4: no shared memory between
-                              # processes, see launch_swarm.DEFAULT_DDS_TRANSPORTS); the environment's wins
 
 world_sim:                    # parameters of lib/swarm_sim/world_sim
   discovery_timeout: 60.0     # wall s to wait for every node before failing, naming who is missing

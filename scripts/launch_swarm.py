@@ -14,8 +14,8 @@ any ``AMENT_PREFIX_PATH`` prefix on a stock install):
   processes of K agents each, for large swarms),
 
 each in its own process group, with a fresh ``ROS_DOMAIN_ID`` (``--domain-id``, default derived
-from this process's PID), ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and Fast DDS on UDPv4 only
-(``FASTDDS_BUILTIN_TRANSPORTS``, config ``dds_transports``; see :data:`DEFAULT_DDS_TRANSPORTS`). Node logs go to
+from this process's PID) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``; Fast DDS shared-memory
+files left by dead processes are removed first (:func:`clean_stale_shm`). Node logs go to
 ``<out>/logs/``. ``--rate 0`` (default) is lockstep: deterministic, as fast as the nodes go;
 ``--rate R > 0`` runs in real time times R.
 
@@ -32,6 +32,7 @@ import argparse
 import json
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -50,16 +51,7 @@ if str(ROOT / "src" / "swarm_core") not in sys.path:
 from swarm_core.errors import ConfigError  # noqa: E402
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
-CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown",
-               "dds_transports"}
-#: Fast DDS builtin transports of every process of a run (``FASTDDS_BUILTIN_TRANSPORTS``): UDPv4 only.
-#: Fast DDS 2.14's shared-memory transport (on by default for local peers) can stop delivering to a
-#: participant after another process died holding its segments (SIGKILL, a crash: eProsima/Fast-DDS
-#: #5053, #5469): the peer is matched through UDP discovery and then receives no data at all, which
-#: is the step-0 stall (an agent matched by the sim that never gets a status). UDP over loopback has
-#: no shared state between processes. A user's own FASTDDS_BUILTIN_TRANSPORTS wins over this default.
-DEFAULT_DDS_TRANSPORTS = "UDPv4"
-DDS_TRANSPORT_CHOICES = ("UDPv4", "DEFAULT", "SHM", "UDPv6", "LARGE_DATA")
+CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown"}
 WORLD_SIM_KEYS = {"discovery_timeout", "step_timeout", "scan_grace", "markers_period", "record"}
 SHUTDOWN_KEYS = {"sigint_timeout", "sigterm_timeout"}
 
@@ -127,10 +119,6 @@ def load_config(args: argparse.Namespace) -> dict[str, Any]:
     cfg.setdefault("seed", -1)
     cfg.setdefault("rate", 0.0)
     cfg.setdefault("agents_per_process", 1)
-    cfg.setdefault("dds_transports", DEFAULT_DDS_TRANSPORTS)
-    if cfg["dds_transports"] not in DDS_TRANSPORT_CHOICES:
-        raise ConfigError("dds_transports", f"unknown Fast DDS builtin transport set {cfg['dds_transports']!r}",
-                          f"use one of: {', '.join(DDS_TRANSPORT_CHOICES)} (UDPv4 is the safe default)")
     checks = (("agents", int, lambda v: v >= 0, "pass --agents 10 (0 = the scenario's N)"),
               ("seed", int, lambda v: v >= -1, "pass --seed 0 (-1 = the scenario's seed)"),
               ("rate", (int, float), lambda v: math.isfinite(v) and v >= 0, "pass --rate 0 (lockstep) or e.g. --rate 1"),
@@ -162,10 +150,26 @@ def find_executable(pkg: str, exe: str) -> Path:
                       "run scripts/bootstrap.sh, then '. scripts/env.sh' (or colcon build and source install/setup.bash)")
 
 
-def dds_env(transports: str = DEFAULT_DDS_TRANSPORTS) -> dict[str, str]:
-    """The DDS environment of every process of a run (see :data:`DEFAULT_DDS_TRANSPORTS`)."""
-    return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-            "FASTDDS_BUILTIN_TRANSPORTS": os.environ.get("FASTDDS_BUILTIN_TRANSPORTS", transports)}
+def dds_env() -> dict[str, str]:
+    """The DDS environment of every process of a run (the tests' harness uses the same)."""
+    return {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+def clean_stale_shm() -> int:
+    """Remove Fast DDS shared-memory ports and segments that no live process holds; returns how many.
+
+    With ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps (Jazzy) always gives every
+    participant a shared-memory transport (``FASTDDS_BUILTIN_TRANSPORTS`` is not read then), and
+    Fast DDS 2.14 can fail to deliver through a port or segment that a killed process left behind
+    (eProsima/Fast-DDS #5053, #5469). ``fastdds shm clean`` (shipped with Fast DDS) removes only
+    the ones whose lock no live process holds. Best effort: nothing happens without the tool.
+    """
+    try:
+        out = subprocess.run(["fastdds", "shm", "clean"], capture_output=True, text=True, timeout=20,
+                             stdin=subprocess.DEVNULL).stdout
+    except (OSError, subprocess.SubprocessError):
+        return 0
+    return sum(int(n) for n in re.findall(r"(\d+) zombie (?:ports|segments) cleaned", out))
 
 
 def _domain_in_use(domain: int) -> bool:
@@ -423,7 +427,7 @@ def run(argv: list[str] | None = None) -> int:
     log_dir = out / "logs"
     log_dir.mkdir(exist_ok=True)
     domain = args.domain_id if args.domain_id is not None else free_domain_id(os.getpid())
-    dds = {"ROS_DOMAIN_ID": str(domain), **dds_env(cfg["dds_transports"])}
+    dds = {"ROS_DOMAIN_ID": str(domain), **dds_env()}
     env = dict(os.environ, **dds, PYTHONUNBUFFERED="1")
     os.environ.update(dds)  # the launcher's own status watcher too
     p = scenario.params
@@ -432,6 +436,10 @@ def run(argv: list[str] | None = None) -> int:
     print(f"launch_swarm: {scenario.name}, N = {scenario.n_agents}, seed {scenario.seed}, {mode}, "
           f"ROS_DOMAIN_ID {domain}; output {out}", file=sys.stderr)
 
+    stale = clean_stale_shm()
+    if stale:
+        print(f"launch_swarm: removed {stale} Fast DDS shared-memory files that dead processes had left",
+              file=sys.stderr)
     flag = _stop_flag()
     children: list[Child] = []
     watcher: StatusWatcher | None = None

@@ -1,8 +1,5 @@
 """Suite-wide settings and checks.
 
-* Every process a test starts uses Fast DDS over UDPv4 only, as the launcher's runs do
-  (``scripts/launch_swarm.py``, ``DEFAULT_DDS_TRANSPORTS``), unless the caller set
-  ``FASTDDS_BUILTIN_TRANSPORTS`` itself.
 * Every bag the suite records is checked for consistency (:func:`swarm_core.results.bagcheck.bag_problems`:
   metadata.yaml, MCAP Statistics and the file agree, every message decodes with its own schema,
   rosbags opens it) when the session ends; an inconsistent one fails the run, naming it. Tests that
@@ -15,7 +12,6 @@
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -27,7 +23,6 @@ _ROOT = Path(__file__).resolve().parents[1]
 if str(_ROOT / "src" / "swarm_core") not in sys.path:
     sys.path.insert(0, str(_ROOT / "src" / "swarm_core"))
 
-os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 
 _EXEMPT: set[Path] = set()
 

@@ -82,7 +82,7 @@ class Harness:
     """A private rclpy context with an executor; ``fake`` is a plain node for fake peers."""
 
     def __init__(self, offset: int = 0, domain: int | None = None) -> None:
-        for key, value in _launcher().dds_env().items():  # the launcher's DDS settings (UDPv4 only)
+        for key, value in _launcher().dds_env().items():  # the launcher's DDS settings
             os.environ.setdefault(key, value)
         self.ctx = Context()
         self.domain = domain_id(offset) if domain is None else int(domain)

@@ -24,10 +24,10 @@ summary.json; this file is for users with a full ROS install (``ros2 launch``).
 import time
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler, SetEnvironmentVariable
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
-from launch.substitutions import EnvironmentVariable, LaunchConfiguration
+from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 
@@ -87,9 +87,5 @@ def generate_launch_description() -> LaunchDescription:
                               description="wall s from SIGINT to SIGTERM when the launch ends"),
         DeclareLaunchArgument("sigkill_timeout", default_value="5.0",
                               description="wall s from SIGTERM to SIGKILL"),
-        # Fast DDS on UDPv4 only unless the user chose otherwise: its shared-memory transport can stop
-        # delivering after a peer process died (scripts/launch_swarm.py, DEFAULT_DDS_TRANSPORTS)
-        SetEnvironmentVariable("FASTDDS_BUILTIN_TRANSPORTS",
-                               EnvironmentVariable("FASTDDS_BUILTIN_TRANSPORTS", default_value="UDPv4")),
         OpaqueFunction(function=_nodes),
     ])
