@@ -434,28 +434,21 @@ class BagWriter:
             data = bytes(data)
             publish_ns = log_time_ns if publish_time_ns is None else int(publish_time_ns)
             self._pending.append((topic, data, log_time_ns, publish_ns, int(sequence)))
-            if not self._torn:
-                at = self._stream.tell()
-                try:
+            try:  # from here on the message is kept: in the file, or in _pending for the rebuild at close
+                entry.count += 1
+                self._count += 1
+                self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
+                self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
+                self._dirty = True
+                if not self._torn:  # once torn, messages only go to _pending
+                    at = self._stream.tell()
                     self._writer.add_message(channel_id=entry.channel_id, log_time=log_time_ns, data=data,
                                              publish_time=publish_ns, sequence=sequence)
-                except BaseException:
-                    self._torn = True
-                    raise
-                finally:
-                    entry.count += 1
-                    self._count += 1
-                    self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
-                    self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
-                    self._dirty = True
-                if self._stream.tell() != at:  # a full chunk went to the stream, this message in it
-                    self._pending.clear()
-                return
-            entry.count += 1
-            self._count += 1
-            self._start_ns = log_time_ns if self._start_ns is None else min(self._start_ns, log_time_ns)
-            self._end_ns = log_time_ns if self._end_ns is None else max(self._end_ns, log_time_ns)
-            self._dirty = True
+                    if self._stream.tell() != at:  # a full chunk went to the stream, this message in it
+                        self._pending.clear()
+            except BaseException:  # cut short anywhere above: the file may hold half a record
+                self._torn = True
+                raise
 
     @property
     def message_count(self) -> int:
