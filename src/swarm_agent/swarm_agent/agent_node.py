@@ -429,11 +429,11 @@ class AgentNode(Node):
                 if seq and seq not in held:
                     waits.append(f"/swarm/{name} {seq}")
         if self.sensing_source == "simulated" and self._sensor is None:
-            waits.append("the /world/obstacles map")
+            waits.append(f"the {topics.OBSTACLES} map")
         if not self._cmd_gate.ready():
             waits.append(f"{self._cmd_pub.topic_name}'s subscribers to match")
-        graph = (f"graph: {self.count_publishers('/swarm/status')} /swarm/status and "
-                 f"{self.count_publishers('/swarm/poses')} /swarm/poses publisher(s), cmd_vel matched by "
+        graph = (f"graph: {self.count_publishers(topics.STATUS)} {topics.STATUS} and "
+                 f"{self.count_publishers(topics.POSES)} {topics.POSES} publisher(s), cmd_vel matched by "
                  f"{self._cmd_pub.get_subscription_count()}")
         held = (f"taken: {len(self._statuses)} status, {len(self._poses)} poses, {len(self._goal_plans)} goals, "
                 f"{len(self._regions)} region, {len(self._designations)} master")
