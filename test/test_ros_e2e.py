@@ -23,7 +23,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import re
 import signal
 import subprocess
 import sys
@@ -36,6 +35,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launcher_harness import child_pids, kill_group, pid_alive, start_launcher  # noqa: E402
 
 from swarm_core.results.bagcheck import bag_problems, startup_problems  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
@@ -64,45 +65,6 @@ def _recorded_counts(bag: Path) -> dict[str, int]:
     return {t["topic_metadata"]["name"]: int(t["message_count"]) for t in meta.get("topics_with_message_count") or []}
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    env["PYTHONPATH"] = str(ROOT / "src" / "swarm_core") + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
-def _start(args: list[str], stderr_path: Path) -> tuple[subprocess.Popen, object]:
-    err = open(stderr_path, "wb")
-    proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", *args], env=_env(),
-                            stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
-    return proc, err
-
-
-def _kill_group(proc: subprocess.Popen) -> None:
-    """Test clean-up: end the launcher's process group (its PID) if it still runs."""
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait(timeout=10)
-
-
-def _child_pids(stderr_text: str) -> list[int]:
-    m = re.search(r"\(PIDs ([0-9, ]+)\)", stderr_text)
-    return [int(x) for x in m.group(1).split(",")] if m else []
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:  # a zombie is dead too (its parent has not reaped it yet)
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def _rosbags_decode_all(bag: Path) -> dict[str, int]:
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -117,18 +79,18 @@ def _rosbags_decode_all(bag: Path) -> dict[str, int]:
 
 def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_readable_bag(tmp_path):
     out = tmp_path / "run"
-    proc, err = _start(["--agents", "10", "--seed", "1", "--rate", "0", "--out", str(out),
+    proc, err = start_launcher(["--agents", "10", "--seed", "1", "--rate", "0", "--out", str(out),
                         "--domain-id", str(_domain(71))], tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=600)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text()
     assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
-    pids = _child_pids(text)
+    pids = child_pids(text)
     assert len(pids) == 12, text[-2000:]
-    assert not [p for p in pids if _alive(p)], "child processes left behind"
+    assert not [p for p in pids if pid_alive(p)], "child processes left behind"
 
     ros = json.loads((out / "summary.json").read_text())
     assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
@@ -174,7 +136,7 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
         counts = _recorded_counts(out / "bag")
         return counts.get("/swarm/status", 0) > 10 and counts.get("/robot_0/cmd_vel", 0) > 10
 
-    proc, err = _start(["--agents", "6", "--out", str(out), "--domain-id", str(_domain(72))],
+    proc, err = start_launcher(["--agents", "6", "--out", str(out), "--domain-id", str(_domain(72))],
                        tmp_path / "stderr.txt")
     try:
         wait_until(lambda: clock_started() or proc.poll() is not None, 120, period=0.1)
@@ -185,13 +147,13 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
         os.kill(proc.pid, signal.SIGINT)
         code = proc.wait(timeout=60)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text()
     assert code == 130, text[-2000:]
-    pids = _child_pids(text)
+    pids = child_pids(text)
     assert len(pids) == 8
-    assert not [p for p in pids if _alive(p)], "child processes left behind after SIGINT"
+    assert not [p for p in pids if pid_alive(p)], "child processes left behind after SIGINT"
     counts = _rosbags_decode_all(out / "bag")
     assert counts.get("/swarm/status", 0) > 10 and counts.get("/robot_0/cmd_vel", 0) > 10
     summary = json.loads((out / "summary.json").read_text())
@@ -212,11 +174,11 @@ def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
 def test_bad_input_fails_fast_with_one_clear_line_and_starts_nothing(tmp_path, args, words):
     out = tmp_path / "run"
     t0 = time.monotonic()
-    proc, err = _start([*args, "--out", str(out)], tmp_path / "stderr.txt")
+    proc, err = start_launcher([*args, "--out", str(out)], tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=60)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text().strip()
     assert code == 2, text
@@ -230,11 +192,11 @@ def test_bad_input_fails_fast_with_one_clear_line_and_starts_nothing(tmp_path, a
 def test_bad_scenario_file_fails_fast(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: bad\nbounds: {min: [0, 0], max: [10, 10]\n")
-    proc, err = _start(["--scenario", str(bad), "--out", str(tmp_path / "run")], tmp_path / "stderr.txt")
+    proc, err = start_launcher(["--scenario", str(bad), "--out", str(tmp_path / "run")], tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=60)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text().strip()
     assert code == 2 and "YAML" in text and "Fix:" in text and "Traceback" not in text, text
@@ -250,7 +212,7 @@ def test_late_subscriber_gets_the_region_in_force_not_the_stale_phase1_circle(tm
 
     domain = _domain(74)
     out = tmp_path / "run"
-    proc, err = _start(["--scenario", "open_field", "--agents", "4", "--out", str(out), "--domain-id", str(domain)],
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--out", str(out), "--domain-id", str(domain)],
                        tmp_path / "stderr.txt")
     h = Harness(domain=domain)
     try:
@@ -275,5 +237,5 @@ def test_late_subscriber_gets_the_region_in_force_not_the_stale_phase1_circle(tm
                 proc.wait(timeout=60)
             except subprocess.TimeoutExpired:
                 pass
-        _kill_group(proc)
+        kill_group(proc)
         err.close()

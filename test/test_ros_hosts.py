@@ -32,6 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(ROOT / "scripts"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launcher_harness import child_pids, kill_group, pid_alive, start_launcher  # noqa: E402
 
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
@@ -53,35 +54,6 @@ def _root() -> None:
 def _domain(offset: int) -> int:
     from ros_harness import domain_id
     return domain_id(offset)
-
-
-def _start(args: list[str], stderr_path: Path, env: dict[str, str] | None = None) -> tuple[subprocess.Popen, object]:
-    err = open(stderr_path, "wb")
-    env = dict(os.environ if env is None else env, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", *args], env=env,
-                            stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
-    return proc, err
-
-
-def _kill_group(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait(timeout=10)
-
-
-def _child_pids(text: str) -> list[int]:
-    m = re.search(r"\(PIDs ([0-9, ]+)\)", text)
-    return [int(x) for x in m.group(1).split(",")] if m else []
-
-
-def _alive(pid: int) -> bool:
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except (OSError, IndexError):
-        return False
 
 
 def _leftovers(tag: int) -> list[str]:
@@ -117,23 +89,23 @@ def _wait_clock(out: Path, proc: subprocess.Popen, timeout: float = 180) -> bool
 def test_four_hosts_lockstep_equals_the_single_host_run_over_udp_only_and_leaves_nothing(tmp_path):
     base = ["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0"]
     multi, single = tmp_path / "hosts4", tmp_path / "single"
-    pm, em = _start([*base, "--hosts", "4", "--out", str(multi), "--domain-id", str(_domain(81))],
+    pm, em = start_launcher([*base, "--hosts", "4", "--out", str(multi), "--domain-id", str(_domain(81))],
                     tmp_path / "hosts4.txt")
-    ps, es = _start([*base, "--out", str(single), "--domain-id", str(_domain(82))], tmp_path / "single.txt")
+    ps, es = start_launcher([*base, "--out", str(single), "--domain-id", str(_domain(82))], tmp_path / "single.txt")
     ns: dict[str, int | None] = {}  # network namespace (inode) of each node, read from the kernel
     shm: dict[str, list[str]] = {}
     try:
         assert _wait_clock(multi, pm), (tmp_path / "hosts4.txt").read_text()[-3000:]
         text = (tmp_path / "hosts4.txt").read_text()
         names = ["world_sim", "central"] + [f"robot_{i}" for i in range(4)]
-        for name, pid in zip(names, _child_pids(text)):
+        for name, pid in zip(names, child_pids(text)):
             ns[name] = _netns_inode(f"/proc/{pid}/ns/net")
             shm[name] = _shm_segments(pid)
         code_m = pm.wait(timeout=600)
         code_s = ps.wait(timeout=600)
     finally:
-        _kill_group(pm)
-        _kill_group(ps)
+        kill_group(pm)
+        kill_group(ps)
         em.close()
         es.close()
     text = (tmp_path / "hosts4.txt").read_text()
@@ -141,7 +113,7 @@ def test_four_hosts_lockstep_equals_the_single_host_run_over_udp_only_and_leaves
     assert code_s == 0, (tmp_path / "single.txt").read_text()[-3000:]
 
     # placement: world_sim and central share host 0's namespace; the agents are on hosts 1..3
-    pids = _child_pids(text)
+    pids = child_pids(text)
     assert len(pids) == 6
     root_ns = _netns_inode("/proc/self/ns/net")
     assert len(set(ns.values())) == 4 and root_ns not in ns.values() and None not in ns.values(), ns
@@ -166,7 +138,7 @@ def test_four_hosts_lockstep_equals_the_single_host_run_over_udp_only_and_leaves
 
     # nothing left: no namespace, veth or bridge of this run, no process
     assert _leftovers(pm.pid) == []
-    assert not [p for p in pids if _alive(p)]
+    assert not [p for p in pids if pid_alive(p)]
 
 
 @pytest.mark.parametrize("how", ["sigint", "sigkill"])
@@ -174,16 +146,16 @@ def test_interrupted_or_killed_launcher_leaves_no_namespace_bridge_or_process(tm
     from ros_harness import wait_until
 
     out = tmp_path / "run"
-    proc, err = _start(["--scenario", "open_field", "--agents", "3", "--hosts", "3", "--out", str(out),
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "3", "--hosts", "3", "--out", str(out),
                         "--domain-id", str(_domain(83 if how == "sigint" else 84))], tmp_path / "stderr.txt")
     try:
         assert _wait_clock(out, proc), (tmp_path / "stderr.txt").read_text()[-3000:]
         assert len(_leftovers(proc.pid)) == 3 + 1 + 3, "3 namespaces, the bridge and 3 veths while running"
-        pids = _child_pids((tmp_path / "stderr.txt").read_text())
+        pids = child_pids((tmp_path / "stderr.txt").read_text())
         os.kill(proc.pid, signal.SIGINT if how == "sigint" else signal.SIGKILL)
         code = proc.wait(timeout=60)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text()
     if how == "sigint":
@@ -193,9 +165,9 @@ def test_interrupted_or_killed_launcher_leaves_no_namespace_bridge_or_process(tm
     else:
         assert code == -signal.SIGKILL
         # the janitor notices the launcher's end and removes the rest
-        assert wait_until(lambda: not _leftovers(proc.pid) and not [p for p in pids if _alive(p)], 60, 0.2), \
-            (_leftovers(proc.pid), [p for p in pids if _alive(p)])
-    assert len(pids) == 5 and not [p for p in pids if _alive(p)]
+        assert wait_until(lambda: not _leftovers(proc.pid) and not [p for p in pids if pid_alive(p)], 60, 0.2), \
+            (_leftovers(proc.pid), [p for p in pids if pid_alive(p)])
+    assert len(pids) == 5 and not [p for p in pids if pid_alive(p)]
 
 
 def test_without_root_one_clear_line_and_nothing_started(tmp_path):
@@ -229,7 +201,7 @@ def _probe(env: dict[str, str], seconds: float) -> str:
 def test_discovery_server_mission_arrives_with_every_node_a_client_of_it(tmp_path):
     domain = _domain(85)
     out = tmp_path / "run"
-    proc, err = _start(["--scenario", "open_field", "--agents", "3", "--discovery", "server", "--out", str(out),
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "3", "--discovery", "server", "--out", str(out),
                         "--domain-id", str(domain)], tmp_path / "stderr.txt")
     try:
         assert _wait_clock(out, proc), (tmp_path / "stderr.txt").read_text()[-3000:]
@@ -244,7 +216,7 @@ def test_discovery_server_mission_arrives_with_every_node_a_client_of_it(tmp_pat
         assert _probe(env, 5) == "unseen"
         code = proc.wait(timeout=600)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text()
     assert code == 0, text[-3000:]
@@ -256,13 +228,13 @@ def test_discovery_server_mission_arrives_with_every_node_a_client_of_it(tmp_pat
 
 def test_discovery_server_across_three_hosts(tmp_path):
     out = tmp_path / "run"
-    proc, err = _start(["--scenario", "open_field", "--agents", "3", "--hosts", "3", "--discovery", "server",
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "3", "--hosts", "3", "--discovery", "server",
                         "--out", str(out), "--domain-id", str(_domain(86)), "--set", "max_time=3.0"],
                        tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=300)
     finally:
-        _kill_group(proc)
+        kill_group(proc)
         err.close()
     text = (tmp_path / "stderr.txt").read_text()
     # max_time cuts the mission short (exit 1, "time limit"): what counts is that every node matched
@@ -274,7 +246,7 @@ def test_discovery_server_across_three_hosts(tmp_path):
     sim_log = (out / "logs" / "world_sim.log").read_text()
     assert "starting the clock" in sim_log
     assert _leftovers(proc.pid) == []
-    assert not [p for p in _child_pids(text) if _alive(p)]
+    assert not [p for p in child_pids(text) if pid_alive(p)]
 
 
 def test_benchmark_discovery_quick_prints_both_modes(tmp_path):

@@ -17,6 +17,8 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launcher_harness import pid_alive  # noqa: E402
 
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
@@ -103,17 +105,6 @@ time.sleep(600)
 """
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def test_stop_all_escalates_and_leaves_no_orphans(launcher, tmp_path):
     polite = launcher.Child("polite", [sys.executable, "-c", "import time; print('up', flush=True); time.sleep(600)"],
                             dict(os.environ), tmp_path)
@@ -126,22 +117,22 @@ def test_stop_all_escalates_and_leaves_no_orphans(launcher, tmp_path):
                                               and (tmp_path / "polite.log").read_text().strip()):
             time.sleep(0.05)
         grandchild = int((tmp_path / "stubborn.log").read_text().split()[0])
-        assert _alive(grandchild)
+        assert pid_alive(grandchild)
         t0 = time.monotonic()
         launcher.stop_all([polite, stubborn], sigint_timeout=0.5, sigterm_timeout=0.5)
         assert time.monotonic() - t0 < 10
         assert polite.proc.returncode == -signal.SIGINT, "a well-behaved child ends on the forwarded SIGINT"
         assert stubborn.proc.returncode == -signal.SIGKILL, "SIGINT and SIGTERM ignored: SIGKILL"
         end = time.monotonic() + 5
-        while time.monotonic() < end and _alive(grandchild):
+        while time.monotonic() < end and pid_alive(grandchild):
             time.sleep(0.05)
-        assert not _alive(grandchild), "the child's own child was left behind"
+        assert not pid_alive(grandchild), "the child's own child was left behind"
     finally:
         for c in (polite, stubborn):
             if c.proc.poll() is None:
                 os.killpg(c.pid, signal.SIGKILL)
                 c.proc.wait()
-        if grandchild and _alive(grandchild):
+        if grandchild and pid_alive(grandchild):
             os.kill(grandchild, signal.SIGKILL)
 
 
@@ -225,16 +216,16 @@ time.sleep(600)
     child = None
     try:
         child = int(proc.stdout.readline())
-        assert _alive(child)
+        assert pid_alive(child)
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
         end = time.monotonic() + 10
-        while time.monotonic() < end and _alive(child):
+        while time.monotonic() < end and pid_alive(child):
             time.sleep(0.05)
-        assert not _alive(child), "the child outlived its killed launcher"
+        assert not pid_alive(child), "the child outlived its killed launcher"
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
-        if child and _alive(child):
+        if child and pid_alive(child):
             os.kill(child, signal.SIGKILL)

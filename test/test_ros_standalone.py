@@ -29,6 +29,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launcher_harness import launcher_env, pid_alive  # noqa: E402
 
 from swarm_core.results.bagcheck import bag_problems  # noqa: E402
 
@@ -42,23 +44,6 @@ STRAIN_TOL, SPREAD_TOL = 0.15, 0.5
 pytestmark = pytest.mark.usefixtures("ros_workspace")
 
 
-def _env() -> dict[str, str]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    env["PYTHONPATH"] = str(ROOT / "src" / "swarm_core") + os.pathsep + env.get("PYTHONPATH", "")
-    return env
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    try:
-        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
-    except OSError:
-        return False
-
-
 def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
     from ros_harness import domain_id
 
@@ -67,7 +52,7 @@ def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
         proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", "--robots", "standalone",
                                  "--scenario", "open_field", "--agents", "4", "--out", str(out),
                                  "--set", f"strain_tol={STRAIN_TOL}", "--set", f"speed_spread_tol={SPREAD_TOL}",
-                                 "--domain-id", str(domain_id(81))], env=_env(), stdout=subprocess.DEVNULL,
+                                 "--domain-id", str(domain_id(81))], env=launcher_env(), stdout=subprocess.DEVNULL,
                                 stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
         try:
             code = proc.wait(timeout=480)
@@ -79,7 +64,7 @@ def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
     assert code in (0, 1), f"launcher exited {code}:\n{text[-3000:]}"
     pids = [int(x) for x in re.search(r"\(PIDs ([0-9, ]+)\)", text).group(1).split(",")]
     assert len(pids) == 4 + 3 * 4, text[-2000:]  # monitor, recorder, central, pose source; driver, lidar, agent x4
-    assert not [p for p in pids if _alive(p)], "child processes left behind"
+    assert not [p for p in pids if pid_alive(p)], "child processes left behind"
     logs = sorted((out / "logs").glob("*.log"))
     assert {p.stem for p in logs} >= {"object_monitor", "bag_recorder", "central", "pose_source", "robot_0",
                                       "robot_0_driver", "robot_0_lidar"}
@@ -119,7 +104,7 @@ def test_standalone_refuses_what_real_robots_cannot_do(tmp_path, extra, field):
         key.write_bytes(os.urandom(32))
         extra = [str(key) if x == "KEYFILE" else x for x in extra]
     res = subprocess.run([sys.executable, str(LAUNCHER), "--robots", "standalone", "--out", str(tmp_path / "run"),
-                          *extra], env=_env(), capture_output=True, text=True, timeout=120)
+                          *extra], env=launcher_env(), capture_output=True, text=True, timeout=120)
     assert res.returncode == 2, res.stderr
     line = res.stderr.strip().splitlines()[-1]
     assert line.startswith(f"launch_swarm: {field}:") and "Fix:" in line and "Traceback" not in res.stderr

@@ -143,12 +143,16 @@ def init_ros(args: list[str] | None = None) -> StopRequest:
     return StopRequest().install()
 
 
-def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str] | None = None) -> int:
+def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str] | None = None,
+                  done: Callable[[Node], bool] | None = None) -> int:
     """Jazzy-style main: init, build the node(s), spin until shutdown, always ``try_shutdown``.
 
     ``build`` returns the nodes to spin (one, or several for agent groups). A ConfigError or a
     parameter type error prints ``<prog>: <message>`` and returns 2; a node may request a different
-    exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``.
+    exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``. ``done(first node)``,
+    if given, ends the spin too (a node whose work has a natural end: the recorder, the monitor). The
+    nodes' ``destroy_node`` runs on every way out (a stop signal, Ctrl-C, an error), so a node that
+    holds a file closes it there.
     """
     try:
         stop = init_ros(args)
@@ -165,7 +169,7 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
             executor.add_node(n)
         # spin_once in a loop (not spin()): the loop ends on a stop request (SIGINT/SIGTERM, see
         # StopRequest) or when a node shuts the context down itself (mission over)
-        while nodes[0].context.ok() and not stop.requested:
+        while nodes[0].context.ok() and not stop.requested and not (done is not None and done(nodes[0])):
             executor.spin_once(timeout_sec=0.1)
     except (ConfigError, ParameterException) as exc:
         print(f"{prog}: {_one_line(exc)}", file=sys.stderr)

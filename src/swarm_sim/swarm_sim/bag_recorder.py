@@ -18,22 +18,19 @@ from __future__ import annotations
 import os
 import sys
 import time
-from typing import Any
 
-import rclpy
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 from swarm_core.errors import ConfigError
 from swarm_msgs.msg import MissionStatus
 from swarm_ros import topics
-from swarm_ros.node_common import check_positive, declare_mission, executor_of, init_ros
+from swarm_ros.node_common import check_positive, declare_mission, run_node_main
 from swarm_ros.qos import RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS
 
 from swarm_sim.recorder import TopicRecorder
 
-EXIT_OK, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 2, 130
+EXIT_OK, EXIT_INTERRUPTED = 0, 130
 
 
 def mission_topics(n: int) -> list[tuple[str, str, QoSProfile]]:
@@ -87,36 +84,22 @@ class BagRecorderNode(Node):
         """True ``end_grace`` s after the final status was recorded."""
         return self.ended_at is not None and time.monotonic() - self.ended_at >= self.end_grace
 
+    @property
+    def exit_code(self) -> int:
+        """0 once the mission's end is recorded (:attr:`finished`), 130 when stopped before that."""
+        return EXIT_OK if self.finished else EXIT_INTERRUPTED
+
+    def destroy_node(self) -> None:
+        """Close the bag (every way out of ``main`` comes here, see ``run_node_main``), then the node."""
+        self.recorder.close()
+        print(f"bag_recorder: {self.recorder.total_count()} messages in {self.bag_dir}", file=sys.stderr)
+        super().destroy_node()
+
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_sim/bag_recorder``: record until the mission ends or SIGINT; the bag is closed."""
-    try:
-        stop = init_ros(args)
-    except Exception as exc:  # noqa: BLE001 - bad --ros-args
-        print(f"bag_recorder: bad ROS arguments: {' '.join(str(exc).split())}. Fix: check the --ros-args syntax",
-              file=sys.stderr)
-        sys.exit(EXIT_CONFIG)
-    node: Any = None
-    code = EXIT_CONFIG
-    try:
-        node = BagRecorderNode()
-        executor = executor_of("events", node)
-        executor.add_node(node)
-        while rclpy.ok() and not node.finished and not stop.requested:
-            executor.spin_once(timeout_sec=0.1)
-        code = EXIT_OK if node.finished else EXIT_INTERRUPTED
-    except (ConfigError, ParameterException) as exc:
-        print(f"bag_recorder: {' '.join(str(exc).split())}", file=sys.stderr)
-        code = EXIT_CONFIG
-    except KeyboardInterrupt:
-        code = EXIT_INTERRUPTED
-    finally:
-        if node is not None:
-            node.recorder.close()
-            print(f"bag_recorder: {node.recorder.total_count()} messages in {node.bag_dir}", file=sys.stderr)
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    sys.exit(run_node_main("bag_recorder", lambda: [BagRecorderNode()], args,
+                           done=lambda n: bool(getattr(n, "finished", False))))
 
 
 if __name__ == "__main__":

@@ -31,13 +31,10 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 from std_msgs.msg import Header
@@ -47,7 +44,7 @@ from swarm_core.vocabulary import REGION_MODES, MissionPhase, agent_name
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap, \
     VirtualRegion
 from swarm_ros import convert, topics
-from swarm_ros.node_common import check_positive, declare_mission, executor_of, init_ros
+from swarm_ros.node_common import check_positive, declare_mission, run_node_main
 from swarm_ros.qos import LATCHED_QOS, LATCHED_SUB_QOS, STATE_QOS
 
 EXIT_ARRIVED, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -204,31 +201,8 @@ class ObjectMonitorNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_sim/object_monitor``: spin until the mission ends; exit 0 arrived, 1 failed."""
-    try:
-        stop = init_ros(args)
-    except Exception as exc:  # noqa: BLE001 - bad --ros-args
-        print(f"object_monitor: bad ROS arguments: {' '.join(str(exc).split())}. Fix: check the --ros-args syntax",
-              file=sys.stderr)
-        sys.exit(EXIT_CONFIG)
-    node: Any = None
-    code = EXIT_CONFIG
-    try:
-        node = ObjectMonitorNode()
-        executor = executor_of("events", node)
-        executor.add_node(node)
-        while rclpy.ok() and not node.done and not stop.requested:
-            executor.spin_once(timeout_sec=0.1)
-        code = node.exit_code
-    except (ConfigError, ParameterException) as exc:
-        print(f"object_monitor: {' '.join(str(exc).split())}", file=sys.stderr)
-        code = EXIT_CONFIG
-    except KeyboardInterrupt:
-        code = EXIT_INTERRUPTED
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(code)
+    sys.exit(run_node_main("object_monitor", lambda: [ObjectMonitorNode()], args,
+                           done=lambda n: bool(getattr(n, "done", False))))
 
 
 if __name__ == "__main__":

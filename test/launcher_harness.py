@@ -1,0 +1,60 @@
+"""Starting and ending the launcher (scripts/launch_swarm.py) as a test's child, without rclpy.
+
+The end-to-end tests (``test_ros_e2e``, ``test_ros_hosts``, ``test_ros_launcher``,
+``test_ros_standalone``) run the launcher in its own session and check afterwards that every
+process it started is gone; these helpers are that shared part.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+from typing import IO
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+
+
+def launcher_env(base: dict[str, str] | None = None) -> dict[str, str]:
+    """``base`` (default: this process's environment) with localhost-only discovery, unbuffered output
+    and ``src/swarm_core`` first on ``PYTHONPATH``."""
+    env = dict(os.environ if base is None else base, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    env["PYTHONPATH"] = str(ROOT / "src" / "swarm_core") + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def start_launcher(args: list[str], stderr_path: Path, env: dict[str, str] | None = None,
+                   script: Path = LAUNCHER) -> tuple[subprocess.Popen, IO[bytes]]:
+    """``script --no-progress args`` in a new session, stderr to ``stderr_path``; (process, stderr file)."""
+    err = open(stderr_path, "wb")  # noqa: SIM115 - the caller closes it after the run
+    proc = subprocess.Popen([sys.executable, str(script), "--no-progress", *args], env=launcher_env(env),
+                            stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
+    return proc, err
+
+
+def kill_group(proc: subprocess.Popen) -> None:
+    """Test clean-up: SIGKILL the launcher's process group (its PID) if it still runs, and reap it."""
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait(timeout=10)
+
+
+def child_pids(stderr_text: str) -> list[int]:
+    """The node PIDs the launcher printed ("(PIDs 1, 2, ...)") in its stderr."""
+    m = re.search(r"\(PIDs ([0-9, ]+)\)", stderr_text)
+    return [int(x) for x in m.group(1).split(",")] if m else []
+
+
+def pid_alive(pid: int) -> bool:
+    """True while ``pid`` runs; a zombie (exited, not yet reaped) counts as dead."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except (OSError, IndexError):
+        return False
