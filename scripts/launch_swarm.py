@@ -58,7 +58,7 @@ for _path in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", ROOT / "s
 from launcher.topology import Topology, add_arguments as add_topology_arguments  # noqa: E402
 from swarm_core import launch_defaults  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
-from swarm_ros import shm  # noqa: E402  (no rclpy: file-system helpers only)
+from swarm_ros import shm, startup_gate  # noqa: E402  (no rclpy: file-system helpers only)
 
 import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the real deployment's set)
 
@@ -529,7 +529,16 @@ def run(argv: list[str] | None = None) -> int:
         for name, cmd in cmds:  # before any DDS thread exists here (preexec_fn after fork must stay simple)
             ccmd, cenv, hosts_of[name] = topo.place(name, cmd, env)
             children.append(Child(name, ccmd, cenv, log_dir))
-        watcher = StatusWatcher(domain, label, total, show=not args.no_progress)
+        # DDS participants are created one at a time on this machine (swarm_ros.startup_gate: a Fast DDS
+        # shared-memory race between participants created at the same moment leaves one deaf); the nodes
+        # take the same gate in init_ros
+        note = startup_gate.acquire()
+        try:
+            watcher = StatusWatcher(domain, label, total, show=not args.no_progress)
+        finally:
+            startup_gate.release()
+        if note:
+            print(f"launch_swarm: {note}", file=sys.stderr)
         sim = children[0]
         print(f"launch_swarm: started {len(children)} processes (PIDs {', '.join(str(c.pid) for c in children)}); "
               f"logs in {log_dir}", file=sys.stderr)

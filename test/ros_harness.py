@@ -30,6 +30,7 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
+from swarm_ros import startup_gate  # noqa: E402
 
 _ROOT = Path(__file__).resolve().parents[1]
 REPLAY = _ROOT / "scripts" / "replay.py"
@@ -86,7 +87,12 @@ class Harness:
             os.environ.setdefault(key, value)
         self.ctx = Context()
         self.domain = domain_id(offset) if domain is None else int(domain)
-        rclpy.init(context=self.ctx, domain_id=self.domain)
+        startup_gate.acquire()  # participants are created one at a time, like the nodes' (init_ros)
+        try:
+            rclpy.init(context=self.ctx, domain_id=self.domain)
+            self.fake = Node("fake_peer", context=self.ctx)
+        finally:
+            startup_gate.release()
         # the nodes' executables default to the events executor; SWARM_TEST_EXECUTOR=single_threaded
         # runs the same tests on the classic one
         if os.environ.get("SWARM_TEST_EXECUTOR", "events") == "events":
@@ -94,7 +100,6 @@ class Harness:
             self.executor = EventsExecutor(context=self.ctx)
         else:
             self.executor = SingleThreadedExecutor(context=self.ctx)
-        self.fake = Node("fake_peer", context=self.ctx)
         self.executor.add_node(self.fake)
         self.nodes: list[Node] = [self.fake]
 
@@ -139,8 +144,12 @@ class Listener:
         from swarm_msgs.msg import MissionStatus, ObstacleMap
 
         self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("replay_test_listener", context=self.ctx)
+        startup_gate.acquire()
+        try:
+            rclpy.init(context=self.ctx, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+            self.node = rclpy.create_node("replay_test_listener", context=self.ctx)
+        finally:
+            startup_gate.release()
         self.got: dict[str, list] = {"/swarm/status": [], "/swarm/poses": [], "/world/obstacles": [],
                                      "/robot_0/scan": [], "/clock": []}
         self.lock = threading.Lock()

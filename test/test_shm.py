@@ -4,7 +4,9 @@
 file is deleted from /dev/shm while it runs no longer receives from a publisher that starts
 afterwards, although the publisher matches it (the stall's signature: peers seen, no sample taken),
 and :func:`swarm_ros.shm.deleted_in_use` names the port. The control run (nothing deleted) shows the
-same set-up delivers. The clean is tested on a scratch directory with real flocks.
+same set-up delivers. The clean is tested on a scratch directory with real flocks, the start-up gate
+with real processes (one holder at a time, a frozen holder passed after the timeout, a killed one
+freed by the kernel, a node holding it while it is built and not after).
 """
 
 from __future__ import annotations
@@ -247,3 +249,87 @@ def test_fast_dds_warnings_show_a_port_reset() -> None:
             stop(second.proc)
     assert any(f"Port {port} Zombie. Reset the port" in x for x in outputs["1"]), outputs["1"]
     assert not any("Zombie" in x for x in outputs["0"]), outputs["0"]
+
+
+# ------------------------------------------------------------------ the start-up gate (swarm_ros.startup_gate)
+_HOLDER = r"""
+import sys, time
+from swarm_ros import startup_gate
+assert startup_gate.acquire() == "", "the holder did not get the gate"
+print("held", flush=True)
+time.sleep(float(sys.argv[1]))
+startup_gate.release()
+print("released", flush=True)
+time.sleep(600)
+"""
+
+
+def _holder(gate: Path, hold_s: float) -> subprocess.Popen:
+    env = dict(os.environ, SWARM_DDS_STARTUP_LOCK=str(gate))
+    p = subprocess.Popen([sys.executable, "-c", _HOLDER, str(hold_s)], env=env, stdout=subprocess.PIPE, text=True,
+                         stdin=subprocess.DEVNULL)
+    assert p.stdout is not None and p.stdout.readline().strip() == "held"
+    return p
+
+
+def test_startup_gate_lets_one_process_in_at_a_time(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from swarm_ros import startup_gate  # noqa: PLC0415
+    import time  # noqa: PLC0415
+
+    gate = tmp_path / "gate.lock"
+    monkeypatch.setenv(startup_gate.ENV, str(gate))
+    holder = _holder(gate, 1.0)
+    try:
+        t0 = time.monotonic()
+        assert startup_gate.acquire(timeout_s=20) == ""
+        waited = time.monotonic() - t0
+        assert startup_gate.held()
+        assert waited >= 0.5, f"got the gate after {waited:.2f} s while another process held it for 1 s"
+        startup_gate.release()
+        startup_gate.release()  # idempotent
+        assert not startup_gate.held()
+    finally:
+        stop(holder)
+
+
+def test_startup_gate_times_out_on_a_frozen_holder_and_frees_on_a_killed_one(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from swarm_ros import startup_gate  # noqa: PLC0415
+
+    gate = tmp_path / "gate.lock"
+    monkeypatch.setenv(startup_gate.ENV, str(gate))
+    holder = _holder(gate, 600)
+    try:
+        note = startup_gate.acquire(timeout_s=0.3)
+        assert "still held by another process" in note and not startup_gate.held()
+        holder.kill()  # the kernel drops a dead holder's flock
+        holder.wait(timeout=10)
+        assert startup_gate.acquire(timeout_s=5) == "" and startup_gate.held()
+    finally:
+        startup_gate.release()
+        stop(holder)
+    monkeypatch.setenv(startup_gate.ENV, "off")
+    assert startup_gate.acquire() == "" and not startup_gate.held()
+
+
+_NODE_MAIN = r"""
+import sys
+from rclpy.node import Node
+from swarm_ros import node_common, startup_gate
+seen = {}
+def build():
+    seen["building"] = startup_gate.held()
+    return [Node("gate_probe")]
+def done(_n):
+    seen["spinning"] = startup_gate.held()
+    return True
+code = node_common.run_node_main("gate_probe", build, [], done=done)
+print("held while building", seen["building"], "held while spinning", seen["spinning"], "exit", code, flush=True)
+"""
+
+
+def test_nodes_hold_the_gate_while_they_are_built_and_not_after(tmp_path: Path) -> None:
+    env = dict(domain_env(domain_id(63)), SWARM_DDS_STARTUP_LOCK=str(tmp_path / "gate.lock"))
+    out = subprocess.run([sys.executable, "-c", _NODE_MAIN], env=env, capture_output=True, text=True, timeout=60,
+                         stdin=subprocess.DEVNULL)
+    assert "held while building True held while spinning False exit 0" in out.stdout, (out.stdout, out.stderr)

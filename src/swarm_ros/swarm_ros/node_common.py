@@ -35,7 +35,7 @@ from swarm_core.timed_plan import check_ros_timing
 from swarm_core.scenario import Scenario, builtin_scenarios, load_scenario
 from swarm_core.strategies import check_ros_supported
 
-from swarm_ros import dds_log
+from swarm_ros import dds_log, startup_gate
 
 #: Exit code for bad parameters / scenario (command-line usage error).
 EXIT_CONFIG = 2
@@ -134,12 +134,21 @@ def init_ros(args: list[str] | None = None) -> StopRequest:
 
     Raises rclpy's ``RCLError`` for bad ``--ros-args`` like ``rclpy.init``. With
     ``SWARM_DDS_WARNINGS=1`` (the launcher sets it) Fast DDS's own warnings go to the node's output
-    first (:mod:`swarm_ros.dds_log`), so a port it resets or removes is on record.
+    first (:mod:`swarm_ros.dds_log`), so a port it resets or removes is on record. Under the
+    launcher it first takes the run's start-up gate (:mod:`swarm_ros.startup_gate`): the caller
+    calls ``startup_gate.release()`` once its nodes exist (``run_node_main`` does).
     """
     why_not = dds_log.enable_from_env()
     if why_not:
         print(why_not, file=sys.stderr)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    note = startup_gate.acquire()
+    if note:
+        print(note, file=sys.stderr)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except BaseException:
+        startup_gate.release()
+        raise
     return StopRequest().install()
 
 
@@ -163,7 +172,10 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     nodes: list[Node] = []
     code = 0
     try:
-        nodes = list(build())
+        try:
+            nodes = list(build())
+        finally:
+            startup_gate.release()  # the participant and its ports exist (or building failed)
         executor = make_executor(nodes[0])
         for n in nodes:
             executor.add_node(n)

@@ -10,13 +10,14 @@ and every peer that opens the port afterwards creates a new file of that name an
 the owner still appears in the graph and its own messages go out, yet it never receives another
 sample from those peers. That is exactly the stall seen twice (robot_5, robot_3: "up", its
 publishers seen and matched, zero samples taken, not even the latched map);
-``test/test_shm.py`` reproduces the mechanism with two real processes. What unlinked the file in the
-two stalls is not known. Candidates: ``rm /dev/shm/...`` by anyone; ``fastdds shm clean``, which
-removes a port whose lock file it can lock, and a participant that is just creating its port holds
-no lock for a moment; Fast DDS itself, which removes a port it judges unhealthy or a zombie
-(eProsima/Fast-DDS #4728, #5469). Two of them were tried and did not reproduce it, each in a private
-/dev/shm: 80 participant start-ups against ``fastdds shm clean`` in a tight loop, and 64 start-ups
-reusing the ports of SIGKILLed ones, at load average 14. A 3 s SIGSTOP of a listener also recovered.
+``test/test_shm.py`` reproduces the mechanism with two real processes. What unlinked the file, seen
+once in a soak with Fast DDS's warnings on (the launcher turns them on): another participant of the
+same run, created at the same moment, logged ``Port 15917 Zombie. Reset the port`` for robot_3's live
+port; Fast DDS's zombie test takes and removes a port's ``_el`` lock file, and two participants created
+at once can leave a live port looking like a zombie. :mod:`swarm_ros.startup_gate` therefore has the
+processes create their participants one at a time. Other ways, tried without reproducing the stall:
+``fastdds shm clean`` in a tight loop during 80 start-ups, 64 start-ups reusing the ports of SIGKILLed
+participants; a 3 s SIGSTOP of a listener recovers (Fast DDS regenerates a port it marked unhealthy).
 
 Hence, for every run:
 
@@ -128,5 +129,6 @@ def describe_deleted(node: str, names: list[str]) -> str:
     """One line naming what a deleted in-use port means for ``node`` and what to do about it."""
     return (f"{node}: its Fast DDS shared-memory file(s) {', '.join(names)} were deleted from /dev/shm while "
             f"{node} was using them; peers that open them afterwards cannot deliver to {node} (it stalls). "
-            "Known ways: rm /dev/shm/... or 'fastdds shm clean' by another process while ROS 2 processes start, "
-            "or Fast DDS resetting a port it judged unhealthy; do not clean /dev/shm while ROS 2 processes run")
+            "Known ways: Fast DDS resetting it as a 'Zombie' while participants are created at the same moment "
+            "(see the node logs; swarm_ros.startup_gate serialises creation unless SWARM_DDS_STARTUP_LOCK=off), "
+            "rm /dev/shm/... or 'fastdds shm clean' by another process; do not clean /dev/shm while ROS 2 processes run")

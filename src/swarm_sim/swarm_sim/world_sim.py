@@ -65,7 +65,7 @@ from swarm_core.scenario import Scenario
 from swarm_core.vocabulary import CENTRAL, REGION_MODES, MissionPhase, agent_name
 from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             Rejection, StepAck, VirtualRegion)
-from swarm_ros import topics
+from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, ns_to_stamp
@@ -749,7 +749,10 @@ def main(args: list[str] | None = None) -> None:
     node: WorldSimNode | None = None
     code = EXIT_CONFIG
     try:
-        node = WorldSimNode()
+        try:
+            node = WorldSimNode()
+        finally:
+            startup_gate.release()  # its participant and ports exist (or building failed)
         executor = executor_of(node.executor_kind, node)
         executor.add_node(node)
         while rclpy.ok() and not node.done and not stop.requested:

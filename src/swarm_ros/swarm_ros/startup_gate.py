@@ -1,0 +1,87 @@
+"""One DDS participant at a time: the run's processes create their participants in turn.
+
+Why (issue 12, the step-0 stall). Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` every
+participant listens on Fast DDS shared-memory ports (``/dev/shm/fastrtps_port<P>``, with an
+``_el`` lock file that its owner holds with ``flock``). Fast DDS 2.14's zombie test
+(``SharedMemGlobal::Port::is_zombie``) opens a port's ``_el`` file, tries the lock, and *removes the
+file* when it is done; a participant that is creating or locking the same port at that moment can
+end up holding its lock on a file that is no longer the one at the path. The next process that
+opens the port then finds an unlocked ``_el``, logs ``Port <P> Zombie. Reset the port`` and deletes
+the live port's segment: its owner keeps listening on a segment no one can open any more and never
+receives from peers that open the port later (seen in a soak run: robot_2 logged the reset of robot_3's
+port 15917, robot_3 then logged ``Failed to remove .../fastrtps_port15917_el`` and took nothing for
+30 s). Several processes creating participants at the same moment is what brings the lock files of
+one port into play in two processes at once; once a participant exists, peers only open its ports,
+whose locks are held. Some of those ports are numbered machine-wide, whatever the domain (every
+participant also takes the first free one of ``fastrtps_port7000``, ``7001``, ...), so two runs, or a
+run and a test, starting at the same time race as well.
+
+What. One lock file per machine, beside the shared-memory files it protects
+(:data:`DEFAULT_PATH`; :data:`ENV` names another, ``off`` disables the gate). :func:`acquire`
+(called by ``node_common.init_ros`` before ``rclpy.init``, and by the launcher before its status
+watcher) takes an exclusive ``flock`` on it; :func:`release` (called once the process's nodes exist:
+its participant, its ports and its endpoints) lets the next process in. Imports and parameter
+parsing still overlap; only node construction is serialised. A process that does not get the gate
+within :data:`TIMEOUT_S` wall s (a process frozen while holding it) goes on without it and says
+so. The kernel drops an flock when its holder dies, so a killed process never blocks the others.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import time
+
+__all__ = ["ENV", "DEFAULT_PATH", "TIMEOUT_S", "acquire", "release", "held"]
+
+#: Environment variable naming the lock file (default :data:`DEFAULT_PATH`; ``off``: no gate).
+ENV = "SWARM_DDS_STARTUP_LOCK"
+#: The machine's lock file: in /dev/shm, the directory whose files the race is about.
+DEFAULT_PATH = "/dev/shm/swarm_transport.dds_startup.lock"
+#: Wall s a process waits for the gate before it goes on without it.
+TIMEOUT_S = 30.0
+_POLL_S = 0.01
+
+_fd: int | None = None
+
+
+def acquire(timeout_s: float = TIMEOUT_S) -> str:
+    """Take the gate (:data:`ENV`, else :data:`DEFAULT_PATH`); '' or a one-line note why it was not taken."""
+    global _fd
+    path = os.environ.get(ENV, "") or DEFAULT_PATH
+    if path.lower() == "off" or _fd is not None:
+        return ""
+    try:
+        fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        return f"startup gate {path} cannot be opened ({exc.strerror}); creating the DDS participant without it"
+    end = time.monotonic() + timeout_s
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            if time.monotonic() >= end:
+                os.close(fd)
+                return (f"startup gate {path} still held by another process after {timeout_s:.0f} s; "
+                        "creating the DDS participant without it")
+            time.sleep(_POLL_S)
+            continue
+        _fd = fd
+        return ""
+
+
+def release() -> None:
+    """Let the next process create its participant (idempotent; a no-op when the gate is not held)."""
+    global _fd
+    if _fd is None:
+        return
+    fd, _fd = _fd, None
+    try:
+        fcntl.flock(fd, fcntl.LOCK_UN)
+    finally:
+        os.close(fd)
+
+
+def held() -> bool:
+    """True while this process holds the gate."""
+    return _fd is not None
