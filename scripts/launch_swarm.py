@@ -58,7 +58,7 @@ for _path in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", ROOT / "s
 from launcher.topology import Topology, add_arguments as add_topology_arguments  # noqa: E402
 from swarm_core import launch_defaults  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
-from swarm_ros import shm, startup_gate  # noqa: E402  (no rclpy: file-system helpers only)
+from swarm_ros import domain_claim, shm, startup_gate  # noqa: E402  (no rclpy: file-system helpers only)
 
 import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the real deployment's set)
 
@@ -186,7 +186,10 @@ def dds_env() -> dict[str, str]:
 
 
 def _domain_in_use(domain: int) -> bool:
-    """True when a DDS participant of ``domain`` holds its first unicast port (7410 + 250 d)."""
+    """True when a DDS participant of ``domain`` holds its first unicast port (7410 + 250 d), or a run has
+    claimed the domain (:mod:`swarm_ros.domain_claim`)."""
+    if domain_claim.claimed(domain):
+        return True
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
         sock.bind(("127.0.0.1", 7410 + 250 * domain))
@@ -197,19 +200,24 @@ def _domain_in_use(domain: int) -> bool:
     return False
 
 
-def first_free_domain(first: int) -> int | None:
-    """The first ROS_DOMAIN_ID not in use among ``1 + (first + i) % 101``, i = 0..100; ``None`` if all are."""
+def first_free_domain(first: int, claim: bool = False) -> int | None:
+    """The first ROS_DOMAIN_ID not in use among ``1 + (first + i) % 101``, i = 0..100; ``None`` if all are.
+
+    ``claim``: also claim it for this process (:func:`swarm_ros.domain_claim.claim`, atomic: a domain
+    another launcher claims in the meantime is skipped).
+    """
     for i in range(101):
         d = 1 + (first + i) % 101
-        if not _domain_in_use(d):
+        if not _domain_in_use(d) and (not claim or domain_claim.claim(d)):
             return d
     return None
 
 
 def free_domain_id(seed: int) -> int:
-    """A ROS_DOMAIN_ID in 1..101 derived from ``seed`` (the PID), skipping domains already in use."""
+    """A ROS_DOMAIN_ID in 1..101 derived from ``seed`` (the PID), skipping domains already in use, claimed
+    for this launcher until it exits."""
     first = seed % 101
-    found = first_free_domain(first)
+    found = first_free_domain(first, claim=True)
     return found if found is not None else 1 + first
 
 
@@ -481,6 +489,10 @@ def run(argv: list[str] | None = None) -> int:
     log_dir = out / "logs"
     log_dir.mkdir(exist_ok=True)
     domain = args.domain_id if args.domain_id is not None else free_domain_id(os.getpid())
+    if not domain_claim.claim(domain):
+        print(f"launch_swarm: ROS_DOMAIN_ID {domain} is claimed by another run on this machine; the two runs will "
+              "see each other's nodes. Fix: leave --domain-id out (a free domain is picked) or pass another one",
+              file=sys.stderr)
     dds = {"ROS_DOMAIN_ID": str(domain), **dds_env()}
     # Fast DDS's own warnings into the node logs (swarm_ros.dds_log): a port it resets is on record
     env = dict(os.environ, **dds, PYTHONUNBUFFERED="1", SWARM_DDS_WARNINGS=os.environ.get("SWARM_DDS_WARNINGS", "1"))

@@ -136,9 +136,44 @@ def test_stop_all_escalates_and_leaves_no_orphans(launcher, tmp_path):
             os.kill(grandchild, signal.SIGKILL)
 
 
-def test_free_domain_id_is_in_range(launcher):
-    for seed in (0, 1, 12345, os.getpid()):
-        assert 1 <= launcher.free_domain_id(seed) <= 101
+def test_free_domain_id_is_in_range_and_claimed(launcher):
+    from swarm_ros import domain_claim
+
+    picked = [launcher.free_domain_id(seed) for seed in (0, 1, 12345, os.getpid())]
+    assert all(1 <= d <= 101 for d in picked)
+    assert all(domain_claim.claimed(d) for d in picked)
+    assert len(set(picked)) == len(picked), f"a claimed domain was picked twice: {picked}"
+
+
+_CLAIMER = r"""
+import sys, time
+from swarm_ros import domain_claim
+assert domain_claim.claim(int(sys.argv[1]), sys.argv[2])
+print("claimed", flush=True)
+time.sleep(600)
+"""
+
+
+def test_a_domain_claimed_by_another_process_is_refused_until_it_dies(tmp_path):
+    import subprocess
+
+    from swarm_ros import domain_claim
+
+    child = subprocess.Popen([sys.executable, "-c", _CLAIMER, "42", str(tmp_path)], stdout=subprocess.PIPE, text=True,
+                             stdin=subprocess.DEVNULL)
+    try:
+        assert child.stdout is not None and child.stdout.readline().strip() == "claimed"
+        assert domain_claim.claimed(42, str(tmp_path))
+        assert not domain_claim.claim(42, str(tmp_path))
+        assert not domain_claim.claimed(43, str(tmp_path)) and domain_claim.claim(43, str(tmp_path))
+        child.kill()
+        child.wait(timeout=10)
+        assert not domain_claim.claimed(42, str(tmp_path))
+        assert domain_claim.claim(42, str(tmp_path))
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait(timeout=10)
 
 
 def test_standard_launch_file():
