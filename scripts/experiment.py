@@ -115,8 +115,17 @@ def run_one(spec: dict) -> dict:
 
 
 def _worker_init() -> None:
-    """Workers leave Ctrl-C to the parent, which terminates the pool (no traceback per worker)."""
+    """Workers leave Ctrl-C to the parent, which terminates the pool (no traceback per worker).
+
+    SIGTERM goes back to its default (die at once): the parent's own handler (:func:`_sigterm`, inherited
+    through fork) would raise KeyboardInterrupt in a worker at any point, also while it holds the pool's
+    queue lock, and ``Pool.terminate`` at the end of every sweep SIGTERMs the workers. A worker dying
+    that way with the lock held left the other one waiting on it forever and the sweep hung (seen in
+    ``test_experiment_quick_writes_table2`` on the loaded 2-core machine: one worker a zombie, the other
+    in futex_wait, the parent joining it).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _sigterm(_signum: int, _frame: object) -> None:
