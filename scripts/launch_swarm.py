@@ -58,6 +58,7 @@ for _path in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", ROOT / "s
 from launcher.topology import Topology, add_arguments as add_topology_arguments  # noqa: E402
 from swarm_core import launch_defaults  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.realtime_margins import realtime_margins  # noqa: E402
 from swarm_ros import shm  # noqa: E402  (no rclpy: file-system helpers only)
 
 import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the real deployment's set)
@@ -412,8 +413,12 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
     for key in WORLD_SIM_KEYS:
         if key in ws:
             sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])
+    agents = {**mission, "lockstep": lockstep}
+    if not lockstep:  # plans and command trajectories cover a wall-clock margin (swarm_core.realtime_margins)
+        margins = realtime_margins(float(cfg["rate"]), scenario.params.dt)
+        agents.update(plan_latency=margins.plan_latency, cmd_horizon=margins.cmd_horizon)
     files = {
-        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": lockstep}}},
+        "mission": {"/**": {"ros__parameters": agents}},
         "world_sim": {"/world_sim": {"ros__parameters": sim_params}},
     }
     for name, data in files.items():

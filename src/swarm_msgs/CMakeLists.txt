@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/StepAck.msg"
   "msg/ObjectLoad.msg"
   "msg/Rejection.msg"
+  "msg/CommandTrajectory.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

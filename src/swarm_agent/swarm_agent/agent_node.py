@@ -34,13 +34,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
+from swarm_core.command_trajectory import predict_commands
 from swarm_core.errors import ConfigError
 from swarm_core.protocol import Planner, planner_in_charge
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
 from swarm_core.vocabulary import MissionPhase, RegionResult
-from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
+from swarm_msgs.msg import CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.matched import MatchGate
@@ -59,6 +60,8 @@ STARTUP_PERIOD = 0.02
 WAIT_LOG_PERIOD = 5.0
 #: Real time: the longest time (s) the agent's own odometry is extrapolated to a poses sample's stamp.
 ODOM_LEAD_MAX_S = 0.25
+#: Real time: default samples per command trajectory (swarm_core.realtime_margins at rate 1, dt 0.05: 0.6 s).
+DEFAULT_CMD_HORIZON = 12
 
 
 class AgentNode(Node):
@@ -107,6 +110,12 @@ class AgentNode(Node):
             raise ConfigError("plan_latency", f"must be >= 0 s or -1 (= 2 dt), got {latency}", "pass plan_latency:=0.1")
         #: real time: a plan stamped t is applied at the first control tick at or after t + plan_latency
         self.plan_latency_ns = int(round((2 * self.params.dt if latency == -1.0 else latency) * 1e9))
+        horizon = self.declare_parameter("cmd_horizon", DEFAULT_CMD_HORIZON).value
+        if not isinstance(horizon, int) or horizon < 1:
+            raise ConfigError("cmd_horizon", f"must be an integer >= 1 (samples of dt), got {horizon!r}",
+                              f"pass cmd_horizon:={DEFAULT_CMD_HORIZON}")
+        #: real time: samples of the command trajectory sent beside each cmd_vel (swarm_core.command_trajectory)
+        self.cmd_horizon = int(horizon)
 
         self.brain = AgentBrain(self.agent_id, self.params)
         #: command messages pass the acceptance rules first (swarm_core.admission; rejections are logged)
@@ -143,7 +152,10 @@ class AgentNode(Node):
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), COMMAND_QOS)
-        self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
+        #: real time: the command as a short trajectory the robot side follows between messages (issue 7.3)
+        self._traj_pub = None if self.lockstep else self.create_publisher(
+            CommandTrajectory, topics.cmd_trajectory_topic(self.agent_id), COMMAND_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
         self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
         self._latched_subs: list[Subscription] = [
             self._admitted_subscription(GoalAssignment, topics.GOALS, self._on_goals),
@@ -168,7 +180,8 @@ class AgentNode(Node):
                                                     clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
-            self.create_subscription(Odometry, topics.odom_topic(self.agent_id), self._on_odom, STATE_QOS)
+            self._odom_sub = self.create_subscription(Odometry, topics.odom_topic(self.agent_id), self._on_odom,
+                                                      STATE_QOS)
         self.get_logger().info(
             f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
             f"{self.sensing_source}{' ' + self.scan_input_topic if self.sensing_source == 'topic' else ''}, "
@@ -194,16 +207,44 @@ class AgentNode(Node):
                           np.array([c * v.x - s * v.y, s * v.x + c * v.y]))
 
     def _on_poses(self, data: bytes) -> None:
+        if not self._put_poses(data):
+            return
+        if self.lockstep:
+            self._try_step()
+            return
+        # real time: a process that stalled has newer samples (and maybe a plan) queued behind this one;
+        # take them now and act on the newest only, with every plan that has arrived (an older sample's
+        # command would be late anyway, and its trajectory would miss the queued plan)
+        self._drain_queued_poses()
+        self._drain_queued_odom()  # the own row comes from the newest odometry, not one queued behind
+        self.take_queued_latched()
+        newest = max(self._poses)
+        if self._last_tick_ns is None or newest > self._last_tick_ns:
+            self._control_tick(newest)
+
+    def _put_poses(self, data: bytes) -> bool:
         try:
             stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
         except ConfigError as exc:
             self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
-            return
+            return False
         self._poses.put(stamp_ns, pos)
-        if self.lockstep:
-            self._try_step()
-        elif stamp_ns == max(self._poses):
-            self._control_tick(stamp_ns)
+        return True
+
+    def _drain_queued_odom(self) -> None:
+        """Take every own odometry sample already queued (real time), keeping the newest."""
+        sub = self._odom_sub
+        with sub.handle:
+            while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                self._on_odom(info[0])
+
+    def _drain_queued_poses(self) -> int:
+        """Take every ``/swarm/poses`` sample already queued on the subscription (real time); returns the count."""
+        sub, taken = self._poses_sub, 0
+        with sub.handle:
+            while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                taken += int(self._put_poses(info[0]))
+        return taken
 
     def _on_status(self, msg: MissionStatus) -> None:
         held = self.admission.held
@@ -338,13 +379,38 @@ class AgentNode(Node):
         return msg
 
     def _command(self, positions: np.ndarray, stamp_ns: int) -> np.ndarray:
-        """Eq. 1 for this agent (zero without a goal), published as TwistStamped in ``world``."""
+        """Eq. 1 for this agent (zero without a goal), published as TwistStamped in ``world``.
+
+        Real time: also the command trajectory from this sample (``cmd_horizon`` samples of dt,
+        :func:`swarm_core.command_trajectory.predict_commands`, with the plans held but not yet in
+        force switched in at their effect times), on ``/robot_<i>/cmd_trajectory``."""
         v = self.brain.command(positions)
-        cmd = TwistStamped(header=convert.header(convert.ns_to_stamp(stamp_ns)))
+        stamp = convert.ns_to_stamp(stamp_ns)
+        cmd = TwistStamped(header=convert.header(stamp))
         cmd.twist.linear.x = float(v[0])
         cmd.twist.linear.y = float(v[1])
         self._cmd_pub.publish(cmd)
+        if self._traj_pub is not None:
+            samples = predict_commands(self.brain, positions, v, self.params.dt, self.cmd_horizon,
+                                       t0=stamp_ns * 1e-9, pending=self._pending_plans())
+            self._traj_pub.publish(convert.trajectory_to_msg(samples, stamp, self.params.dt))
         return v
+
+    def _pending_plans(self) -> list:
+        """Real time: the goal and region plans held but not applied yet, as ``(effect time s, apply)``
+        in the order :meth:`_apply_plans` would apply them (goals first, then regions by seq)."""
+        lat = self.plan_latency_ns
+        out: list = []
+        for seq in sorted(q for q in self._goal_plans if q > self._applied_goals_seq):
+            if ("goals", seq) in self._plan_stamps:
+                plan = self._goal_plans[seq]
+                out.append(((self._plan_stamps[("goals", seq)] + lat) * 1e-9,
+                            lambda b, g=plan.goals[self.agent_id], c=plan.center: b.set_goal(g, center=c)))
+        for seq in sorted(q for q in self._regions if q > self._applied_region_seq):
+            if ("region", seq) in self._plan_stamps:
+                out.append(((self._plan_stamps[("region", seq)] + lat) * 1e-9,
+                            lambda b, r=self._regions[seq]: b.on_region(r)))
+        return out
 
     # --- lockstep -------------------------------------------------------------------------------
 

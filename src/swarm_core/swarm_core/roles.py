@@ -175,6 +175,13 @@ class AgentBrain:
         d_i = float(np.hypot(*(pos[self.agent_id] - self.goal)))
         return max(min(p.v_max, p.v_max * d_i / reach), 1e-9)
 
+    def settle_limit(self, positions: np.ndarray) -> None:
+        """Fix a pending Phase 1 synchronised speed limit for the poses ``positions`` (what :meth:`command`
+        does first); used by a caller that computes Eq. 1 itself (``swarm_core.command_trajectory``)."""
+        if self._sync_pending and self.goal is not None:
+            self.speed_limit = self.sync_limit(positions)
+            self._sync_pending = False
+
     def on_region(self, region: RegionResult) -> None:
         """Eqs. 15-16 (corrected): ``Omega_i += O_c(new) - O_c(previous)``.
 

@@ -24,9 +24,11 @@ from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from std_msgs.msg import Header
 from swarm_core.cdr_header import CdrTruncated, read_pose_array
+from swarm_core.command_trajectory import CommandTrajectory
 from swarm_core.errors import ConfigError
 from swarm_core.sensing import scan_points
 from swarm_core.vocabulary import REGION_MODES, Phase1Plan, RegionResult, region_mode_code, segment_counts_of
+from swarm_msgs.msg import CommandTrajectory as CommandTrajectoryMsg
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, VirtualRegion
 
 from swarm_ros.cdr import CDR_ORIGIN, align, read_header
@@ -234,6 +236,28 @@ def scans_to_world_points(scans: Sequence[LaserScan], positions: np.ndarray) -> 
 
 
 # --- Phase 1 plan <-> GoalAssignment -----------------------------------------------------------
+
+def trajectory_to_msg(velocities: np.ndarray, stamp: Time, dt: float) -> CommandTrajectoryMsg:
+    """swarm_msgs/CommandTrajectory: samples ``(H, 2)`` m/s (``world``) from ``stamp``, one per ``dt`` s."""
+    v = np.asarray(velocities, dtype=np.float64).reshape(-1, 2)
+    return CommandTrajectoryMsg(header=header(stamp), dt=float(dt), vx=array.array("d", v[:, 0].tolist()),
+                                vy=array.array("d", v[:, 1].tolist()))
+
+
+def msg_to_trajectory(msg: CommandTrajectoryMsg) -> CommandTrajectory:
+    """swarm_msgs/CommandTrajectory -> :class:`swarm_core.command_trajectory.CommandTrajectory` (t0 in s).
+
+    Raises ConfigError (field ``cmd_trajectory``) for unequal sample counts, no sample, a bad dt or
+    a non-finite value."""
+    vx, vy = np.asarray(msg.vx, dtype=np.float64), np.asarray(msg.vy, dtype=np.float64)
+    if vx.shape != vy.shape:
+        raise ConfigError("cmd_trajectory", f"{vx.size} vx samples but {vy.size} vy samples",
+                          "send one vx and one vy per sample")
+    try:
+        return CommandTrajectory(stamp_to_ns(msg.header.stamp) * 1e-9, float(msg.dt), np.column_stack([vx, vy]))
+    except ConfigError as exc:
+        raise ConfigError("cmd_trajectory", f"{exc.field}: {exc.reason}", exc.fix) from None
+
 
 def plan_to_goal_msg(plan: Phase1Plan, seq: int, stamp: Time) -> GoalAssignment:
     """vocabulary.Phase1Plan -> swarm_msgs/GoalAssignment (agent_ids = rows 0..N-1)."""

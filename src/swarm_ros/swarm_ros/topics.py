@@ -43,6 +43,12 @@ def cmd_vel_topic(agent_id: int) -> str:
     return f"/{robot_ns(agent_id)}/cmd_vel"
 
 
+def cmd_trajectory_topic(agent_id: int) -> str:
+    """``/robot_<i>/cmd_trajectory``: swarm_msgs/CommandTrajectory (frame ``world``) of agent ``i``, real time only:
+    its cmd_vel as sample 0 and the predicted samples after it (swarm_core.command_trajectory)."""
+    return f"/{robot_ns(agent_id)}/cmd_trajectory"
+
+
 def odom_topic(agent_id: int) -> str:
     """``/robot_<i>/odom``: nav_msgs/Odometry of agent ``i`` (``world`` -> ``robot_<i>/base_link``)."""
     return f"/{robot_ns(agent_id)}/odom"

@@ -22,7 +22,11 @@ Modes (parameter ``mode``):
     step-k ``/swarm/step_ack`` of the planner in charge and every plan that ack names (and, briefly,
     every step-k scan, so the bag misses nothing); then integrate to t_{k+1}.
 ``realtime``
-    A wall-clock timer steps the world every ``dt / rate`` wall seconds with the latest commands.
+    A wall-clock timer steps the world every ``dt / rate`` wall seconds. Over the period starting
+    at t_k each robot runs the sample in force of its agent's newest command trajectory
+    (``/robot_<i>/cmd_trajectory``, :class:`swarm_core.command_trajectory.TrajectoryFollower`), so a
+    command that misses its period costs the agent's prediction error, not a period on the old
+    velocity; a robot whose agent sends none runs on its latest ``cmd_vel``.
 
 The clock does not start until every expected node is matched (agents' cmd_vel/scan publishers and
 their status/poses/odometry subscriptions, the central node's publishers); after
@@ -55,6 +59,7 @@ from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
+from swarm_core.command_trajectory import TrajectoryFollower
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
@@ -63,12 +68,12 @@ from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, 
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
 from swarm_core.vocabulary import CENTRAL, REGION_MODES, MissionPhase, agent_name
-from swarm_msgs.msg import (GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
+from swarm_msgs.msg import (CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             Rejection, StepAck, VirtualRegion)
 from swarm_ros import topics
 from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
-from swarm_ros.convert import array_to_polygon, ns_to_stamp
+from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
 from swarm_ros.qos import EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from visualization_msgs.msg import MarkerArray
@@ -175,6 +180,8 @@ class WorldSimNode(Node):
         self.next_marker_ns = 0
         self.dropped_scans = 0
         self.latest_cmds = np.zeros((self.n, 2))
+        #: real time: the robots follow their agents' command trajectories between messages
+        self.follower = TrajectoryFollower(self.n)
         self.barrier = _Barrier(self.n)
         self._waiting_master_pub = False
         self._last_liveness_check = 0.0
@@ -271,6 +278,9 @@ class WorldSimNode(Node):
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
             subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
+            if self.mode == "realtime":  # agents send trajectories only in real time
+                subs.append((topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_RELIABLE_QOS,
+                             lambda _t, data, _ns, i=i: self._on_trajectory(i, data)))
         subs += [
             (topics.GOALS, "swarm_msgs/msg/GoalAssignment", RECORD_LATCHED_QOS, self._admitted(self._on_goals)),
             (topics.REGION, "swarm_msgs/msg/VirtualRegion", RECORD_LATCHED_QOS, self._admitted(self._on_region)),
@@ -399,6 +409,15 @@ class WorldSimNode(Node):
         if self.mode == "lockstep" and stamp_ns == self.barrier.stamp_ns:
             self.barrier.cmds[i] = v
             self._try_advance()
+
+    def _on_trajectory(self, i: int, data: bytes) -> None:
+        """Real time: hold agent ``i``'s command trajectory (an older stamp than the newest is ignored)."""
+        try:
+            traj = msg_to_trajectory(deserialize_message(data, CommandTrajectory))
+        except ConfigError as exc:
+            self.get_logger().error(f"{agent_name(i)}: {exc}; ignored", throttle_duration_sec=5.0)
+            return
+        self.follower.offer(i, traj)
 
     def _on_scan(self, i: int, data: bytes) -> None:
         if self.mode != "lockstep" or self.barrier.scans[i]:
@@ -574,7 +593,7 @@ class WorldSimNode(Node):
                 self._finish_failed(blocked_reason(seq))
                 return
         self._decide_arrival()
-        self._advance(self.latest_cmds.copy(), named)
+        self._advance(self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds), named)
         assert self.wall_start is not None  # set before the real-time timer starts
         behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
         if behind > 1.0:
@@ -718,6 +737,12 @@ class WorldSimNode(Node):
         level(f"mission {phase.label} at t = {self.world.t:.2f} s (step {self.world.step_index}, "
               f"{wall:.1f} s wall{f', {self.world.t / wall:.1f}x real time' if wall > 0 else ''})"
               f"{': ' + reason if reason else ''}")
+        if self.mode == "realtime":
+            c = self.follower.counts.as_dict()
+            self.get_logger().info(
+                f"command trajectories: {c['fresh']} robot periods on a fresh command, {c['predicted']} on a predicted "
+                f"sample (the command was late), {c['held']} past a trajectory's end, {c['none']} before the first; "
+                f"worst lag per robot (periods): {c['max_lag_periods']}")
         self.close_recording()
         self.done = True
 

@@ -1,0 +1,52 @@
+"""How far ahead a real-time run plans and commands, from its rate (issue 7 part 3; ROS-free).
+
+Process stalls and delivery delays are wall-clock things (this 2-core machine: an agent process
+stalls 0.1-0.3 s under contention; a robot's computer or WiFi: similar), while plans and command
+trajectories are stamped in sim (or robot) seconds. At ``rate`` R one wall second is R sim seconds,
+so a margin that covers a wall stall ``S`` must be ``R S`` sim seconds long:
+
+* ``plan_latency`` (s of the nodes' clock): a goal / region plan stamped t takes effect at
+  ``t + plan_latency`` on every agent (README "ROS interface"); a plan that reaches one agent after
+  that instant switches in late on that agent alone and puts its support behind the others, so the
+  latency covers :data:`PLAN_WALL_MARGIN_S` of wall time, never less than 2 dt (the lockstep-era
+  default: one period to deliver, one to act);
+* ``cmd_horizon`` (samples of dt): the length of each command trajectory
+  (:mod:`swarm_core.command_trajectory`), which the robot side runs on while the next command is
+  late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples.
+
+Longer margins only shift Phase 2 by a constant (the plans' cadence is unchanged) and cost a few
+predicted samples per command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from swarm_core.errors import ConfigError
+
+#: Wall s a plan has to reach every agent before it takes effect.
+PLAN_WALL_MARGIN_S = 0.5
+#: Wall s a command trajectory lasts (a stalled agent's robot runs on its prediction that long).
+CMD_WALL_HORIZON_S = 0.6
+#: Fewest samples of a command trajectory.
+MIN_CMD_HORIZON = 8
+
+
+@dataclass(frozen=True)
+class RealtimeMargins:
+    """``plan_latency`` (s, node clock) and ``cmd_horizon`` (samples) of a real-time run."""
+
+    plan_latency: float
+    cmd_horizon: int
+
+
+def realtime_margins(rate: float, dt: float) -> RealtimeMargins:
+    """The margins at real-time factor ``rate`` (> 0; 1 = real time) with control period ``dt`` s."""
+    if not (math.isfinite(rate) and rate > 0):
+        raise ConfigError("rate", f"must be > 0 for a real-time run, got {rate}", "pass --rate 1")
+    if not (math.isfinite(dt) and dt > 0):
+        raise ConfigError("dt", f"must be > 0 s, got {dt}", "set dt: 0.05")
+    latency = max(2.0 * dt, rate * PLAN_WALL_MARGIN_S)
+    horizon = max(MIN_CMD_HORIZON, int(math.ceil(rate * CMD_WALL_HORIZON_S / dt - 1e-9)))
+    return RealtimeMargins(float(latency), int(horizon))
