@@ -742,7 +742,8 @@ class WorldSimNode(Node):
             self.get_logger().info(
                 f"command trajectories: {c['fresh']} robot periods on a fresh command, {c['predicted']} on a predicted "
                 f"sample (the command was late), {c['held']} past a trajectory's end, {c['none']} before the first; "
-                f"worst lag per robot (periods): {c['max_lag_periods']}")
+                f"worst lag per robot (periods): {c['max_lag_periods']}; max support offset "
+                f"{self.world.object.max_support_offset * 1000:.2f} mm")
         self.close_recording()
         self.done = True
 
