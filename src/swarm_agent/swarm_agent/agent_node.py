@@ -60,8 +60,8 @@ STARTUP_PERIOD = 0.02
 WAIT_LOG_PERIOD = 5.0
 #: Real time: the longest time (s) the agent's own odometry is extrapolated to a poses sample's stamp.
 ODOM_LEAD_MAX_S = 0.25
-#: Real time: default samples per command trajectory (swarm_core.realtime_margins at rate 1, dt 0.05: 0.6 s).
-DEFAULT_CMD_HORIZON = 12
+#: Real time: default samples per command trajectory (swarm_core.realtime_margins at rate 1, dt 0.05: 1 s).
+DEFAULT_CMD_HORIZON = 20
 
 
 class AgentNode(Node):

@@ -64,6 +64,9 @@ class MasterRole:
         # the ack is volatile: hold the first one until our writer has matched the sim's reader
         self._ack_gate = MatchGate(node, self._ack_pub)
         self._ack_gate.when_ready(self.try_finish)
+        # real time: the first plan of the term waits until the new region writer has matched every reader,
+        # else an agent that has not discovered it yet holds the plan back (admission) and switches late
+        self._region_gate = MatchGate(node, self._region_pub)
 
     # --- life cycle ---------------------------------------------------------------------------
 
@@ -160,6 +163,8 @@ class MasterRole:
         if not self.active:
             return
         if not self.schedule.replan_due(now_ns, self._last_plan_ns):
+            return
+        if self._last_plan_ns is None and not self._region_gate.ready():
             return
         latest: dict[int, LaserScan] = {}
         for stamp in sorted(self._scans):

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 from swarm_core.errors import ConfigError
 
 #: Wall s a plan has to reach every agent before it takes effect.
-PLAN_WALL_MARGIN_S = 0.5
+PLAN_WALL_MARGIN_S = 1.0
 #: Wall s a command trajectory lasts (a stalled agent's robot runs on its prediction that long).
-CMD_WALL_HORIZON_S = 0.6
+CMD_WALL_HORIZON_S = 1.0
 #: Fewest samples of a command trajectory.
 MIN_CMD_HORIZON = 8
 

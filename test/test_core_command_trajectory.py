@@ -1,0 +1,176 @@
+"""Commands as short trajectories (swarm_core.command_trajectory, swarm_core.realtime_margins; issue 7 part 3).
+
+The closed-loop test flies a loaded formation through Phase 2 re-plans in a real-time model (every
+agent computes from the pose sample of its period; a command reaches the robot side when it is
+delivered) with one agent's commands delivered late over a stall, and checks the object's support
+offsets (swarm_core.object_model, the rigid-fit criterion): the robots following trajectories keep
+the object intact; robots that hold the last velocity they were sent (world_sim before) break it.
+"""
+
+import numpy as np
+import pytest
+
+from swarm_core.command_trajectory import CommandTrajectory, TrajectoryFollower, predict_commands
+from swarm_core.dynamics import integrate
+from swarm_core.errors import ConfigError
+from swarm_core.object_model import ObjectModel
+from swarm_core.packing import triangle_centroids
+from swarm_core.realtime_margins import MIN_CMD_HORIZON, realtime_margins
+from swarm_core.roles import AgentBrain
+from swarm_core.scenario import load_scenario
+from swarm_core.vocabulary import RegionResult
+
+
+# --- CommandTrajectory and TrajectoryFollower --------------------------------------------------------
+def test_trajectory_sample_in_force_is_zero_order_hold_from_its_stamp():
+    v = np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])
+    traj = CommandTrajectory(10.0, 0.05, v)
+    assert traj.horizon == 3 and traj.end == pytest.approx(10.15)
+    assert traj.at(10.0)[0] == 1.0 and traj.at(10.05)[0] == 2.0 and traj.at(10.099)[0] == 2.0
+    assert traj.at(10.10)[0] == 3.0 and traj.at(11.0)[0] == 3.0  # the last sample is held past the end
+    for bad in (np.zeros((0, 2)), np.zeros((2, 3)), np.array([[np.nan, 0.0]])):
+        with pytest.raises(ConfigError):
+            CommandTrajectory(0.0, 0.05, bad)
+    with pytest.raises(ConfigError):
+        CommandTrajectory(0.0, 0.0, v)
+
+
+def test_follower_runs_the_newest_trajectory_and_ignores_old_or_repeated_stamps():
+    f = TrajectoryFollower(2)
+    fallback = np.array([[9.0, 9.0], [7.0, 7.0]])
+    out = f.velocities(0.0, fallback)
+    assert out.tolist() == fallback.tolist() and f.counts.none.tolist() == [1, 1]
+    assert f.offer(0, CommandTrajectory(0.10, 0.05, np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0]])))
+    assert not f.offer(0, CommandTrajectory(0.05, 0.05, np.array([[5.0, 0.0]])))  # reordered: older stamp
+    assert not f.offer(0, CommandTrajectory(0.10, 0.05, np.array([[5.0, 0.0]])))  # duplicate stamp
+    assert f.velocities(0.10, fallback)[0].tolist() == [1.0, 0.0]
+    assert f.velocities(0.15, fallback)[0].tolist() == [2.0, 0.0]  # the command stamped 0.15 is late
+    assert f.velocities(0.30, fallback)[0].tolist() == [3.0, 0.0]  # past the end: last sample held
+    assert (f.counts.fresh[0], f.counts.predicted[0], f.counts.held[0]) == (1, 1, 1)
+    assert f.counts.max_lag[0] == 4 and f.velocities(0.35, fallback)[1].tolist() == [7.0, 7.0]
+    # a trajectory stamped ahead of the follower's time waits; the one before it stays in force
+    assert f.offer(0, CommandTrajectory(0.50, 0.05, np.array([[4.0, 0.0]])))
+    assert f.velocities(0.45, fallback)[0].tolist() == [3.0, 0.0]
+    assert f.velocities(0.50, fallback)[0].tolist() == [4.0, 0.0]
+    assert f.counts.as_dict()["max_lag_periods"] == [7, 0]
+
+
+def test_margins_cover_wall_time_at_every_rate():
+    m1 = realtime_margins(1.0, 0.05)
+    assert m1.plan_latency == pytest.approx(1.0) and m1.cmd_horizon == 20
+    m4 = realtime_margins(4.0, 0.05)
+    assert m4.plan_latency == pytest.approx(4.0) and m4.cmd_horizon == 80
+    slow = realtime_margins(0.01, 0.05)
+    assert slow.plan_latency == pytest.approx(0.1) and slow.cmd_horizon == MIN_CMD_HORIZON  # never under 2 dt / 8
+    for rate, dt in ((0.0, 0.05), (-1.0, 0.05), (float("nan"), 0.05), (1.0, 0.0)):
+        with pytest.raises(ConfigError):
+            realtime_margins(rate, dt)
+
+
+# --- predict_commands ---------------------------------------------------------------------------------
+def _params():
+    return load_scenario("narrow_corners", n_agents=10, seed=1).params
+
+
+def test_prediction_equals_the_closed_loop_when_the_formation_moves_as_one():
+    p = _params()
+    goals = triangle_centroids(np.zeros(2), p.r_c, p.n)[:6]
+    start = goals - np.array([0.3, 0.1])  # every robot the same offset from its goal
+    brains = [AgentBrain(i, p) for i in range(6)]
+    for i, b in enumerate(brains):
+        b.set_goal(goals[i])
+    pos = start.copy()
+    first = brains[2].command(pos)
+    pred = predict_commands(brains[2], pos, first, p.dt, 10)
+    assert pred.shape == (10, 2) and pred[0].tolist() == first.tolist()
+    truth = []
+    for _ in range(10):
+        v = np.array([b.command(pos) for b in brains])
+        truth.append(v[2])
+        pos = integrate(pos, v, p.dt)
+    truth = np.array(truth)
+    # the others' repulsion sums differ a little, so the formation does not move exactly as one
+    assert np.abs(pred - truth).max() < 1e-3
+    assert np.abs(pred - truth).max() < 0.01 * np.abs(first - truth).max()  # holding sample 0 is far worse
+    assert np.linalg.norm(pred[0]) > np.linalg.norm(pred[-1])  # it decays towards the goal
+
+
+def test_prediction_switches_a_held_plan_in_at_its_effect_time_and_leaves_the_brain_alone():
+    p = _params()
+    b = AgentBrain(0, p)
+    b.set_goal(np.zeros(2), center=np.zeros(2))
+    b.on_region(RegionResult(np.zeros(2), p.r_c, 1, "initial"))
+    b.command(np.zeros((1, 2)))  # settles the Phase 1 limit
+    region = RegionResult(np.array([0.6, 0.0]), p.r_c, 2, "direct")
+    pred = predict_commands(b, np.zeros((1, 2)), np.zeros(2), p.dt, 6, t0=1.0,
+                            pending=[(1.0 + 3 * p.dt, lambda brain: brain.on_region(region))])
+    assert np.abs(pred[:3]).max() == 0.0  # at the goal until the plan takes effect
+    assert pred[3][0] == pytest.approx(p.v_max) and pred[4][0] < pred[3][0] + 1e-12
+    assert b.goal.tolist() == [0.0, 0.0] and b.region_seq == 1  # the caller's brain did not move
+    with pytest.raises(ConfigError):
+        predict_commands(b, np.zeros((1, 2)), np.zeros(2), p.dt, 0)
+
+
+# --- closed loop: one agent's commands late over a stall -----------------------------------------------
+def _fly(follow: bool, stall: tuple[int, int, int], n: int = 8, steps: int = 120):
+    """A loaded formation, re-planned every ``replan_every`` steps by 0.6 m in +x (the region takes effect
+    ``plan_latency`` of a rate-1 run after its stamp, every agent holds it at once); agent ``stall[0]``'s
+    commands computed in steps ``[stall[1], stall[2])`` are delivered at ``stall[2]``. Returns the object
+    model after ``steps``."""
+    p = _params()
+    latency = realtime_margins(1.0, p.dt).plan_latency
+    goals = triangle_centroids(np.zeros(2), p.r_c, p.n)
+    goals = goals[np.argsort(np.hypot(goals[:, 0], goals[:, 1]))[:n]]
+    center = goals.mean(axis=0)
+    brains = [AgentBrain(i, p) for i in range(n)]
+    for i, b in enumerate(brains):
+        b.set_goal(goals[i], center=center)
+        b.on_region(RegionResult(center, p.r_c, 1, "initial"))
+    pos = goals.copy()
+    model = ObjectModel(np.array([[-0.4, -0.3], [0.4, -0.3], [0.4, 0.3], [-0.4, 0.3]]), p.strain_tol,
+                        p.speed_spread_tol, [], None, criterion="rigid_fit", pad_tol=p.pad_tol, dt=p.dt)
+    model.load(pos, center)
+    assert model.status().supporting.size == n
+    follower = TrajectoryFollower(n)
+    last_cmd = np.zeros((n, 2))
+    queue: list[tuple[int, int, np.ndarray, CommandTrajectory]] = []  # (deliver at step, agent, cmd, traj)
+    regions: list[tuple[float, RegionResult]] = []
+    who, s0, s1 = stall
+    for k in range(steps):
+        t = k * p.dt
+        if k >= 10 and (k - 10) % p.replan_every == 0:
+            c = center + np.array([0.6 * (len(regions) + 1), 0.0])
+            regions.append((t + latency, RegionResult(c, p.r_c, len(regions) + 2, "direct")))
+        for i, b in enumerate(brains):
+            for due, r in regions:
+                if due <= t + 1e-9:
+                    b.on_region(r)  # ignored once applied (seq)
+            v0 = b.command(pos)
+            pending = [(due, (lambda brain, r=r: brain.on_region(r))) for due, r in regions if due > t + 1e-9]
+            traj = CommandTrajectory(t, p.dt, predict_commands(b, pos, v0, p.dt, 12, t0=t, pending=pending))
+            queue.append((s1 if (i == who and s0 <= k < s1) else k, i, v0, traj))
+        for item in [q for q in queue if q[0] <= k]:
+            queue.remove(item)
+            last_cmd[item[1]] = item[2]
+            follower.offer(item[1], item[3])
+        v = follower.velocities(t, last_cmd) if follow else last_cmd.copy()
+        pos = integrate(pos, v, p.dt)
+        model.update(pos, v)
+    return model
+
+
+@pytest.mark.parametrize("stall", [(3, 27, 33), (5, 37, 44), (0, 48, 53)])
+def test_a_late_agent_no_longer_breaks_the_object(stall):
+    held = _fly(follow=False, stall=stall)
+    followed = _fly(follow=True, stall=stall)
+    # the old robot side (hold the last velocity) puts the late support a period behind: broken
+    assert held.status().broken and held.max_support_offset > _params().pad_tol, held.status().reason
+    # following the trajectories, the late support stays with the others (the plans were held in time)
+    assert not followed.status().broken, followed.status().reason
+    assert followed.max_support_offset < 0.1 * _params().pad_tol
+
+
+def test_without_a_stall_both_robot_sides_fly_alike():
+    a, b = _fly(follow=False, stall=(0, 0, 0)), _fly(follow=True, stall=(0, 0, 0))
+    assert not a.status().broken and not b.status().broken
+    assert a.max_support_offset == pytest.approx(b.max_support_offset, abs=1e-12)
