@@ -28,14 +28,11 @@ from typing import Any, Callable
 
 import yaml
 from swarm_core.errors import ConfigError
+from swarm_core.realtime_margins import realtime_margins
 
 ROBOT_MODES = ("sim", "standalone")
 #: The primary child (its exit ends the run) and the recorder, by name.
 PRIMARY, RECORDER = "object_monitor", "bag_recorder"
-#: s between a plan's stamp and the pose sample on which every agent applies it: the plan must reach
-#: every robot within this margin (measured on the 2-core machine under load: up to ~0.15 s late), else
-#: the robots switch on different samples and the object's supports move apart
-PLAN_LATENCY_S = 0.3
 
 
 def lidar_topic(i: int) -> str:
@@ -68,6 +65,12 @@ def executables() -> list[tuple[str, str]]:
             ("swarm_agent", "agent_node")]
 
 
+def _margins(dt: float) -> dict[str, Any]:
+    """The agents' ``plan_latency`` (s) and ``cmd_horizon`` (samples) at real time x1 for period ``dt``."""
+    m = realtime_margins(1.0, dt)
+    return {"plan_latency": m.plan_latency, "cmd_horizon": m.cmd_horizon}
+
+
 def build_commands(cfg: dict[str, Any], scenario: Any, out: Path,
                    find_executable: Callable[[str, str], Path]) -> list[tuple[str, list[str]]]:
     """(name, argv) of every child, the monitor first; parameters through YAML files in ``<out>/params``."""
@@ -79,7 +82,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path,
                "use_sim_time": False}
     # who must have matched before the first sample: the N agents, central, the monitor/recorder, the launcher
     files = {
-        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": False, "plan_latency": PLAN_LATENCY_S}}},
+        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": False,
+                                                **_margins(scenario.params.dt)}}},
         "pose_source": {"/pose_source": {"ros__parameters": {**mission, "expect_subscribers": n + 3}}},
         "object_monitor": {"/object_monitor": {"ros__parameters": {**mission, "expect_subscribers": n + 3}}},
         "bag_recorder": {"/bag_recorder": {"ros__parameters": {**mission, "out_dir": str(out)}}},

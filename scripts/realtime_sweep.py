@@ -107,6 +107,7 @@ def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: P
         summary = json.loads((out / "summary.json").read_text())
     reason = str(summary.get("failure_reason") or ("" if summary else "no summary.json (see the launcher log)"))
     row = {"rate": rate, "load": load, "run": index, "exit": code, "uptime_before": load_before,
+           "busy_pid": busy.pid if busy is not None else None,
            "outcome": summary.get("outcome", "no summary"), "arrived": bool(summary.get("reached_target")),
            "broken": bool(summary.get("object_broken")) or reason.startswith("object broken"),
            "failure_reason": reason, "total_time_s": summary.get("total_time_s"),

@@ -142,3 +142,25 @@ def test_monitor_fails_on_timeout_and_on_a_reason_given_by_the_caller():
     mon.observe(5.0, formation)
     mon.fail("pose source silent: no /swarm/poses sample for 5 s")
     assert mon.observation().failure.startswith("pose source silent")
+
+
+def test_body_follows_a_command_trajectory_and_a_newer_one_replaces_the_queue():
+    from swarm_core.command_trajectory import CommandTrajectory  # noqa: PLC0415
+
+    body = RobotBody(np.zeros(2), v_max=2.0, cmd_timeout=0.5, cmd_delay=0.1)
+    body.advance(0.0)
+    traj = CommandTrajectory(0.0, 0.05, np.array([[1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [0.0, 0.0]]))
+    assert body.command_trajectory(traj)
+    assert not body.command_trajectory(CommandTrajectory(0.0, 0.05, np.array([[9.0, 0.0]])))  # same stamp
+    body.advance(0.2)  # samples 0 and 1 from 0.1 and 0.15
+    assert body.position[0] == pytest.approx(0.05 * 1.0 + 0.05 * 2.0)
+    # a newer trajectory (stamp 0.1, from 0.2) replaces samples 2 and 3 of the first
+    assert body.command_trajectory(CommandTrajectory(0.1, 0.05, np.array([[-1.0, 0.0]])))
+    body.advance(0.3)
+    assert body.position[0] == pytest.approx(0.15 - 0.1) and body.late == 0
+    # late: stamped 0.1 s + delay before now; the sample in force now applies from now, counted late
+    assert body.command_trajectory(CommandTrajectory(0.15, 0.05, np.array([[0.0, 0.0], [0.5, 0.0], [0.0, 1.0]])))
+    assert body.late == 1
+    body.advance(0.35)
+    assert body.position == pytest.approx([0.05 + 0.05 * 0.5, 0.0])  # sample 1 was in force at 0.3
+    assert body.velocity.tolist() == [0.0, 1.0]

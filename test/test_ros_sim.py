@@ -292,3 +292,35 @@ def test_realtime_mode_steps_on_the_wall_clock_with_the_latest_commands():
         assert fake.clock[-1].clock.sec * 10**9 + fake.clock[-1].clock.nanosec >= (k0 + 5) * 50_000_000
     finally:
         h.close()
+
+
+def test_realtime_robots_follow_command_trajectories_between_messages():
+    """Real time: a robot runs its agent's newest /robot_<i>/cmd_trajectory sample by sample (issue 7.3);
+    an older stamp is ignored; a robot whose agent sends none keeps its latest cmd_vel."""
+    from swarm_msgs.msg import CommandTrajectory  # noqa: PLC0415
+
+    h = Harness(offset=67)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None, mode="realtime", rate=20.0)))
+        fake = FakeSwarm(h)
+        traj_pub = fake.agents[0].create_publisher(CommandTrajectory, "/robot_0/cmd_trajectory", RELIABLE)
+        h.spin_until(lambda: 0 in fake.status and traj_pub.get_subscription_count() >= 1, 20.0, "step 0")
+        dt = load_scenario("narrow_corners", n_agents=N, seed=3, check_path=False).params.dt
+        k1 = sim.world.step_index + 200  # 0.5 wall s ahead: the trajectory is held until its stamp
+        samples = np.array([[0.1 * j, -0.05 * j] for j in range(1, 11)] + [[0.0, 0.0]])
+        stamp = Time(sec=(k1 * 50_000_000) // 10**9, nanosec=(k1 * 50_000_000) % 10**9)
+        traj_pub.publish(CommandTrajectory(header=Header(stamp=stamp, frame_id="world"), dt=dt,
+                                           vx=samples[:, 0].tolist(), vy=samples[:, 1].tolist()))
+        h.spin_until(lambda: sim.follower.newest(0) is not None, 10.0, "the trajectory to reach the sim")
+        old = Time(sec=stamp.sec - 1, nanosec=stamp.nanosec)  # reordered: older than the one held
+        traj_pub.publish(CommandTrajectory(header=Header(stamp=old, frame_id="world"), dt=dt, vx=[5.0], vy=[5.0]))
+        p0 = sim.world.positions.copy()
+        assert sim.world.step_index < k1, "the sim passed the trajectory's stamp before it arrived"
+        h.spin_until(lambda: sim.world.step_index >= k1 + 20, 20.0, "the trajectory's end")
+        moved = sim.world.positions - p0
+        np.testing.assert_allclose(moved[0], samples.sum(axis=0) * dt, atol=1e-9)  # every sample once, then 0
+        np.testing.assert_allclose(moved[1:], 0.0, atol=1e-12)
+        c = sim.follower.counts
+        assert c.fresh[0] >= 1 and c.predicted[0] == 10 and c.none[1] > 0
+    finally:
+        h.close()

@@ -86,7 +86,8 @@ class CommandTrajectory:
     def at(self, t: float) -> np.ndarray:
         """Velocity ``(2,)`` m/s over the period starting at ``t`` s (the last sample past the end)."""
         j = min(max(self.index_at(t), 0), self.horizon - 1)
-        return self.velocities[j]
+        sample: np.ndarray = self.velocities[j]
+        return sample
 
 
 @functools.lru_cache(maxsize=16)

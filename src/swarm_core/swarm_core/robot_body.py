@@ -17,6 +17,13 @@ a busy driver process computes lazily but a real robot performs continuously. ``
 When the command in force is older than ``cmd_timeout`` s (the agent is dead, frozen or cut off)
 the robot stops (a driver's safety stop); the next command moves it again.
 
+A command may also be a short trajectory (:meth:`RobotBody.command_trajectory`,
+:class:`swarm_core.command_trajectory.CommandTrajectory`): sample j is a set-point applied from
+``t0 + j dt + cmd_delay``, and a newer trajectory replaces whatever was queued from its own first
+sample on, so a late or lost command leaves the robot on the agent's prediction instead of the
+previous velocity. A trajectory not newer than the last one taken is ignored (reordering); the
+safety stop counts from the start of the last sample in force.
+
 Times are seconds on the robot's clock, which must agree with the stamps' (one host, or NTP/PTP).
 """
 
@@ -27,6 +34,7 @@ import math
 
 import numpy as np
 
+from swarm_core.command_trajectory import TIME_SLACK_S, CommandTrajectory
 from swarm_core.dynamics import integrate, saturate
 from swarm_core.errors import ConfigError
 
@@ -52,6 +60,7 @@ class RobotBody:
         self._time: float | None = None
         self._count = 0
         self.late = 0  # commands that arrived after stamp + cmd_delay
+        self._traj_t0: float | None = None  # stamp of the newest trajectory taken
         self.stopped_for_timeout = False
 
     def command(self, velocity: np.ndarray, stamp: float) -> bool:
@@ -65,6 +74,27 @@ class RobotBody:
             due = self._time
         self._count += 1
         bisect.insort(self._pending, (due, self._count, saturate(v[None, :], self.v_max)[0]))
+        return True
+
+    def command_trajectory(self, traj: CommandTrajectory) -> bool:
+        """Take ``traj``: sample j applies from ``traj.t0 + j dt + cmd_delay``; False (ignored) when its stamp is
+        not newer than the last trajectory's. Samples whose moment has passed are skipped but for the one
+        in force now, which applies from now (counted in :attr:`late`)."""
+        if self._traj_t0 is not None and traj.t0 <= self._traj_t0 + TIME_SLACK_S:
+            return False
+        self._traj_t0 = traj.t0
+        start = traj.t0 + self.cmd_delay
+        self._pending = [e for e in self._pending if e[0] < start - TIME_SLACK_S]  # superseded from its start on
+        dues = [start + j * traj.dt for j in range(traj.horizon)]
+        first = 0
+        if self._time is not None and dues[0] < self._time:
+            self.late += 1
+            first = max(j for j, d in enumerate(dues) if d <= self._time + TIME_SLACK_S)
+            dues[first] = self._time
+        v = saturate(traj.velocities, self.v_max)
+        for j in range(first, traj.horizon):
+            self._count += 1
+            bisect.insort(self._pending, (dues[j], self._count, v[j]))
         return True
 
     def advance(self, now: float) -> np.ndarray:

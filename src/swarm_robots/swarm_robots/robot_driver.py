@@ -9,6 +9,11 @@ without a new command) and publishes
 ``/robot_<i>/odom`` (nav_msgs/Odometry, pose in ``world``, twist in ``robot_<i>/base_link``) for
 the latest instant k ``period`` of its clock, stamped with it (a grid the pose source shares). It starts at the scenario's start position of robot i.
 
+It also subscribes ``/robot_<i>/cmd_trajectory`` (swarm_msgs/CommandTrajectory, the agent's command
+as a short trajectory, issue 7 part 3): each sample is a stamped set-point (``RobotBody.command_trajectory``),
+so while the next command is late the robot runs on the agent's prediction instead of the previous
+velocity; once trajectories arrive, cmd_vel (their sample 0) is ignored.
+
 A real robot replaces this node by its own driver: it takes the same cmd_vel (rotated into its body
 frame if it wants body velocities) and publishes its wheel/visual odometry on the same topic.
 
@@ -27,7 +32,9 @@ import numpy as np
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from swarm_core.errors import ConfigError
 from swarm_core.robot_body import RobotBody
+from swarm_msgs.msg import CommandTrajectory
 from swarm_ros import convert, topics
 from swarm_ros.node_common import declare_mission, run_node_main
 from swarm_ros.qos import COMMAND_QOS, STATE_QOS
@@ -56,6 +63,9 @@ class RobotDriverNode(Node):
         self._odom.pose.pose.orientation.w = math.cos(0.5 * p.beta)
         self._pub = self.create_publisher(Odometry, topics.odom_topic(self.agent_id), STATE_QOS)
         self.create_subscription(TwistStamped, topics.cmd_vel_topic(self.agent_id), self._on_cmd, COMMAND_QOS)
+        self.create_subscription(CommandTrajectory, topics.cmd_trajectory_topic(self.agent_id), self._on_trajectory,
+                                 COMMAND_QOS)
+        self._trajectories = False  # True once the agent sends trajectories (then its cmd_vel is ignored)
         self._was_stopped = False
         self._grid_ns = int(round(period * 1e9))
         self._last_ns = -1
@@ -65,12 +75,28 @@ class RobotDriverNode(Node):
                                f"{self.body.position[1]:.3f}), odometry every {period:g} s, stop after "
                                f"{timeout:g} s without cmd_vel, commands applied {delay:g} s after their stamp")
 
+    def _on_trajectory(self, msg: CommandTrajectory) -> None:
+        try:
+            traj = convert.msg_to_trajectory(msg)
+        except ConfigError as exc:
+            self.get_logger().error(f"{exc}; ignored", throttle_duration_sec=5.0)
+            return
+        self._trajectories = True
+        self.body.command_trajectory(traj)
+        self._log_late()
+
     def _on_cmd(self, msg: TwistStamped) -> None:
+        if self._trajectories:
+            return  # sample 0 of the trajectory sent with it
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         if not self.body.command(np.array([msg.twist.linear.x, msg.twist.linear.y]), stamp):
             self.get_logger().error(f"non-finite cmd_vel ({msg.twist.linear.x}, {msg.twist.linear.y}) ignored",
                                     throttle_duration_sec=5.0)
-        elif self.body.late > self._late_logged:
+        else:
+            self._log_late()
+
+    def _log_late(self) -> None:
+        if self.body.late > self._late_logged:
             self._late_logged = self.body.late
             self.get_logger().warning(f"{self.body.late} command(s) so far arrived after stamp + cmd_delay "
                                       f"({self.body.cmd_delay:g} s) and were applied late", throttle_duration_sec=5.0)
