@@ -168,6 +168,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+def _save(root: Path, args: argparse.Namespace, rows: list[dict[str, Any]]) -> None:
+    (root / "realtime_sweep.json").write_text(json.dumps({"args": dict(vars(args)), "rows": rows}, indent=1,
+                                                         default=str))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     stamp = datetime.now(timezone.utc).strftime("%Y%m%d_%H%M%S")
@@ -180,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
                 for k in range(args.runs):
                     row = run_one(rate, load, k, args, root / f"rate{rate:g}_{load}_{k}")
                     rows.append(row)
+                    _save(root, args, rows)  # after every run: an interrupted sweep keeps what it measured
                     off = row["max_support_offset_mm"]
                     print(f"rate {rate:g} {load} run {k}: {row['outcome']}"
                           f"{' (' + row['failure_reason'] + ')' if row['failure_reason'] else ''}, max support offset "
@@ -187,8 +193,7 @@ def main(argv: list[str] | None = None) -> int:
                           f"{row['wall_s']} s wall; before: {row['uptime_before']}", flush=True)
     except KeyboardInterrupt:
         print("realtime_sweep.py: interrupted; the table has the runs done so far", file=sys.stderr)
-    (root / "realtime_sweep.json").write_text(json.dumps({"args": {k: v for k, v in vars(args).items()},
-                                                          "rows": rows}, indent=1, default=str))
+    _save(root, args, rows)
     print(table(rows))
     print(f"wrote {root / 'realtime_sweep.json'}")
     return 0 if rows and all(r["intact"] for r in rows) else 1

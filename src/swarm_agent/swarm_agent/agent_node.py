@@ -136,6 +136,7 @@ class AgentNode(Node):
         self._last_tick_ns: int | None = None
         self._min_tick_ns = int(round(self.params.dt * 1e9 * 0.999))
         self._own_odom: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp ns, position, world velocity)
+        self._odoms: StepCache = StepCache(64)  # stamp ns -> (position, world velocity): the newest few (real time)
         self._sensor: RangeSensor | None = None
         self._applied_goals_seq = 0
         self._applied_region_seq = 0
@@ -205,6 +206,7 @@ class AgentNode(Node):
         c, s = np.cos(self.params.beta), np.sin(self.params.beta)  # twist is in base_link (heading beta)
         self._own_odom = (convert.stamp_to_ns(msg.header.stamp), np.array([p.x, p.y]),
                           np.array([c * v.x - s * v.y, s * v.x + c * v.y]))
+        self._odoms.put(self._own_odom[0], self._own_odom[1:])
 
     def _on_poses(self, data: bytes) -> None:
         if not self._put_poses(data):
@@ -560,11 +562,14 @@ class AgentNode(Node):
             return
         self._last_tick_ns = stamp_ns
         positions = self._poses[stamp_ns].copy()
-        if self._own_odom is not None:
-            # own odometry at the sample's instant (the sample's other rows are at it too): extrapolated
-            # with its twist over the stamp difference, at most ODOM_LEAD_MAX_S (0 when the sim stamps both alike)
-            odom_ns, pos, vel = self._own_odom
-            lead = min(max((stamp_ns - odom_ns) * 1e-9, -ODOM_LEAD_MAX_S), ODOM_LEAD_MAX_S)
+        odom_ns = max((q for q in self._odoms if q <= stamp_ns), default=None)
+        if odom_ns is not None:
+            # own odometry at the sample's instant (the sample's other rows are at it too): the newest one not
+            # after it, extrapolated with its twist over the stamp difference, at most ODOM_LEAD_MAX_S (0 when
+            # the sim stamps both alike). One stamped after the sample (a stalled agent that took a newer
+            # odometry than poses) is not extrapolated backwards: the sample's own row is used then.
+            pos, vel = self._odoms[odom_ns]
+            lead = min((stamp_ns - odom_ns) * 1e-9, ODOM_LEAD_MAX_S)
             positions[self.agent_id] = pos + vel * lead
         status = self._statuses[max(self._statuses)] if self._statuses else None
         due = stamp_ns - self.plan_latency_ns
