@@ -23,7 +23,7 @@ from sensor_msgs.msg import LaserScan  # noqa: E402
 from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
 from swarm_agent.agent_node import AgentNode  # noqa: E402
-from swarm_ros.qos import SENSOR_QOS  # noqa: E402
+from swarm_ros.qos import COMMAND_QOS, SENSOR_QOS  # noqa: E402
 from swarm_core.dynamics import eq1_velocity  # noqa: E402
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
@@ -267,5 +267,72 @@ def test_topic_sensing_waits_for_the_lidar_and_republishes_it():
         assert got.header.frame_id == "robot_3/lidar" and len(got.ranges) == 5
         np.testing.assert_allclose(convert.scan_to_world_points(got, pos[AGENT]),
                                    convert.scan_to_world_points(scan, pos[AGENT]), atol=1e-6)
+    finally:
+        h.close()
+
+
+def test_agent_real_time_sends_its_command_as_a_trajectory_with_held_plans_at_their_effect_time():
+    """lockstep:=false: beside each cmd_vel the agent sends /robot_<i>/cmd_trajectory (issue 7.3) stamped
+    with the pose sample: sample 0 is the cmd_vel, the rest swarm_core.command_trajectory.predict_commands,
+    with a plan it holds but that is not in force yet switched in at its stamp + plan_latency."""
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+    from swarm_core.command_trajectory import predict_commands  # noqa: PLC0415
+    from swarm_msgs.msg import CommandTrajectory  # noqa: PLC0415
+
+    h = Harness(offset=12)
+    try:
+        s = load_scenario("narrow_corners", check_path=False)
+        p = s.params
+        sim = Rig(h, s)
+        trajs: dict[int, CommandTrajectory] = {}
+        h.fake.create_subscription(CommandTrajectory, topics.cmd_trajectory_topic(AGENT),
+                                   lambda m: trajs.__setitem__(convert.stamp_to_ns(m.header.stamp), m), COMMAND_QOS)
+        agent = h.add(AgentNode(AGENT, context=h.ctx, parameter_overrides=[
+            Parameter("lockstep", value=False), Parameter("use_sim_time", value=False),
+            Parameter("plan_latency", value=0.2), Parameter("cmd_horizon", value=6)]))
+        h.spin_until(lambda: sim.world.poses.get_subscription_count() >= 1 and sim.peers.goals.get_subscription_count()
+                     >= 1 and len(h.fake.get_publishers_info_by_topic(topics.cmd_trajectory_topic(AGENT))) >= 1,
+                     what="agent matched")
+        sim.world.publish_map()
+        pos = np.asarray(s.starts, dtype=np.float64).copy()
+        pts = scan_points(pos, sim.peers.sensor.scan(pos, p.beta), p.beta, p.sensor_range)
+        central = CentralPlanner(s, s.seed)
+        plan = central.plan(pos, pts)
+        sim.peers.goals.publish(convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0)))
+        sim.peers.region.publish(convert.region_to_msg(central.first_region(), convert.ns_to_stamp(0), -1))
+        h.spin_until(lambda: 1 in agent._goal_plans and 1 in agent._regions and agent._sensor is not None,
+                     what="the plans and the map")
+        ref = AgentBrain(AGENT, p)
+        ref.set_goal(plan.goals[AGENT], center=plan.center)
+        ref.on_region(central.first_region())
+
+        t1 = 20 * 50_000_000  # 1.0 s: goals (stamp 0) are in force since 0.2 s
+        sim.world.poses.publish(convert.array_to_pose_array(pos, convert.ns_to_stamp(t1)))
+        h.spin_until(lambda: t1 in trajs and len(sim.world.cmds.get(t1, {}).get(AGENT, [])) == 1, what="tick 1")
+        v0 = ref.command(pos)
+        msg = trajs[t1]
+        assert msg.header.frame_id == "world" and msg.dt == p.dt and len(msg.vx) == 6
+        got = np.column_stack([msg.vx, msg.vy])
+        np.testing.assert_array_equal(got[0], _vel(sim.world.cmds[t1][AGENT][0]))
+        np.testing.assert_allclose(got, predict_commands(ref, pos, v0, p.dt, 6, t0=1.0), atol=1e-12)
+
+        # goals seq 2 stamped 1.0 s takes effect at 1.2 s: the trajectory from 1.05 s switches at sample 3
+        goals2 = plan.goals + np.array([0.5, -0.25])
+        sim.peers.goals.publish(convert.plan_to_goal_msg(dataclasses.replace(plan, goals=goals2), 2,
+                                                         convert.ns_to_stamp(t1)))
+        h.spin_until(lambda: 2 in agent._goal_plans, what="goals seq 2")
+        t2 = 21 * 50_000_000
+        pos2 = pos + 0.01
+        sim.world.poses.publish(convert.array_to_pose_array(pos2, convert.ns_to_stamp(t2)))
+        h.spin_until(lambda: t2 in trajs, what="tick 2")
+        v1 = ref.command(pos2)
+        want = predict_commands(ref, pos2, v1, p.dt, 6, t0=1.05,
+                                pending=[(1.2, lambda b: b.set_goal(goals2[AGENT], center=plan.center))])
+        got = np.column_stack([trajs[t2].vx, trajs[t2].vy])
+        np.testing.assert_allclose(got, want, atol=1e-12)
+        without = predict_commands(ref, pos2, v1, p.dt, 6, t0=1.05)
+        np.testing.assert_array_equal(got[:3], without[:3])  # the new goal switches in at 1.2 s, not before
+        assert np.abs(got[3:] - without[3:]).min() > 1e-3
+        assert agent._applied_goals_seq == 1  # not in force yet
     finally:
         h.close()
