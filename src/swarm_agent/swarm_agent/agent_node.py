@@ -14,8 +14,11 @@ status names (goals, region, master designation), then
    fuses all scans, plans (on :class:`swarm_core.protocol.Schedule`'s steps) and acks.
 
 Outside lockstep (real robots, ``lockstep:=false``) the node acts on each new ``/swarm/poses``
-sample (at most once per dt of sample time) with the latest data instead; plans switch over at their
-stamp + ``plan_latency`` on the sample clock, and the master plans every ``replan_period``.
+sample (at most once per dt of sample time; after a stall, on the newest one queued, with every plan
+queued before it) with the latest data instead; plans switch over at their stamp + ``plan_latency``
+on the sample clock, and the master plans every ``replan_period``. Each command also goes out as a
+short trajectory (``/robot_<i>/cmd_trajectory``, ``cmd_horizon`` samples of dt,
+:mod:`swarm_core.command_trajectory`) that the robot side follows while the next command is late.
 
 Frames: positions and velocities in ``world`` (m, m/s); scans in ``robot_<i>/base_link`` whose
 axes stay parallel to ``world`` (heading beta constant).
@@ -72,7 +75,9 @@ class AgentNode(Node):
     (string, the lidar topic when sensing_source is "topic"), ``lockstep`` (bool, default true),
     ``scan_resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
     because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
-    time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent), ``executor`` ("events" | "single_threaded", see
+    time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent),
+    ``cmd_horizon`` (int samples, default 20: the real-time command trajectory's length), ``executor``
+    ("events" | "single_threaded", see
     :func:`~swarm_ros.node_common.make_executor`). ``use_sim_time`` defaults to true.
 
     Own position: in lockstep the step's ``/swarm/poses`` row (the sim's odometry is the same
