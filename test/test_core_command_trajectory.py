@@ -57,9 +57,11 @@ def test_follower_runs_the_newest_trajectory_and_ignores_old_or_repeated_stamps(
 
 def test_margins_cover_wall_time_at_every_rate():
     m1 = realtime_margins(1.0, 0.05)
-    assert m1.plan_latency == pytest.approx(1.0) and m1.cmd_horizon == 20
-    m4 = realtime_margins(4.0, 0.05)
-    assert m4.plan_latency == pytest.approx(4.0) and m4.cmd_horizon == 80
+    assert m1.plan_latency == pytest.approx(0.5) and m1.cmd_horizon == 20
+    m2 = realtime_margins(2.0, 0.05)
+    assert m2.plan_latency == pytest.approx(1.0) and m2.cmd_horizon == 40
+    m8 = realtime_margins(8.0, 0.05)  # the formation must not trail the circle by more than 1 s; <= 80 samples
+    assert m8.plan_latency == pytest.approx(1.0) and m8.cmd_horizon == 80
     slow = realtime_margins(0.01, 0.05)
     assert slow.plan_latency == pytest.approx(0.1) and slow.cmd_horizon == MIN_CMD_HORIZON  # never under 2 dt / 8
     for rate, dt in ((0.0, 0.05), (-1.0, 0.05), (float("nan"), 0.05), (1.0, 0.0)):

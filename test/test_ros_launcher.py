@@ -93,9 +93,9 @@ def test_child_commands_and_parameter_files(launcher, tmp_path):
                                                                ("first_id:=8", "count:=2")]
     sim = yaml.safe_load((tmp_path / "g" / "params" / "world_sim.yaml").read_text())["/world_sim"]["ros__parameters"]
     assert sim["mode"] == "realtime" and sim["rate"] == 3.0
-    # real time: plans and command trajectories cover 1 wall s at rate 3 (swarm_core.realtime_margins)
+    # real time: plans and command trajectories cover wall time at rate 3 (swarm_core.realtime_margins)
     agents = yaml.safe_load((tmp_path / "g" / "params" / "mission.yaml").read_text())["/**"]["ros__parameters"]
-    assert agents["lockstep"] is False and agents["plan_latency"] == pytest.approx(3.0) and agents["cmd_horizon"] == 60
+    assert agents["lockstep"] is False and agents["plan_latency"] == pytest.approx(1.0) and agents["cmd_horizon"] == 60
     assert "plan_latency" not in mission and "cmd_horizon" not in mission  # lockstep: the agents' defaults
 
 

@@ -9,13 +9,17 @@ so a margin that covers a wall stall ``S`` must be ``R S`` sim seconds long:
   ``t + plan_latency`` on every agent (README "ROS interface"); a plan that reaches one agent after
   that instant switches in late on that agent alone and puts its support behind the others, so the
   latency covers :data:`PLAN_WALL_MARGIN_S` of wall time, never less than 2 dt (the lockstep-era
-  default: one period to deliver, one to act);
+  default: one period to deliver, one to act) and never more than :data:`MAX_PLAN_LATENCY_S` of
+  sim time: the formation trails the master's circle by the latency, so its scans (from which the
+  master fits the next circle) see less of what lies ahead (measured: at 2 s, rate 2, the circle
+  went into boundary following at the fourth corner and never arrived; at 1 s it arrived);
 * ``cmd_horizon`` (samples of dt): the length of each command trajectory
   (:mod:`swarm_core.command_trajectory`), which the robot side runs on while the next command is
   late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples.
 
-Longer margins only shift Phase 2 by a constant (the plans' cadence is unchanged) and cost a few
-predicted samples per command.
+Above ``MAX_PLAN_LATENCY_S / PLAN_WALL_MARGIN_S`` (rate 2) the plan margin in wall time shrinks as
+the rate grows: that is one limit of the real-time rate. A longer command horizon costs a few
+predicted samples per command (at most :data:`MAX_CMD_HORIZON`).
 """
 
 from __future__ import annotations
@@ -26,11 +30,14 @@ from dataclasses import dataclass
 from swarm_core.errors import ConfigError
 
 #: Wall s a plan has to reach every agent before it takes effect.
-PLAN_WALL_MARGIN_S = 1.0
+PLAN_WALL_MARGIN_S = 0.5
+#: Longest plan latency (sim s): the formation trails the circle by it (see above).
+MAX_PLAN_LATENCY_S = 1.0
 #: Wall s a command trajectory lasts (a stalled agent's robot runs on its prediction that long).
 CMD_WALL_HORIZON_S = 1.0
-#: Fewest samples of a command trajectory.
+#: Fewest and most samples of a command trajectory.
 MIN_CMD_HORIZON = 8
+MAX_CMD_HORIZON = 80
 
 
 @dataclass(frozen=True)
@@ -47,6 +54,6 @@ def realtime_margins(rate: float, dt: float) -> RealtimeMargins:
         raise ConfigError("rate", f"must be > 0 for a real-time run, got {rate}", "pass --rate 1")
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError("dt", f"must be > 0 s, got {dt}", "set dt: 0.05")
-    latency = max(2.0 * dt, rate * PLAN_WALL_MARGIN_S)
-    horizon = max(MIN_CMD_HORIZON, int(math.ceil(rate * CMD_WALL_HORIZON_S / dt - 1e-9)))
+    latency = max(2.0 * dt, min(rate * PLAN_WALL_MARGIN_S, MAX_PLAN_LATENCY_S))
+    horizon = min(MAX_CMD_HORIZON, max(MIN_CMD_HORIZON, int(math.ceil(rate * CMD_WALL_HORIZON_S / dt - 1e-9))))
     return RealtimeMargins(float(latency), int(horizon))
