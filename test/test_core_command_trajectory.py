@@ -10,7 +10,7 @@ the object intact; robots that hold the last velocity they were sent (world_sim 
 import numpy as np
 import pytest
 
-from swarm_core.command_trajectory import CommandTrajectory, TrajectoryFollower, predict_commands
+from swarm_core.command_trajectory import CommandTrajectory, TrajectoryFollower, extrapolate_regions, predict_commands
 from swarm_core.dynamics import integrate
 from swarm_core.errors import ConfigError
 from swarm_core.object_model import ObjectModel
@@ -57,7 +57,7 @@ def test_follower_runs_the_newest_trajectory_and_ignores_old_or_repeated_stamps(
 
 def test_margins_cover_wall_time_at_every_rate():
     m1 = realtime_margins(1.0, 0.05)
-    assert m1.plan_latency == pytest.approx(0.5) and m1.cmd_horizon == 20
+    assert m1.plan_latency == pytest.approx(1.0) and m1.cmd_horizon == 20
     m2 = realtime_margins(2.0, 0.05)
     assert m2.plan_latency == pytest.approx(1.0) and m2.cmd_horizon == 40
     m8 = realtime_margins(8.0, 0.05)  # the formation must not trail the circle by more than 1 s; <= 80 samples
@@ -114,7 +114,20 @@ def test_prediction_switches_a_held_plan_in_at_its_effect_time_and_leaves_the_br
 
 
 # --- closed loop: one agent's commands late over a stall -----------------------------------------------
-def _fly(follow: bool, stall: tuple[int, int, int], n: int = 8, steps: int = 120):
+def test_extrapolated_regions_go_on_along_a_straight_run_only():
+    r = lambda seq, x, mode="direct": RegionResult(np.array([x, 1.0]), 8.5, seq, mode)  # noqa: E731
+    got = extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], until=11.6, max_period=1.0)
+    assert [(t, q.seq, q.center.tolist(), q.mode) for t, q in got] == [
+        (11.0, 6, [pytest.approx(3.2), 1.0], "direct"), (11.5, 7, [pytest.approx(3.8), 1.0], "direct")]
+    assert extrapolate_regions([(10.5, r(5, 2.6))], 12.0, 1.0) == []  # one plan: no velocity
+    assert extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6, "boundary"))], 12.0, 1.0) == []  # a corner
+    assert extrapolate_regions([(10.0, r(3, 2.0)), (10.5, r(5, 2.6))], 12.0, 1.0) == []  # a gap
+    assert extrapolate_regions([(9.0, r(4, 2.0)), (10.5, r(5, 2.6))], 12.0, 1.0) == []  # the master paused
+    assert extrapolate_regions([(10.0, r(1, 2.0, "initial")), (10.5, r(2, 2.6))], 12.0, 1.0) == []  # Phase 1 circle
+
+
+def _fly(follow: bool, stall: tuple[int, int, int], n: int = 8, steps: int = 120, extrapolate: bool = False,
+         horizon: int = 12):
     """A loaded formation, re-planned every ``replan_every`` steps by 0.6 m in +x (the region takes effect
     ``plan_latency`` of a rate-1 run after its stamp, every agent holds it at once); agent ``stall[0]``'s
     commands computed in steps ``[stall[1], stall[2])`` are delivered at ``stall[2]``. Returns the object
@@ -149,7 +162,10 @@ def _fly(follow: bool, stall: tuple[int, int, int], n: int = 8, steps: int = 120
                     b.on_region(r)  # ignored once applied (seq)
             v0 = b.command(pos)
             pending = [(due, (lambda brain, r=r: brain.on_region(r))) for due, r in regions if due > t + 1e-9]
-            traj = CommandTrajectory(t, p.dt, predict_commands(b, pos, v0, p.dt, 12, t0=t, pending=pending))
+            if extrapolate:  # what the agent expects beyond the newest plan it holds (the node does the same)
+                guess = extrapolate_regions(regions[-2:], t + horizon * p.dt, 2 * p.replan_period)
+                pending += [(due, (lambda brain, r=r: brain.on_region(r))) for due, r in guess]
+            traj = CommandTrajectory(t, p.dt, predict_commands(b, pos, v0, p.dt, horizon, t0=t, pending=pending))
             queue.append((s1 if (i == who and s0 <= k < s1) else k, i, v0, traj))
         for item in [q for q in queue if q[0] <= k]:
             queue.remove(item)
@@ -176,3 +192,14 @@ def test_without_a_stall_both_robot_sides_fly_alike():
     a, b = _fly(follow=False, stall=(0, 0, 0)), _fly(follow=True, stall=(0, 0, 0))
     assert not a.status().broken and not b.status().broken
     assert a.max_support_offset == pytest.approx(b.max_support_offset, abs=1e-12)
+
+
+def test_a_stall_longer_than_the_plan_latency_survives_on_a_straight_run_with_extrapolated_plans():
+    """Agent 2 is silent for steps 39-64 (27 steps, longer than the 20-step plan latency): the plan made
+    at step 40 takes effect at 60, inside the stall, and the trajectory the robot runs (computed at 38)
+    does not hold it. Without the extrapolated circle that support keeps going to the old goal while the
+    others switch; with it, the trajectory has the switch at the right time and place (a straight run)."""
+    stall = (2, 39, 65)
+    assert _fly(follow=True, stall=stall, horizon=30).status().broken
+    fine = _fly(follow=True, stall=stall, horizon=30, extrapolate=True)
+    assert not fine.status().broken and fine.max_support_offset < 0.1 * _params().pad_tol

@@ -37,7 +37,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
-from swarm_core.command_trajectory import predict_commands
+from swarm_core.command_trajectory import extrapolate_regions, predict_commands
 from swarm_core.errors import ConfigError
 from swarm_core.protocol import Planner, planner_in_charge
 from swarm_core.roles import AgentBrain
@@ -277,8 +277,8 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/region: {exc}")
             return
-        for old in [q for q in self._regions if q < self._applied_region_seq]:
-            del self._regions[old]  # applied already; keep the one in force and newer ones
+        for old in [q for q in self._regions if q < self._applied_region_seq - 1]:
+            del self._regions[old]  # applied already; keep the one in force, the one before it and newer ones
             self._plan_stamps.pop(("region", old), None)
         self._try_step()
 
@@ -417,6 +417,12 @@ class AgentNode(Node):
             if ("region", seq) in self._plan_stamps:
                 out.append(((self._plan_stamps[("region", seq)] + lat) * 1e-9,
                             lambda b, r=self._regions[seq]: b.on_region(r)))
+        # beyond the newest plan held, the circle's next moves as expected (only shapes the late samples)
+        newest = [((self._plan_stamps[("region", q)] + lat) * 1e-9, self._regions[q])
+                  for q in sorted(self._regions)[-2:] if ("region", q) in self._plan_stamps]
+        until = (self._last_tick_ns or 0) * 1e-9 + self.cmd_horizon * self.params.dt
+        for t, region in extrapolate_regions(newest, until, 2.0 * self.params.replan_period):
+            out.append((t, lambda b, r=region: b.on_region(r)))
         return out
 
     # --- lockstep -------------------------------------------------------------------------------
@@ -590,7 +596,21 @@ class AgentNode(Node):
         if self.master is not None and self.master.active:
             if scan is not None:
                 self.master.add_own_scan(scan)
-            self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
+            if self._designation_settled(stamp_ns):
+                self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
+
+    def _designation_settled(self, stamp_ns: int) -> bool:
+        """Real time: True once the master's designation is 2 plan latencies old on the sample clock.
+
+        An agent that takes the new master's first region before the designation rejects it for good
+        (swarm_core.admission: no designation), and one that has not discovered the new writer holds it
+        back; both would switch late and break the object. The formation is loaded and holds still
+        meanwhile, so waiting costs only that time."""
+        assert self.master is not None
+        designation = self._designations.get(self.master.term)
+        if designation is None:
+            return False
+        return stamp_ns >= convert.stamp_to_ns(designation.header.stamp) + 2 * self.plan_latency_ns
 
 
 def probe_agent_id() -> int | None:

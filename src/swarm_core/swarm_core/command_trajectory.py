@@ -41,6 +41,7 @@ from swarm_core.dynamics import eq1_velocity
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
 from swarm_core.roles import AgentBrain
+from swarm_core.vocabulary import RegionResult
 
 #: Slack (s) when a time is compared with a sample boundary (stamps are whole ns, dt a float).
 TIME_SLACK_S = 1e-6
@@ -157,6 +158,36 @@ def predict_commands(brain: AgentBrain, positions: np.ndarray, first: np.ndarray
             vx, vy = ux * scale, uy * scale
         rows.append((vx, vy))
     return np.array(rows)
+
+
+def extrapolate_regions(newest: Sequence[tuple[float, RegionResult]], until: float,
+                        max_period: float) -> list[tuple[float, RegionResult]]:
+    """The master's next circles as the agent expects them, for its prediction only: ``(effect time s, region)``.
+
+    ``newest``: the agent's two newest Phase 2 regions ``(effect time s, region)``, oldest first. When
+    both are ``direct`` moves (seq >= 2), consecutive and ``0 < period <= max_period`` s apart, the
+    circle is taken to go on at that velocity: region ``seq + k`` takes effect ``k`` periods after
+    the newest with its centre moved ``k`` times the last move, up to ``until`` s. Otherwise (a
+    corner, boundary following, arrival, a gap) nothing is extrapolated. The real plan replaces the
+    guess as soon as the agent holds it; the guess only shapes the samples a robot runs while its
+    agent is late past the plan latency (without it, such a robot would keep going to the old goal
+    while the others switch).
+    """
+    if len(newest) < 2:
+        return []
+    (t_a, a), (t_b, b) = newest[-2], newest[-1]
+    period = t_b - t_a
+    if not (a.seq >= 2 and b.seq == a.seq + 1 and a.mode == "direct" and b.mode == "direct"
+            and 0.0 < period <= max_period + TIME_SLACK_S):
+        return []
+    step = np.asarray(b.center, dtype=np.float64) - np.asarray(a.center, dtype=np.float64)
+    out: list[tuple[float, RegionResult]] = []
+    k = 1
+    while t_b + k * period <= until + TIME_SLACK_S:
+        out.append((t_b + k * period, RegionResult(np.asarray(b.center, dtype=np.float64) + k * step, b.radius,
+                                                   b.seq + k, "direct")))
+        k += 1
+    return out
 
 
 @dataclass

@@ -17,7 +17,7 @@ so a margin that covers a wall stall ``S`` must be ``R S`` sim seconds long:
   (:mod:`swarm_core.command_trajectory`), which the robot side runs on while the next command is
   late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples.
 
-Above ``MAX_PLAN_LATENCY_S / PLAN_WALL_MARGIN_S`` (rate 2) the plan margin in wall time shrinks as
+Above ``MAX_PLAN_LATENCY_S / PLAN_WALL_MARGIN_S`` (rate 1) the plan margin in wall time shrinks as
 the rate grows: that is one limit of the real-time rate. A longer command horizon costs a few
 predicted samples per command (at most :data:`MAX_CMD_HORIZON`).
 """
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from swarm_core.errors import ConfigError
 
 #: Wall s a plan has to reach every agent before it takes effect.
-PLAN_WALL_MARGIN_S = 0.5
+PLAN_WALL_MARGIN_S = 1.0
 #: Longest plan latency (sim s): the formation trails the circle by it (see above).
 MAX_PLAN_LATENCY_S = 1.0
 #: Wall s a command trajectory lasts (a stalled agent's robot runs on its prediction that long).
