@@ -3,13 +3,17 @@
 
     scripts/simulate.py --scenario narrow_corners [--agents 10] [--seed 1] [--out runs/sim]
                         [--set v_max=1.0 --set matching=total ...] [--net loss=0.1,delay=0.05,jitter=0.02]
+                        [--fault kill:agent=3@60 --fault kill:master@80 --fault freeze:master@40+2 ...]
 
 Writes ``<out>/summary.json`` and ``<out>/trajectories.npz`` (t, positions (T, N, 2), goals,
 phase per step, regions). Exit code 0 when the target is reached, 1 when the mission fails
 (no free circle, object broken, collision, timeout), 2 on bad input (a one-line error naming the
 field, the reason and the fix). ``--net`` puts the seeded network model between the robots (sim
 time; swarm_core.network.spec for the keys) and flies the timed-plan protocol; its counts of lost
-and delayed messages go into summary.json ``network``. Needs no colcon build: it imports swarm_core from src/swarm_core.
+and delayed messages go into summary.json ``network``. ``--fault`` (repeatable, sim seconds;
+swarm_core.faults for the grammar) kills or freezes an agent, the master in force or the central
+node; the reactions (failover, agent loss, safe stop) go into summary.json ``faults``,
+``failovers``, ``agents_lost`` and ``events``. Needs no colcon build: it imports swarm_core from src/swarm_core.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ sys.path.insert(0, os.path.join(_ROOT, "src", "swarm_core"))
 import yaml  # noqa: E402
 
 from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.faults import parse_faults  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.network import parse_net  # noqa: E402
 from swarm_core.scenario import builtin_scenarios, load_scenario  # noqa: E402
@@ -65,6 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--net", default="", metavar="SPEC",
                     help="network model between robots, e.g. loss=0.1,delay=0.05,jitter=0.02 (per class: scan.loss=0.3; "
                          "outage=20-25; seed=S; default: perfect network)")
+    ap.add_argument("--fault", dest="faults", action="append", default=[], metavar="SPEC",
+                    help="inject a fault (repeatable, sim s): kill:agent=3@60, kill:master@80, freeze:master@40+2, "
+                         "kill:central@5")
     ap.add_argument("--record-every", type=int, default=1, help="keep every k-th step in trajectories.npz")
     ap.add_argument("--quiet", action="store_true", help="no progress display")
     args = ap.parse_args(argv)
@@ -72,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         overrides = parse_set(args.sets)
         scenario = load_scenario(args.scenario, n_agents=args.agents, seed=args.seed, overrides=overrides)
         network = parse_net(args.net)
-        mission = HeadlessMission(scenario, record_every=args.record_every, network=network)
+        faults = parse_faults(args.faults, scenario.n_agents)
+        mission = HeadlessMission(scenario, record_every=args.record_every, network=network, faults=faults)
     except ConfigError as exc:
         print(f"simulate.py: {exc}", file=sys.stderr)
         return 2
@@ -111,6 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"network: {tot['sent']} messages between robots, {tot['lost']} lost, {tot['delayed']} delayed "
               f"(mean {tot['mean_delay_s'] * 1000:.0f} ms, max {tot['max_delay_s'] * 1000:.0f} ms); "
               f"plans {s['plan_lead_s']:.2f} s ahead; worst pad offset {s['max_support_offset'] * 1000:.2f} mm")
+    for ev in s.get("events", []):
+        if ev["kind"] != "resumed":
+            print(f"  t = {ev['t_s']:7.2f} s  {ev['kind']:<13} {ev['detail']}")
     print(f"wrote {spath} and {tpath}")
     return 0 if s["reached_target"] else 1
 

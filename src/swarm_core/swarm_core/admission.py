@@ -12,13 +12,14 @@ Designations (``/swarm/master``, :func:`accept_designation`), against the highes
 accepted so far (``held``):
 
 * term 1 comes from the central node (its seeded choice at k_d; :func:`swarm_core.protocol.first_term`);
-* term ``n > h`` names the agent the succession chain gives (:func:`succession_chain`: each term
-  after h names the next agent after the previous master in cyclic id order that the node does not
+* term ``n > h`` names the agent the succession chain gives (:func:`succession_chain` =
+  :func:`swarm_core.protocol.expected_master`, the one succession rule: each term after h names the next agent after the previous master in cyclic id order that the node does not
   know to be lost, :func:`swarm_core.protocol.successor`; a node that missed a term computes the
   same chain), is published by that agent itself or by the central node, and is only accepted once
   the term-h master has been silent, as the node sees it, for at least
   :data:`CLAIM_SILENCE_FRACTION` of ``master_timeout`` (the claimant saw the full timeout; the
-  fraction absorbs the difference between two observers' clocks of "last heard");
+  fraction absorbs the difference between two observers' clocks of "last heard"; in lockstep the
+  silence is sim time, the steps the master did not ack, :func:`swarm_core.protocol.silent`);
 * a lower term is stale, the same term naming another agent conflicts; the same term naming the
   same agent again is a duplicate (ignored, not a rejection: latched topics re-deliver).
 
@@ -41,7 +42,7 @@ import dataclasses
 import enum
 from typing import Iterable
 
-from swarm_core.protocol import Term, successor
+from swarm_core.protocol import Term, claim_valid, expected_master
 from swarm_core.vocabulary import CENTRAL, agent_name
 
 __all__ = ["Verdict", "Decision", "REASONS", "CLAIM_SILENCE_FRACTION", "accept_designation", "accept_plan",
@@ -137,20 +138,9 @@ def signature_decision(signing: bool, signature: bytes, valid: bool) -> Decision
 
 
 def succession_chain(held: Term, number: int, n_agents: int, lost: Iterable[int] = ()) -> int | None:
-    """Who may hold term ``number`` (> ``held.number``) for a node holding ``held``: apply
-    :func:`swarm_core.protocol.successor` over the agents not in ``lost`` once per term. None when
-    nobody is left (or ``number`` is not above the held term)."""
-    gone = {int(a) for a in lost}
-    live = [a for a in range(n_agents) if a not in gone]
-    if number <= held.number:
-        return None
-    term = held
-    for _ in range(number - held.number):
-        nxt = successor(term, n_agents, live, held.decided_step)
-        if nxt is None:
-            return None
-        term = nxt
-    return term.master_id
+    """Who may hold term ``number`` (> ``held.number``): :func:`swarm_core.protocol.expected_master` (the one
+    succession rule; kept under this name for the admission API)."""
+    return expected_master(held, number, n_agents, lost)
 
 
 def accept_designation(term: int, master_id: int, publisher: str | None, held: Term | None, n_agents: int,
@@ -183,8 +173,8 @@ def accept_designation(term: int, master_id: int, publisher: str | None, held: T
             return DUPLICATE
         return _reject("conflicting_term", f"term {term} names {agent_name(master_id)} (from {publisher}); "
                        f"term {term} names {agent_name(held.master_id)}")
-    expected = succession_chain(held, term, n_agents, lost)
-    if expected != master_id:
+    if not claim_valid(held, term, master_id, n_agents, lost):
+        expected = expected_master(held, term, n_agents, lost)
         want = "nobody (no other live agent)" if expected is None else agent_name(expected)
         return _reject("not_successor", f"term {term} names {agent_name(master_id)} (from {publisher}); "
                        f"the succession rule gives {want} after {agent_name(held.master_id)} (term {held.number})")

@@ -30,7 +30,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -38,14 +38,18 @@ from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.network.model import NetworkModel
 from swarm_core.network.spec import NetworkSpec
 from swarm_core.metrics import convergence_time
-from swarm_core.protocol import (CentralAction, Phase1Schedule, Schedule, distance_to_target,
+from swarm_core.faults import Fault
+from swarm_core.mission_faults import apply_replan, central_lost_reason, claim_successor, loss_reaction
+from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, Term, distance_to_target,
                                  phase_in_force, planner_in_charge)
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
+from swarm_core.sensing import scan_points
 from swarm_core.strategies import Phase2Step, make_coordinator
-from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, region_mode_code
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, agent_name, region_mode_code
 from swarm_core.mission_result import MissionResult
+from swarm_core.swarm_health import SwarmHealth
 
 
 def _apply_region(brains: list[AgentBrain], value: RegionResult | Phase2Step) -> RegionResult:
@@ -66,7 +70,7 @@ class HeadlessMission:
     """Runs one mission of ``scenario`` with the roles in lockstep (see the module docstring)."""
 
     def __init__(self, scenario: Scenario, seed: int | None = None, record_every: int = 1,
-                 network: NetworkSpec | None = None) -> None:
+                 network: NetworkSpec | None = None, faults: Sequence[Fault] = ()) -> None:
         self.scenario = scenario
         self.params = scenario.params
         self.seed = int(scenario.seed if seed is None else seed)
@@ -78,6 +82,15 @@ class HeadlessMission:
         if self.network is not None and self.params.plan_timing != "timed":
             self.params = self.params.replace(plan_timing="timed")  # the network runs the timed protocol
             self.scenario = dataclasses.replace(scenario, params=self.params)
+        #: injected faults (swarm_core.faults); the step-timed proposed protocol only
+        self.faults = list(faults)
+        if self.faults and (self.params.plan_timing != "step" or self.params.strategy != "proposed"):
+            raise ConfigError("--fault", "faults are injected into the step-timed proposed protocol only",
+                              "drop --net / plan_timing / strategy settings when injecting faults")
+        for f in self.faults:
+            if f.target == "agent" and not 0 <= f.agent_id < scenario.n_agents:
+                raise ConfigError(f"--fault {f.spec}", f"agent {f.agent_id} is not one of 0..{scenario.n_agents - 1}",
+                                  "name a 0-based agent id of this swarm")
 
     def run(self, progress: Any = None, on_step: Callable[[int, MissionPhase], None] | None = None) -> MissionResult:
         """Fly the mission; ``progress`` is a :class:`~swarm_core.progress.Progress`-like object or None.
@@ -101,6 +114,10 @@ class HeadlessMission:
         schedule = Schedule.of(p)
         phase1 = Phase1Schedule.of(p)
         coord = make_coordinator(s, self.seed)
+        health = SwarmHealth(n, p.dt, self.faults, p.master_timeout, p.agent_timeout)
+        term: Term | None = None  # the designation in force
+        claimed: Term | None = None  # a successor's claim not yet in force
+        former_masters: set[int] = set()
         master_id = -1
         next_plan_step = -1
         phase = MissionPhase.PLANNING
@@ -139,13 +156,14 @@ class HeadlessMission:
                     load_center, load_seq = value, 1
                 elif kind == "master":  # the master's term (proposed), or None: Phase 2 starts (baselines)
                     master_id, master_term = (value.master_id, value.number) if value is not None else (-1, 1)
+                    term, claimed = value, None
                 elif kind == "arrived":
                     arrival_decided = True
             new_phase = phase_in_force(phase, goals_seq, load_seq, master_term, arrival_decided)
             if new_phase == MissionPhase.TRANSPORTING and phase != MissionPhase.TRANSPORTING:
                 transport_start_step = next_plan_step = k
                 assert load_center is not None  # the load (seq 1) is in force in TRANSPORTING
-                world.load_object(load_center)  # the object rests on the formation from k_d + 1
+                world.load_object(load_center, exclude=sorted(health.lost))  # on the formation from k_d + 1
             phase = new_phase
             world.phase = phase
             if phase.ended:
@@ -153,16 +171,67 @@ class HeadlessMission:
             if k >= max_steps:
                 phase, failure = MissionPhase.FAILED, timeout_reason(p.max_time)
                 break
-            # 2. sense at p(t_k) (every step, as the agents do in the ROS system)
+            # faults due before step k, then lockstep liveness (swarm_core.protocol via SwarmHealth)
+            health.begin_step(k, master_id if master_term >= 1 else -1)
+            if health.any_fault:
+                for ev in health.events:
+                    if ev["step"] == k and ev["kind"] == "resumed" and term is not None \
+                            and ev["agent"] != term.master_id and ev["agent"] in former_masters:
+                        health.event(k, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw term {term.number} "
+                                     f"({agent_name(term.master_id)}) and stepped down", agent=ev["agent"])
+            # 2. sense at p(t_k) (every step, as the agents do in the ROS system); a silent agent scans nothing
             ranges, points = world.sense()
             positions = world.positions
-            # 3. Eq. 1 commands with the goals in force at step k
+            if not health.all_act:
+                rows = health.acting()
+                points = scan_points(positions[rows], ranges[rows], world.beta[rows], p.sensor_range)
+            # 3. Eq. 1 commands with the goals in force at step k; a silent robot is carried by the object
+            # or stands (WorldModel.passive_velocities)
+            lost_now = health.newly_lost(k) if health.any_fault else []
             v = batch_commands(brains, positions)
+            if lost_now:
+                loss = loss_reaction(world, health, lost_now, k, phase, p)
+                if loss.action is LossAction.SAFE_STOP:
+                    phase, failure = MissionPhase.FAILED, loss.reason
+                    health.event(k, "safe_stop", loss.reason)
+                    break
+                if loss.action is LossAction.REPLAN:
+                    if health.central_dead:
+                        phase, failure = MissionPhase.FAILED, f"{loss.reason}; the central node is gone"
+                        health.event(k, "safe_stop", failure)
+                        break
+                    live = health.live()
+                    try:
+                        plan = central.plan(positions[live], points)
+                    except NoFreeCircle as exc:
+                        phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                        break
+                    apply_replan(brains, world, plan, live, positions)
+                    pending = [item for item in pending if item[1] not in ("goals", "region", "load", "master")]
+                    phase1 = Phase1Schedule.of(p)
+                    phase1.planned(k)
+                    load_seq, load_center = 0, None
+                    if phase == MissionPhase.LOADING:
+                        phase = world.phase = MissionPhase.FORMING
+                    regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
+            if term is not None and claimed is None and health.planner_silent(k):
+                claimed = claim_successor(health, term, n, k)
+                if claimed is not None:
+                    former_masters.add(term.master_id)
+                    assert region is not None  # a term is in force: so is a region
+                    coord.take_over(claimed, region)
+                    pending.append((k + 1, "master", claimed))
             # 4. the planner in charge decides from step-k data (the strategy says at what cost)
             coord.every_step(k)
             central_in_charge = (planner_in_charge(master_term, master_id).is_central if coord.has_master
                                  else master_term < 1)  # baselines: no master, Phase 2 once started
-            if central_in_charge:
+            if central_in_charge and health.central_dead:
+                if health.planner_silent(k):
+                    phase, failure = MissionPhase.FAILED, central_lost_reason(health, k)
+                    health.event(k, "central_lost", failure)
+                    break
+            elif central_in_charge:
+                health.planner_acked(k)
                 action = phase1.action(k)
                 if action is CentralAction.PLAN:
                     try:
@@ -175,16 +244,16 @@ class HeadlessMission:
                     pending += [(at, "goals", plan), (at, "region", central.first_region())]
                     regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
                 elif action is CentralAction.AWAIT_FORMATION:
-                    if central.formation_converged(positions):
+                    if central.formation_converged(positions[health.live()]):
                         assert plan is not None  # AWAIT_FORMATION follows PLAN
                         t_formed = world.t
                         delay = coord.phase1("load", k, positions)
                         phase1.loaded(k + delay)  # the hold starts when the load is in force
                         pending.append((k + 1 + delay, "load", plan.center.copy()))
                 elif action is CentralAction.DESIGNATE:
-                    term = coord.start_phase2(k, central)
+                    first = coord.start_phase2(k, central, lost=health.lost)
                     phase1.designated(k)
-                    pending.append((k + 1 + coord.phase1("start", k, positions), "master", term))
+                    pending.append((k + 1 + coord.phase1("start", k, positions), "master", first))
                 if coord.failure:
                     phase, failure = MissionPhase.FAILED, coord.failure
                     break
@@ -194,6 +263,9 @@ class HeadlessMission:
                 if schedule.arrived(mode, distance_to_target(target, st.center, None, positions)):
                     t_arrived = world.t
                     pending.append((k + 1, "arrived", True))
+                elif not health.acts(master_id):
+                    if k == next_plan_step:  # a silent master misses its plan step; the cadence goes on
+                        next_plan_step = schedule.next_plan_step(k, 0)
                 elif k == next_plan_step:
                     decision = coord.phase2(k, positions, ranges, points)
                     new_region = decision.region
@@ -214,6 +286,11 @@ class HeadlessMission:
                 rec_goal.append(world.goals.copy() if world.goals is not None else nan_goals)
                 rec_phase.append(int(phase))
                 rec_region.append(region.seq if region is not None else 0)
+            if not central_in_charge and health.acts(master_id):
+                health.planner_acked(k)
+            if not health.all_act:
+                v = world.passive_velocities(v, [i for i in range(n) if not health.acts(i)])
+            health.commanded(k)
             # 5. integrate to t_{k+1}
             world.step(v)
             k += 1
@@ -246,6 +323,8 @@ class HeadlessMission:
                                 t_arrived, mode_counts, wall, trajectories)
         summary["strategy"] = coord.name
         summary["coordination"] = coord.summary(world.t)
+        summary.update(health.summary())
+        summary["master_term"] = term.number if term is not None else 0
         return MissionResult(summary=summary, trajectories=trajectories)
 
     def _trajectories(self, rec_t: list[float], rec_pos: list[np.ndarray], rec_goal: list[np.ndarray],

@@ -140,12 +140,13 @@ class ObjectModel:
         # distance is 0 for touching or overlapping geometries
         return float(shapely.distance(shapely.Polygon(footprint_world), self._blocked))
 
-    def load(self, positions: np.ndarray, center: np.ndarray) -> ObjectStatus:
+    def load(self, positions: np.ndarray, center: np.ndarray, exclude: Sequence[int] = ()) -> ObjectStatus:
         """Place the object at ``center`` (m) on the agents now under its footprint (see ``support_radius``).
 
         Records the supporters' positions and pairwise distances as the reference for strain. With
         fewer than 3 supporters, or a footprint touching an obstacle, the object is broken at once.
         Loading again starts a fresh load (the latch is cleared; ``max_strain`` etc. keep running).
+        ``exclude``: agent ids that cannot support it (lost robots, their lift lowered).
         """
         pos = as_points(positions, "positions")
         c = np.asarray(center, dtype=np.float64).reshape(2)
@@ -154,6 +155,8 @@ class ObjectModel:
         if self.support_radius > 0:
             geom = geom.buffer(self.support_radius)
         inside = shapely.intersects_xy(geom, pos[:, 0], pos[:, 1])
+        if len(exclude):  # lost agents (lift lowered) do not take the object
+            inside[np.asarray(list(exclude), dtype=np.int64)] = False
         self._supporting = np.flatnonzero(inside).astype(np.int64)
         self._ref_positions = pos[self._supporting].copy()
         self._ref_dist = pair_distances(self._ref_positions) if self._supporting.size > 1 else np.zeros(0)

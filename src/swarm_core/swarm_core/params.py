@@ -67,6 +67,9 @@ class Params:
     matching: str = "squared"  # agent-to-goal matching: "index" (paper's Eqs. 11-12 order), "total", "bottleneck" or "squared" (min sum of squared distances: with phase1_sync collision-free forming, CAPT)
     phase1_sync: bool = True  # Phase 1: each agent's speed limit is scaled so all arrive together (Eq. 1's synchronous convergence under v_max)
     max_time: float = 900.0  # mission fails past this sim time, s
+    master_timeout: float = 0.3  # lockstep liveness: the master is silent after this much sim time without an ack, s (then term + 1)
+    agent_timeout: float = 0.3  # lockstep liveness: an agent is lost after this much sim time without a command, s
+    support_margin: float = 0.1  # agent loss once loaded: go on only if the object's centre lies this far inside the remaining supports' hull, m
 
     # --- coordination strategy and its costs (README "Baselines", swarm_core/strategies/) ---
     strategy: str = "proposed"  # "proposed" (central Phase 1, master Phase 2), "centralized", "decentralized"
@@ -122,7 +125,7 @@ class Params:
         """Raise :class:`ConfigError` for any value outside its physical range."""
         positive = ("k_c", "r_s", "r_c", "sensor_range", "agent_radius", "v_max", "dt", "phase2_step",
                     "replan_period", "convergence_tol", "arrival_tol", "strain_tol", "speed_spread_tol",
-                    "max_time", "comm_range", "consensus_tol", "pad_tol")
+                    "max_time", "comm_range", "consensus_tol", "pad_tol", "master_timeout", "agent_timeout")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -131,7 +134,8 @@ class Params:
         if not (math.isfinite(self.plan_lead) and (self.plan_lead >= 0 or self.plan_lead == -1.0)):
             raise ConfigError(f"{where}.plan_lead", f"must be >= 0 s or -1 (auto), got {self.plan_lead}",
                               "set plan_lead to -1 or a lead in seconds")
-        for name in ("k_r", "sensor_noise_std", "circle_margin", "load_duration", "msg_latency", "accel_tol"):
+        for name in ("k_r", "sensor_noise_std", "circle_margin", "load_duration", "msg_latency", "accel_tol",
+                     "support_margin"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigError(f"{where}.{name}", f"must be >= 0, got {value}", f"set {name} to 0 or more")

@@ -23,15 +23,35 @@ designation (term >= 1) is in force at k, then the master of the term in force. 
 that acks step k.
 
 Master terms (:class:`Term`): term 1 is the central controller's seeded choice at k_d; a later term
-names a successor (:func:`successor`) when the master falls silent (:func:`master_timeout`).
-Failover itself is not implemented in the nodes; the succession rule and the liveness decisions
-are here so that it can be added without touching the schedule.
+names a successor (:func:`successor`, :func:`expected_master`) when the master falls silent.
+
+Lockstep liveness (issue 11 parts 2-3, in sim time, so that the headless runner and the ROS
+lockstep decide at the same step): the planner in charge acks every step it is in charge of (its
+``/swarm/step_ack``), every agent "acks" every step with its ``cmd_vel``. At the data of step k a
+party whose last ack was for step j has missed ``k - 1 - j`` steps (:func:`missed_steps`); it is
+silent once ``(k - 1 - j) dt >= timeout`` (:func:`silent`, with ``master_timeout`` /
+``agent_timeout`` s of sim time, :data:`LIVENESS_SLACK_S` slack). A new term counts as heard at the
+step it was decided. Then:
+
+* master silent at step k: the successor (:func:`expected_master`, skipping the agents known to be
+  lost) claims term + 1 decided at k, in force from k + 1, and plans at k + 1 from the region in
+  force and the replicated map (docs/ARCHITECTURE.md "Failover");
+* a party that holds a lower term than one it sees steps down (:func:`steps_down`); agents follow
+  only the highest valid term (:func:`claim_valid`), and take a plan only under the term in force
+  (:func:`plan_term_verdict`);
+* agent silent at step k: it is lost (:func:`lost_agents`), and the agent-loss policy
+  (:func:`agent_loss_decision`) says what the swarm does: before the object is loaded, re-plan
+  Phase 1 for the remaining agents while at least :data:`MIN_AGENTS` remain; once it is loaded, go on
+  only if the object's centre of mass lies inside the convex hull of the remaining supports by at
+  least ``support_margin`` (:func:`support_margin_of`), else stop safely (every agent holds still and
+  the mission fails with the reason).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import math
 from typing import Iterable, Mapping
 
 import numpy as np
@@ -42,11 +62,17 @@ from swarm_core.vocabulary import CENTRAL, MissionPhase, agent_name
 
 __all__ = ["LOAD_SLACK_S", "Schedule", "CentralAction", "Phase1Schedule", "load_held", "designation_due",
            "phase_in_force", "Planner", "planner_in_charge", "distance_to_target", "Term", "first_term",
-           "successor", "master_timeout", "agent_timeout"]
+           "successor", "master_timeout", "agent_timeout", "LIVENESS_SLACK_S", "MIN_AGENTS", "expected_master",
+           "claim_valid", "plan_term_verdict", "steps_down", "missed_steps", "silent", "lost_agents",
+           "LossAction", "LossDecision", "support_margin_of", "agent_loss_decision", "live_master_choice"]
 
 #: Slack (s) of the load-hold comparison, so that ``(k - k_c) dt`` equal to ``load_duration`` up to
 #: float round-off counts as held.
 LOAD_SLACK_S = 1e-9
+#: Slack (s) of the liveness comparisons, so that ``6 * 0.05`` counts as 0.3 s of silence.
+LIVENESS_SLACK_S = 1e-9
+#: Fewest agents that can carry on (Phase 1 re-plans for the remaining ones while at least this many remain).
+MIN_AGENTS = 3
 
 
 # ------------------------------------------------------------------------------ Phase 1 timing
@@ -326,7 +352,7 @@ def master_timeout(last_heard_s: float, now_s: float, timeout_s: float) -> bool:
     ``last_heard_s`` and ``now_s`` on one clock (s); ``timeout_s`` > 0 (``master_timeout``).
     """
     _check_timeout(timeout_s, "master_timeout")
-    return now_s - last_heard_s >= timeout_s
+    return now_s - last_heard_s >= timeout_s - LIVENESS_SLACK_S
 
 
 def agent_timeout(last_heard_s: Mapping[int, float], now_s: float, timeout_s: float) -> list[int]:
@@ -334,4 +360,148 @@ def agent_timeout(last_heard_s: Mapping[int, float], now_s: float, timeout_s: fl
     ``last_heard_s`` = {agent id: time it was last heard, s}; the complement is the live set for
     :func:`successor`."""
     _check_timeout(timeout_s, "agent_timeout")
-    return sorted(int(i) for i, t in last_heard_s.items() if now_s - t >= timeout_s)
+    return sorted(int(i) for i, t in last_heard_s.items() if now_s - t >= timeout_s - LIVENESS_SLACK_S)
+
+
+# ------------------------------------------------------------------------------ succession and split brain
+def expected_master(held: Term, number: int, n_agents: int, lost: Iterable[int] = ()) -> int | None:
+    """Who may hold term ``number`` (> ``held.number``) for a party holding ``held``: apply
+    :func:`successor` over the agents not in ``lost`` once per term (a party that missed a term
+    computes the same chain). None when nobody is left or ``number`` is not above the held term.
+
+    This is the one succession rule: :mod:`swarm_core.admission` checks claims with it, and the
+    headless runner and the agents pick the successor with it.
+    """
+    gone = {int(a) for a in lost}
+    live = [a for a in range(int(n_agents)) if a not in gone]
+    if number <= held.number:
+        return None
+    term = held
+    for _ in range(int(number) - held.number):
+        nxt = successor(term, n_agents, live, held.decided_step)
+        if nxt is None:
+            return None
+        term = nxt
+    return term.master_id
+
+
+def claim_valid(held: Term | None, number: int, master_id: int, n_agents: int, lost: Iterable[int] = ()) -> bool:
+    """True when a claim of term ``number`` naming ``master_id`` may supersede ``held``: with nothing held only
+    term 1 (any agent id, the central node's seeded choice); else a higher term naming exactly the agent
+    :func:`expected_master` gives. A claim that fails this is ignored by every agent (no split brain)."""
+    if not 0 <= int(master_id) < int(n_agents):
+        return False
+    if held is None:
+        return int(number) == 1
+    return int(number) > held.number and expected_master(held, number, n_agents, lost) == int(master_id)
+
+
+def plan_term_verdict(plan_term: int, held_term: int) -> str:
+    """A Phase 2 plan made under ``plan_term`` by a party that holds ``held_term``: ``"accept"`` when equal,
+    ``"stale"`` when lower (an old master that has not stepped down yet: ignored), ``"ahead"`` when
+    higher (the designation it comes under has not been taken yet: take the designation first)."""
+    if plan_term == held_term:
+        return "accept"
+    return "stale" if plan_term < held_term else "ahead"
+
+
+def steps_down(own_term: int, highest_seen: int) -> bool:
+    """A master of ``own_term`` that sees a higher term (``highest_seen``) stops planning and acking at once."""
+    return int(highest_seen) > int(own_term)
+
+
+def missed_steps(last_ack_step: int, step: int) -> int:
+    """Steps not acked before step ``step``: ``max(0, step - 1 - last_ack_step)`` (the ack of ``step`` is not due yet)."""
+    return max(0, int(step) - 1 - int(last_ack_step))
+
+
+def silent(last_ack_step: int, step: int, dt: float, timeout_s: float, field: str = "master_timeout") -> bool:
+    """Lockstep liveness at the data of step ``step``: the party last acked step ``last_ack_step`` and has
+    missed :func:`missed_steps` steps of ``dt`` s; silent once that is ``>= timeout_s`` (sim s)."""
+    _check_timeout(timeout_s, field)
+    return missed_steps(last_ack_step, step) * float(dt) >= timeout_s - LIVENESS_SLACK_S
+
+
+def lost_agents(last_ack_steps: Mapping[int, int], step: int, dt: float, timeout_s: float) -> list[int]:
+    """The agents (ascending ids) :func:`silent` for ``agent_timeout`` at step ``step``, from
+    ``last_ack_steps`` = {agent id: last step it commanded}."""
+    return sorted(int(i) for i, j in last_ack_steps.items() if silent(j, step, dt, timeout_s, "agent_timeout"))
+
+
+def live_master_choice(draw: int, n_agents: int, lost: Iterable[int] = ()) -> int:
+    """Term 1's master from the central node's seeded ``draw`` in 0..N-1: the draw itself when that agent
+    is not lost, else the next live agent in cyclic id order (so a Phase 1 loss never names a dead master;
+    with nobody lost this is the draw, the fault-free choice)."""
+    gone = {int(a) for a in lost}
+    for offset in range(int(n_agents)):
+        candidate = (int(draw) + offset) % int(n_agents)
+        if candidate not in gone:
+            return candidate
+    raise ConfigError("n_agents", "no live agent to designate", "the swarm has lost every agent")
+
+
+# ------------------------------------------------------------------------------ agent-loss policy
+class LossAction(enum.Enum):
+    """What the swarm does when agents are declared lost (:func:`agent_loss_decision`)."""
+
+    REPLAN = "replan"  # before loading: Phase 1 plans again for the remaining agents
+    CONTINUE = "continue"  # loaded, the remaining supports hold the object: Phase 2 goes on
+    SAFE_STOP = "safe stop"  # every agent holds still, the mission is FAILED with the reason
+
+
+@dataclasses.dataclass(frozen=True)
+class LossDecision:
+    action: LossAction
+    reason: str  # one line; the failure reason for SAFE_STOP
+
+
+def support_margin_of(center: np.ndarray, supports: np.ndarray) -> float:
+    """How far (m) the point ``center`` lies inside the convex hull of ``supports`` ``(M, 2)`` m: the distance
+    to the nearest hull edge, negative outside; ``-inf`` with fewer than 3 supports or collinear ones."""
+    pts = np.asarray(supports, dtype=np.float64).reshape(-1, 2)
+    c = np.asarray(center, dtype=np.float64).reshape(2)
+    if pts.shape[0] < 3:
+        return -math.inf
+    try:
+        from scipy.spatial import ConvexHull, QhullError
+
+        hull = ConvexHull(pts)
+    except (QhullError, ValueError):
+        return -math.inf
+    # each facet: n . x + b <= 0 inside, n unit
+    eq = hull.equations
+    return float(-np.max(eq[:, :2] @ c + eq[:, 2]))
+
+
+def agent_loss_decision(lost: Iterable[int], t_s: float, remaining: Iterable[int], loaded: bool,
+                        center: np.ndarray | None = None, supports: np.ndarray | None = None,
+                        margin: float = 0.1) -> LossDecision:
+    """The agent-loss policy (module docstring) for the agents ``lost`` declared lost at sim time ``t_s``.
+
+    ``remaining``: the live agent ids after the loss; ``loaded``: the object rests on the swarm;
+    ``center`` (2,) m: the object's centre of mass (its footprint's centre); ``supports`` ``(M, 2)`` m:
+    the positions of the remaining agents under it; ``margin`` m (``support_margin``).
+
+    Rule: not loaded -> REPLAN while ``len(remaining) >= MIN_AGENTS`` else SAFE_STOP; loaded ->
+    CONTINUE when :func:`support_margin_of` ``(center, supports) >= margin``, else SAFE_STOP.
+    """
+    ids = sorted(int(a) for a in lost)
+    who = ", ".join(str(a) for a in ids)
+    head = f"agent{'s' if len(ids) > 1 else ''} {who} lost at t = {t_s:.2f} s"
+    live = sorted(int(a) for a in remaining)
+    if not loaded:
+        if len(live) >= MIN_AGENTS:
+            return LossDecision(LossAction.REPLAN, f"{head}; Phase 1 re-plans for the {len(live)} remaining agents")
+        return LossDecision(LossAction.SAFE_STOP, f"{head}; only {len(live)} agents remain "
+                            f"(at least {MIN_AGENTS} are needed)")
+    if center is None or supports is None:
+        raise ValueError("a loaded object needs its centre and the remaining supports")
+    inside = support_margin_of(center, supports)
+    if inside >= margin:
+        return LossDecision(LossAction.CONTINUE, f"{head}; the remaining {len(supports)} supports hold the object "
+                            f"(centre of mass {inside:.2f} m inside their hull, margin {margin:g} m)")
+    where = "outside" if inside < 0 else f"{inside:.2f} m inside"
+    if not math.isfinite(inside):
+        where = "not inside (fewer than 3 supports)"
+    return LossDecision(LossAction.SAFE_STOP, f"{head}; the remaining supports cannot hold the object "
+                        f"(centre of mass {where} their hull, margin {margin:g} m needed)")

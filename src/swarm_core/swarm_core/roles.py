@@ -345,9 +345,29 @@ class WorldModel:
         ranges = self.sensor.scan(self.positions, self.beta)
         return ranges, scan_points(self.positions, ranges, self.beta, self.params.sensor_range)
 
-    def load_object(self, center: np.ndarray) -> None:
-        """Place the object centred at ``center`` (m) on the agents now under its footprint."""
-        self.object.load(self.positions, center)
+    def load_object(self, center: np.ndarray, exclude: Sequence[int] = ()) -> None:
+        """Place the object centred at ``center`` (m) on the agents now under its footprint (not ``exclude``: lost ones)."""
+        self.object.load(self.positions, center, exclude=exclude)
+
+    def passive_velocities(self, velocities: np.ndarray, silent: Sequence[int]) -> np.ndarray:
+        """Velocities ``(N, 2)`` m/s with the robots that sent no command this step filled in (faults).
+
+        World model of a silent robot (its process dead, stopped, or declared lost; docs/ARCHITECTURE.md
+        "Failover"): its motors are unpowered and free-wheel, so while it supports the loaded object the
+        rigid object carries it along at the mean velocity of the commanding supports (the object's
+        translation); otherwise it stands still. ``silent``: agent ids.
+        """
+        v = np.asarray(velocities, dtype=np.float64).copy()
+        quiet = {int(i) for i in silent}
+        if not quiet:
+            return v
+        st = self.object.status()
+        sup = {int(i) for i in st.supporting} if st.loaded else set()
+        driving = sorted(sup - quiet)
+        carry = v[driving].mean(axis=0) if driving else np.zeros(2)
+        for i in sorted(quiet):
+            v[i] = carry if i in sup else 0.0
+        return v
 
     def step(self, velocities: np.ndarray) -> None:
         """Integrate ``velocities`` ``(N, 2)`` m/s over dt, then update the object and the metrics."""

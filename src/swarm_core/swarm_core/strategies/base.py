@@ -20,10 +20,11 @@ Phase 2, re-plan, arrive) follow :mod:`swarm_core.protocol` in every strategy.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 
+from swarm_core.errors import ConfigError
 from swarm_core.params import Params
 from swarm_core.protocol import Term
 from swarm_core.roles import CentralPlanner
@@ -73,8 +74,14 @@ class Coordinator:
     def every_step(self, step: int) -> None:
         """Per-period traffic; none for the strategies that only talk when they decide."""
 
-    def start_phase2(self, step: int, central: CentralPlanner) -> Term | None:
+    def start_phase2(self, step: int, central: CentralPlanner, lost: Iterable[int] = ()) -> Term | None:
+        """Phase 2 begins at ``step``; ``lost``: agents declared lost (never designated)."""
         raise NotImplementedError
+
+    def take_over(self, term: Term, region: RegionResult) -> None:
+        """Failover: the master of ``term`` plans from now on, from ``region`` (in force) and the old master's map."""
+        raise ConfigError("faults", f"strategy '{self.name}' has no master to fail over",
+                          "inject master faults with strategy proposed")
 
     def phase2(self, step: int, positions: np.ndarray, ranges: np.ndarray, points: np.ndarray) -> Phase2Step:
         raise NotImplementedError

@@ -14,6 +14,8 @@ traffic is counted once per such period. There is no master.
 
 from __future__ import annotations
 
+from typing import Iterable
+
 import numpy as np
 
 from swarm_core.protocol import Term
@@ -50,7 +52,7 @@ class CentralizedCoordinator(Coordinator):
     def phase1(self, kind: str, step: int, positions: np.ndarray) -> int:
         return self._decided(kind, step)
 
-    def start_phase2(self, step: int, central: CentralPlanner) -> Term | None:
+    def start_phase2(self, step: int, central: CentralPlanner, lost: Iterable[int] = ()) -> Term | None:
         self.planner = MasterPlanner(self.params, central.first_region(), bounds=self.scenario.bounds, agent_id=-1)
         self.planner.fitter.add_points(central.fitter.points)
         return None

@@ -27,6 +27,8 @@ from __future__ import annotations
 
 import copy
 
+from typing import Iterable
+
 import numpy as np
 
 from swarm_core.protocol import Term
@@ -72,7 +74,7 @@ class DecentralizedCoordinator(Coordinator):
         size = scan_bytes(self.params.m) if kind == "plan" else FLAG_BYTES - HEADER_BYTES
         return self._flood(kind, step, adj, size)
 
-    def start_phase2(self, step: int, central: CentralPlanner) -> Term | None:
+    def start_phase2(self, step: int, central: CentralPlanner, lost: Iterable[int] = ()) -> Term | None:
         planner = MasterPlanner(self.params, central.first_region(), bounds=self.scenario.bounds, agent_id=-1)
         planner.fitter.add_points(central.fitter.points)  # every agent holds the flooded Phase 1 map
         self.groups = [(frozenset(range(self.n)), planner)]

@@ -10,13 +10,16 @@ protocol the ROS nodes run (docs/ARCHITECTURE.md).
 
 from __future__ import annotations
 
+from typing import Iterable
+
 import numpy as np
 
-from swarm_core.protocol import Term, first_term
+from swarm_core.protocol import Term, first_term, live_master_choice
 from swarm_core.roles import CentralPlanner, MasterPlanner
 from swarm_core.scenario import Scenario
 from swarm_core.strategies.base import Coordinator, Phase2Step
 from swarm_core.strategies.costs import GOAL_BYTES, REGION_BYTES, scan_bytes
+from swarm_core.vocabulary import RegionResult
 
 
 class ProposedCoordinator(Coordinator):
@@ -37,8 +40,8 @@ class ProposedCoordinator(Coordinator):
             led.scatter(c, self.agents, GOAL_BYTES)
         return self._delay(led.close(kind, step, rounds=1))
 
-    def start_phase2(self, step: int, central: CentralPlanner) -> Term | None:
-        term = first_term(central.choose_master(), step)
+    def start_phase2(self, step: int, central: CentralPlanner, lost: Iterable[int] = ()) -> Term | None:
+        term = first_term(live_master_choice(central.choose_master(), self.n, lost), step)
         self.master_id = term.master_id
         p = self.params
         self.master = MasterPlanner(p, central.first_region(), bounds=self.scenario.bounds, agent_id=term.master_id)
@@ -53,3 +56,14 @@ class ProposedCoordinator(Coordinator):
         led.scatter(self.master_id, self.agents, REGION_BYTES)
         delay = self._delay(led.close("step", step, rounds=1))
         return Phase2Step(region=region, per_agent=None, delay=delay, blocked_reason=self.master.blocked_reason)
+
+    def take_over(self, term: Term, region: RegionResult) -> None:
+        """Failover: ``term``'s master plans from ``region`` (the region in force) with the map the old master
+        had: every region carries the points its master merged (the map is replicated on every agent,
+        docs/ARCHITECTURE.md "Failover"), so the successor's fitter starts from exactly those points.
+        The Bug-mode state (following, turning side) starts afresh."""
+        assert self.master is not None  # a term is in force
+        old = self.master
+        self.master = MasterPlanner(self.params, region, bounds=self.scenario.bounds, agent_id=term.master_id)
+        self.master.fitter.add_points(old.fitter.points)
+        self.master_id = term.master_id

@@ -1,0 +1,81 @@
+"""The headless runner's reactions to faults: failover claims, agent loss, central loss (ROS-free).
+
+Each function carries out one decision of :mod:`swarm_core.protocol` on the headless roles and
+records it in :class:`~swarm_core.swarm_health.SwarmHealth` (events, ``failovers``, ``agents_lost``);
+:mod:`swarm_core.mission` calls them at the step the protocol names. The world sim and the agents
+carry out the same decisions in a ROS run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_core.params import Params
+from swarm_core.protocol import LossDecision, Term, agent_loss_decision, expected_master
+from swarm_core.roles import AgentBrain, WorldModel
+from swarm_core.swarm_health import SwarmHealth
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, agent_name
+
+__all__ = ["claim_successor", "loss_reaction", "apply_replan", "central_lost_reason"]
+
+
+def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -> Term | None:
+    """The master of ``term`` is silent at ``step``: the successor the rule gives (skipping lost agents)
+    claims term + 1, decided at ``step``, in force from ``step + 1``. None while that successor does not
+    act itself (dead or frozen, not yet declared lost: nobody else may claim for it)."""
+    cand = expected_master(term, term.number + 1, n_agents, health.lost)
+    if cand is None or not health.acts(cand):
+        return None
+    since = health.silent_since_s(health.planner_ack)
+    t = round(step * health.dt, 9)
+    new = Term(number=term.number + 1, master_id=cand, decided_step=step,
+               reason=f"failover: {agent_name(term.master_id)} (term {term.number}) silent since t = {since:.2f} s")
+    health.failovers.append({"term": new.number, "from": term.master_id, "to": cand, "silent_since_s": since,
+                             "decided_s": t, "in_force_s": round((step + 1) * health.dt, 9),
+                             "detection_delay_s": round(t - since, 9)})
+    health.event(step, "master_silent", f"{agent_name(term.master_id)} (term {term.number}) silent since "
+                 f"t = {since:.2f} s", agent=term.master_id)
+    health.event(step, "new_master", f"term {new.number}: {agent_name(cand)} takes over from "
+                 f"{agent_name(term.master_id)}", agent=cand, term=new.number)
+    health.term_started(step)
+    return new
+
+
+def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step: int, phase: MissionPhase,
+                  params: Params) -> LossDecision:
+    """Agents ``lost`` were declared lost at ``step``; the agent-loss policy decides from the supports that
+    still drive (a lost robot under the object is only carried, :meth:`WorldModel.passive_velocities`)."""
+    t = round(step * health.dt, 9)
+    loaded = phase == MissionPhase.TRANSPORTING
+    center = supports = None
+    if loaded:
+        st = world.object_status()
+        driving = [int(i) for i in st.supporting if int(i) not in health.lost]
+        center, supports = st.center, world.positions[driving]
+    decision = agent_loss_decision(lost, t, health.live(), loaded, center, supports, params.support_margin)
+    for a in lost:
+        since = health.silent_since_s(health.last_cmd[a])
+        health.agents_lost.append({"agent": a, "silent_since_s": since, "lost_s": t,
+                                   "detection_delay_s": round(t - since, 9), "action": decision.action.value,
+                                   "reason": decision.reason})
+        health.event(step, "agent_lost", f"{agent_name(a)} silent since t = {since:.2f} s", agent=a)
+    if decision.action.value != "safe stop":
+        health.event(step, decision.action.value.replace(" ", "_"), decision.reason)
+    return decision
+
+
+def apply_replan(brains: list[AgentBrain], world: WorldModel, plan: Phase1Plan, live: list[int],
+                 positions: np.ndarray) -> None:
+    """A Phase 1 re-plan for the ``live`` agents (rows of ``plan.goals`` in that order): each takes its new
+    goal and the new circle; the lost ones keep standing (their goal row is where they stand)."""
+    goals = np.asarray(positions, dtype=np.float64).copy()
+    for row, i in enumerate(live):
+        brains[i].set_goal(plan.goals[row], center=plan.center)
+        goals[i] = plan.goals[row]
+    world.goals = goals
+
+
+def central_lost_reason(health: SwarmHealth, step: int) -> str:
+    since = health.silent_since_s(health.planner_ack)
+    return (f"central node lost at t = {since:.2f} s (silent, detected at t = {step * health.dt:.2f} s); "
+            "Phase 1 cannot go on without it")
