@@ -68,8 +68,8 @@ class Params:
     phase1_sync: bool = True  # Phase 1: each agent's speed limit is scaled so all arrive together (Eq. 1's synchronous convergence under v_max)
     max_time: float = 900.0  # mission fails past this sim time, s
     master_timeout: float = 0.3  # lockstep liveness: the master is silent after this much sim time without an ack, s (then term + 1)
-    agent_timeout: float = 0.3  # lockstep liveness: an agent is lost after this much sim time without a command, s
-    support_margin: float = 0.1  # agent loss once loaded: go on only if the object's centre lies this far inside the remaining supports' hull, m
+    agent_timeout: float = 1.0  # lockstep liveness: an agent is lost after this much sim time without a command, s
+    support_margin: float = 0.05  # agent loss once loaded: go on only if the object's centre lies this far inside the remaining supports' hull, m
 
     # --- coordination strategy and its costs (README "Baselines", swarm_core/strategies/) ---
     strategy: str = "proposed"  # "proposed" (central Phase 1, master Phase 2), "centralized", "decentralized"

@@ -475,7 +475,7 @@ def support_margin_of(center: np.ndarray, supports: np.ndarray) -> float:
 
 def agent_loss_decision(lost: Iterable[int], t_s: float, remaining: Iterable[int], loaded: bool,
                         center: np.ndarray | None = None, supports: np.ndarray | None = None,
-                        margin: float = 0.1) -> LossDecision:
+                        margin: float = 0.05) -> LossDecision:
     """The agent-loss policy (module docstring) for the agents ``lost`` declared lost at sim time ``t_s``.
 
     ``remaining``: the live agent ids after the loss; ``loaded``: the object rests on the swarm;
