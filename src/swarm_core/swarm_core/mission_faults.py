@@ -30,13 +30,12 @@ def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -
     t = round(step * health.dt, 9)
     new = Term(number=term.number + 1, master_id=cand, decided_step=step,
                reason=f"failover: {agent_name(term.master_id)} (term {term.number}) silent since t = {since:.2f} s")
-    health.failovers.append({"term": new.number, "from": term.master_id, "to": cand, "silent_since_s": since,
-                             "decided_s": t, "in_force_s": round((step + 1) * health.dt, 9),
-                             "detection_delay_s": round(t - since, 9)})
+    record = {"term": new.number, "from": term.master_id, "to": cand, "silent_since_s": since, "decided_s": t,
+              "in_force_s": round((step + 1) * health.dt, 9), "detection_delay_s": round(t - since, 9)}
     health.event(step, "master_silent", f"{agent_name(term.master_id)} (term {term.number}) silent since "
                  f"t = {since:.2f} s", agent=term.master_id)
     health.event(step, "new_master", f"term {new.number}: {agent_name(cand)} takes over from "
-                 f"{agent_name(term.master_id)}", agent=cand, term=new.number)
+                 f"{agent_name(term.master_id)}", agent=cand, term=new.number, failover=record)
     health.term_started(step)
     return new
 
@@ -55,10 +54,9 @@ def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step:
     decision = agent_loss_decision(lost, t, health.live(), loaded, center, supports, params.support_margin)
     for a in lost:
         since = health.silent_since_s(health.last_cmd[a])
-        health.agents_lost.append({"agent": a, "silent_since_s": since, "lost_s": t,
-                                   "detection_delay_s": round(t - since, 9), "action": decision.action.value,
-                                   "reason": decision.reason})
-        health.event(step, "agent_lost", f"{agent_name(a)} silent since t = {since:.2f} s", agent=a)
+        record = {"agent": a, "silent_since_s": since, "lost_s": t, "detection_delay_s": round(t - since, 9),
+                  "action": decision.action.value, "reason": decision.reason}
+        health.event(step, "agent_lost", f"{agent_name(a)} silent since t = {since:.2f} s", agent=a, lost=record)
     if decision.action.value != "safe stop":
         health.event(step, decision.action.value.replace(" ", "_"), decision.reason)
     return decision

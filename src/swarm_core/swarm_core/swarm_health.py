@@ -21,7 +21,18 @@ from swarm_core.faults import Fault
 from swarm_core.protocol import lost_agents, missed_steps, silent
 from swarm_core.vocabulary import agent_name
 
-__all__ = ["SwarmHealth"]
+__all__ = ["SwarmHealth", "summary_from_events"]
+
+
+def summary_from_events(events: Iterable[dict[str, Any]]) -> dict[str, Any]:
+    """The ``summary.json`` keys ``faults``, ``failovers``, ``agents_lost`` and ``events`` from the events
+    (the headless runner's list, or a ROS run's ``/swarm/events`` read back from its bag): ``fault``
+    events carry their ``fault`` record, ``new_master`` their ``failover``, ``agent_lost`` their ``lost``."""
+    evs = list(events)
+    return {"faults": [e["fault"] for e in evs if e["kind"] == "fault"],
+            "failovers": [e["failover"] for e in evs if e["kind"] == "new_master"],
+            "agents_lost": [e["lost"] for e in evs if e["kind"] == "agent_lost"],
+            "events": evs}
 
 
 class SwarmHealth:
@@ -42,9 +53,6 @@ class SwarmHealth:
         self.last_cmd = {i: -1 for i in range(self.n)}
         self.planner_ack = -1  # last step the planner in charge (of the term in force) acked
         self.events: list[dict[str, Any]] = []
-        self.applied: list[dict[str, Any]] = []
-        self.failovers: list[dict[str, Any]] = []
-        self.agents_lost: list[dict[str, Any]] = []
 
     # --- events -------------------------------------------------------------------------------------
     def event(self, step: int, kind: str, detail: str, **extra: Any) -> dict[str, Any]:
@@ -70,25 +78,24 @@ class SwarmHealth:
             who = f.agent_id if f.target == "agent" else (master_id if f.target == "master" else -1)
             node = f.node_name(master_id)
             record = {"spec": f.spec, "kind": f.kind, "target": node or None, "t_s": f.t_s, "step": int(step)}
-            self.applied.append(record)
             if f.target == "central":
                 self.central_dead = True
-                self.event(step, "fault", f"{f.spec}: central killed")
+                self.event(step, "fault", f"{f.spec}: central killed", fault=record, node=node)
                 continue
             if who < 0:
-                self.event(step, "fault", f"{f.spec}: no master in force, nothing hit")
+                self.event(step, "fault", f"{f.spec}: no master in force, nothing hit", fault=record, node="")
                 continue
             if f.kind == "kill":
                 self.dead.add(who)
                 self.frozen.pop(who, None)
-                self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who)
+                self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who, fault=record, node=node)
             else:
                 resume = f.resume_step(self.dt)
                 assert resume is not None
                 if who not in self.dead:
                     self.frozen[who] = max(resume, self.frozen.get(who, resume))
                 self.event(step, "fault", f"{f.spec}: {agent_name(who)} frozen until t = {resume * self.dt:.2f} s",
-                           agent=who)
+                           agent=who, fault=record, node=node, resume_step=resume)
 
     def acts(self, agent_id: int) -> bool:
         """Agent ``agent_id`` runs at this step: not dead, not frozen, not declared lost."""
@@ -138,5 +145,4 @@ class SwarmHealth:
         return missed_steps(self.last_cmd[agent_id], step)
 
     def summary(self) -> dict[str, Any]:
-        return {"faults": list(self.applied), "failovers": list(self.failovers), "agents_lost": list(self.agents_lost),
-                "events": list(self.events)}
+        return summary_from_events(self.events)

@@ -22,3 +22,7 @@ int32 master_id             # current master, -1 before designation
 uint32 collisions           # collisions so far (agent-obstacle plus agent-agent)
 float64 min_clearance       # smallest agent-to-obstacle clearance so far, metres
 string failure_reason       # empty unless phase == FAILED
+# Liveness (lockstep, issue 11; swarm_core.protocol "Lockstep liveness"): the barrier's view, the same for every node
+uint32 planner_missed       # steps before this one that the planner in charge did not ack (0 while it is alive)
+int32[] silent_agents       # agents the barrier does not wait for at this step (dead, frozen or lost)
+int32[] lost_agents         # agents declared lost (silent for agent_timeout), ascending
