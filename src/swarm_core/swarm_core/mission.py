@@ -39,7 +39,7 @@ from swarm_core.network.model import NetworkModel
 from swarm_core.network.spec import NetworkSpec
 from swarm_core.metrics import convergence_time
 from swarm_core.faults import Fault
-from swarm_core.mission_faults import apply_replan, central_lost_reason, claim_successor, loss_reaction
+from swarm_core.mission_faults import apply_replan, begin_fault_step
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, Term, distance_to_target,
                                  phase_in_force, planner_in_charge)
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
@@ -47,7 +47,7 @@ from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel, batch_comma
 from swarm_core.scenario import Scenario, scenario_to_dict
 from swarm_core.sensing import scan_points
 from swarm_core.strategies import Phase2Step, make_coordinator
-from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, agent_name, region_mode_code
+from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, region_mode_code
 from swarm_core.mission_result import MissionResult
 from swarm_core.swarm_health import SwarmHealth
 
@@ -171,14 +171,14 @@ class HeadlessMission:
             if k >= max_steps:
                 phase, failure = MissionPhase.FAILED, timeout_reason(p.max_time)
                 break
-            # faults due before step k, then lockstep liveness (swarm_core.protocol via SwarmHealth)
-            health.begin_step(k, master_id if master_term >= 1 else -1)
+            # faults due before step k, lockstep liveness, agent loss, failover (mission_faults)
+            fs = None
             if health.any_fault:
-                for ev in health.events:
-                    if ev["step"] == k and ev["kind"] == "resumed" and term is not None \
-                            and ev["agent"] != term.master_id and ev["agent"] in former_masters:
-                        health.event(k, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw term {term.number} "
-                                     f"({agent_name(term.master_id)}) and stepped down", agent=ev["agent"])
+                fs = begin_fault_step(health, world, k, phase, p, term, claimed is not None,
+                                      planner_in_charge(master_term, master_id).is_central, former_masters)
+                if fs.failure:
+                    phase, failure = MissionPhase.FAILED, fs.failure
+                    break
             # 2. sense at p(t_k) (every step, as the agents do in the ROS system); a silent agent scans nothing
             ranges, points = world.sense()
             positions = world.positions
@@ -187,17 +187,11 @@ class HeadlessMission:
                 points = scan_points(positions[rows], ranges[rows], world.beta[rows], p.sensor_range)
             # 3. Eq. 1 commands with the goals in force at step k; a silent robot is carried by the object
             # or stands (WorldModel.passive_velocities)
-            lost_now = health.newly_lost(k) if health.any_fault else []
             v = batch_commands(brains, positions)
-            if lost_now:
-                loss = loss_reaction(world, health, lost_now, k, phase, p)
-                if loss.action is LossAction.SAFE_STOP:
-                    phase, failure = MissionPhase.FAILED, loss.reason
-                    health.event(k, "safe_stop", loss.reason)
-                    break
-                if loss.action is LossAction.REPLAN:
+            if fs is not None:
+                if fs.loss is not None and fs.loss.action is LossAction.REPLAN:
                     if health.central_dead:
-                        phase, failure = MissionPhase.FAILED, f"{loss.reason}; the central node is gone"
+                        phase, failure = MissionPhase.FAILED, f"{fs.loss.reason}; the central node is gone"
                         health.event(k, "safe_stop", failure)
                         break
                     live = health.live()
@@ -214,10 +208,8 @@ class HeadlessMission:
                     if phase == MissionPhase.LOADING:
                         phase = world.phase = MissionPhase.FORMING
                     regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
-            if term is not None and claimed is None and health.planner_silent(k):
-                claimed = claim_successor(health, term, n, k)
-                if claimed is not None:
-                    former_masters.add(term.master_id)
+                if fs.claim is not None:
+                    claimed = fs.claim
                     assert region is not None  # a term is in force: so is a region
                     coord.take_over(claimed, region)
                     pending.append((k + 1, "master", claimed))
@@ -226,10 +218,7 @@ class HeadlessMission:
             central_in_charge = (planner_in_charge(master_term, master_id).is_central if coord.has_master
                                  else master_term < 1)  # baselines: no master, Phase 2 once started
             if central_in_charge and health.central_dead:
-                if health.planner_silent(k):
-                    phase, failure = MissionPhase.FAILED, central_lost_reason(health, k)
-                    health.event(k, "central_lost", failure)
-                    break
+                pass  # a dead central node decides nothing (begin_fault_step fails the mission once it is silent)
             elif central_in_charge:
                 health.planner_acked(k)
                 action = phase1.action(k)

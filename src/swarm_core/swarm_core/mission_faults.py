@@ -8,15 +8,18 @@ carry out the same decisions in a ROS run.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from swarm_core.params import Params
-from swarm_core.protocol import LossDecision, Term, agent_loss_decision, expected_master
+from swarm_core.protocol import LossAction, LossDecision, Term, agent_loss_decision, expected_master
 from swarm_core.roles import AgentBrain, WorldModel
 from swarm_core.swarm_health import SwarmHealth
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, agent_name
 
-__all__ = ["claim_successor", "loss_reaction", "apply_replan", "central_lost_reason"]
+__all__ = ["claim_successor", "loss_reaction", "apply_replan", "central_lost_reason", "StepFaults",
+           "begin_fault_step"]
 
 
 def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -> Term | None:
@@ -57,7 +60,7 @@ def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step:
         record = {"agent": a, "silent_since_s": since, "lost_s": t, "detection_delay_s": round(t - since, 9),
                   "action": decision.action.value, "reason": decision.reason}
         health.event(step, "agent_lost", f"{agent_name(a)} silent since t = {since:.2f} s", agent=a, lost=record)
-    if decision.action.value != "safe stop":
+    if decision.action is not LossAction.SAFE_STOP:
         health.event(step, decision.action.value.replace(" ", "_"), decision.reason)
     return decision
 
@@ -77,3 +80,47 @@ def central_lost_reason(health: SwarmHealth, step: int) -> str:
     since = health.silent_since_s(health.planner_ack)
     return (f"central node lost at t = {since:.2f} s (silent, detected at t = {step * health.dt:.2f} s); "
             "Phase 1 cannot go on without it")
+
+
+@dataclasses.dataclass
+class StepFaults:
+    """What the faults and the liveness rules decided at the start of one step (:func:`begin_fault_step`)."""
+
+    loss: LossDecision | None = None  # agents declared lost this step and the policy's answer
+    claim: Term | None = None  # the successor's claim decided this step (in force from the next)
+    failure: str = ""  # safe stop / central lost: the mission fails with this reason
+
+
+def begin_fault_step(health: SwarmHealth, world: WorldModel, step: int, phase: MissionPhase, params: Params,
+                     term: Term | None, claim_pending: bool, central_in_charge: bool,
+                     former_masters: set[int]) -> StepFaults:
+    """The start of step ``step`` for the headless runner and the world sim alike: apply the faults due, note
+    a resumed old master stepping down, declare silent agents lost (and ask the agent-loss policy), fail
+    when the central node is silent while in charge, and decide a successor's claim when the master in
+    force (``term``) is silent and no claim is pending."""
+    out = StepFaults()
+    before = len(health.events)
+    health.begin_step(step, term.master_id if term is not None else -1)
+    for ev in health.events[before:]:
+        if ev["kind"] == "resumed" and term is not None and ev["agent"] != term.master_id \
+                and ev["agent"] in former_masters:
+            health.event(step, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw term {term.number} "
+                         f"({agent_name(term.master_id)}) and stepped down", agent=ev["agent"])
+    if not health.any_fault:
+        return out
+    lost = health.newly_lost(step)
+    if lost:
+        out.loss = loss_reaction(world, health, lost, step, phase, params)
+        if out.loss.action is LossAction.SAFE_STOP:
+            out.failure = out.loss.reason
+            health.event(step, "safe_stop", out.failure)
+            return out
+    if central_in_charge and health.central_dead and health.planner_silent(step):
+        out.failure = central_lost_reason(health, step)
+        health.event(step, "central_lost", out.failure)
+        return out
+    if term is not None and not central_in_charge and not claim_pending and health.planner_silent(step):
+        out.claim = claim_successor(health, term, world.positions.shape[0], step)
+        if out.claim is not None:
+            former_masters.add(term.master_id)
+    return out
