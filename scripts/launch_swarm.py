@@ -64,7 +64,7 @@ import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the 
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown",
-               "swarm_key", "robots"}
+               "swarm_key", "robots", "faults"}
 WORLD_SIM_KEYS = set(launch_defaults.WORLD_SIM)
 SHUTDOWN_KEYS = set(launch_defaults.SHUTDOWN)
 
@@ -88,6 +88,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--robots", choices=launch_standalone.ROBOT_MODES,
                     help="sim (default): world_sim simulates the robots; standalone: no world_sim, per robot a "
                          "driver, a lidar and the agent, plus central, pose source, monitor and recorder (real time)")
+    ap.add_argument("--fault", dest="faults", action="append", default=[], metavar="SPEC",
+                    help="inject a fault at a sim time (repeatable; lockstep): kill:agent=3@60, kill:master@80, "
+                         "freeze:master@40+2, kill:central@5 (SIGKILL / SIGSTOP+SIGCONT to that process)")
     ap.add_argument("--no-progress", action="store_true", help="do not show progress")
     add_topology_arguments(ap)  # --hosts, --discovery (scripts/launcher/topology.py)
     return ap.parse_args(argv)
@@ -145,6 +148,7 @@ def load_config(args: argparse.Namespace) -> dict[str, Any]:
         cfg["swarm_key"] = str(Path(cfg["swarm_key"]).resolve())
         load_key(cfg["swarm_key"], field="--swarm-key")  # a missing or short key file fails before any node starts
     cfg.setdefault("robots", "sim")
+    cfg["faults"] = [str(f) for f in (cfg.get("faults") or [])] + list(args.faults)
     checks = (("agents", int, lambda v: v >= 0, "pass --agents 10 (0 = the scenario's N)"),
               ("seed", int, lambda v: v >= -1, "pass --seed 0 (-1 = the scenario's seed)"),
               ("rate", (int, float), lambda v: math.isfinite(v) and v >= 0, "pass --rate 0 (lockstep) or e.g. --rate 1"),
@@ -352,6 +356,8 @@ class StatusWatcher:
         self.executor.add_node(self.node)
         qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         self.node.create_subscription(MissionStatus, "/swarm/status", self._on_status, qos)
+        self.injector: Any = None  # launcher.faults.FaultInjector when the run injects faults
+        self._applied_pub: Any = None
         self.first_wall: float | None = None
         self.last_wall: float | None = None
         self.last_sim = 0.0
@@ -376,11 +382,23 @@ class StatusWatcher:
             self.origin = stamp if stamp > 1e8 else 0.0
         self.last_sim = stamp - self.origin
         self.phase = msg.phase_name
+        if self.injector is not None:
+            self.injector.on_step(int(msg.step))
         if msg.phase >= 4:
             self.final = msg
         if self.progress is not None:
             self.progress.update(self.last_sim, msg.phase_name, float(msg.distance_to_target),
                                  float(msg.eta_s) if msg.eta_s >= 0 else None)
+
+    def inject(self, injector: Any) -> None:
+        """Answer the sim's fault events (/swarm/events) with ``injector`` and confirm on /swarm/fault_applied."""
+        from std_msgs.msg import String  # noqa: PLC0415
+        from swarm_ros.qos import EVENT_LOG_QOS  # noqa: PLC0415
+
+        self.injector = injector
+        self._applied_pub = self.node.create_publisher(String, "/swarm/fault_applied", EVENT_LOG_QOS)
+        injector.confirm = lambda key: self._applied_pub.publish(String(data=json.dumps({"applied": key})))
+        self.node.create_subscription(String, "/swarm/events", lambda m: injector.on_event(m.data), EVENT_LOG_QOS)
 
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)
@@ -420,6 +438,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
     for key in WORLD_SIM_KEYS:
         if key in ws:
             sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])
+    if cfg.get("faults"):
+        sim_params["faults"] = ",".join(cfg["faults"])  # the sim holds each fault's step (launcher/faults.py)
     files = {
         "mission": {"/**": {"ros__parameters": {**mission, "lockstep": lockstep}}},
         "world_sim": {"/world_sim": {"ros__parameters": sim_params}},
@@ -468,6 +488,12 @@ def run(argv: list[str] | None = None) -> int:
         from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         check_ros_timing(scenario.params)
         standalone = cfg["robots"] == "standalone"
+        if cfg["faults"]:
+            from swarm_core.faults import parse_faults  # noqa: PLC0415
+            parse_faults(cfg["faults"], scenario.n_agents)
+            if standalone or float(cfg["rate"]) != 0:
+                raise ConfigError("--fault", "faults are injected in lockstep runs with world_sim only",
+                                  "drop --rate / --robots standalone, or the --fault options")
         for pkg, exe in launch_standalone.executables() if standalone else (
                 ("swarm_sim", "world_sim"), ("swarm_central", "central_node"),
                 ("swarm_agent", "agent_node" if int(cfg["agents_per_process"]) <= 1 else "agent_group")):
@@ -551,6 +577,11 @@ def run(argv: list[str] | None = None) -> int:
             startup_gate.release()
         if note:
             print(f"launch_swarm: {note}", file=sys.stderr)
+        if cfg["faults"]:
+            from launcher.faults import FaultInjector  # noqa: PLC0415
+            injector = FaultInjector(children, lambda key: None, lambda line: print(f"launch_swarm: {line}",
+                                                                                   file=sys.stderr))
+            watcher.inject(injector)
         sim = children[0]
         print(f"launch_swarm: started {len(children)} processes (PIDs {', '.join(str(c.pid) for c in children)}); "
               f"logs in {log_dir}", file=sys.stderr)
@@ -576,6 +607,8 @@ def run(argv: list[str] | None = None) -> int:
         if standalone and children and not interrupted:
             launch_standalone.wait_for_recorder(children, cfg_sd["sigint_timeout"])
         # the sim (standalone: the monitor) first (it finalises the bag), then everyone else, then the services
+        if watcher is not None and watcher.injector is not None:
+            watcher.injector.release_all()  # a frozen child must run to take SIGINT
         if children:
             stop_all(children[:1], cfg_sd["sigint_timeout"], cfg_sd["sigterm_timeout"])
             stop_all(children[1:], cfg_sd["sigint_timeout"], cfg_sd["sigterm_timeout"])
@@ -592,7 +625,8 @@ def run(argv: list[str] | None = None) -> int:
     sim_code = children[0].poll() if children else None
     for c in children[1:]:
         code = c.poll()
-        if code not in (0, None, -signal.SIGINT, 130) and not interrupted:
+        faulted = watcher is not None and watcher.injector is not None and c.name in watcher.injector.hit
+        if code not in (0, None, -signal.SIGINT, 130) and not interrupted and not faulted:
             print(f"launch_swarm: {c.name} (PID {c.pid}) exited with {code}; last log lines:\n{c.tail()}",
                   file=sys.stderr)
     summary: dict[str, Any] = {}

@@ -35,19 +35,20 @@ from rclpy.node import Node
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError
-from swarm_core.protocol import Planner, planner_in_charge
+from swarm_core.protocol import Planner, expected_master, planner_in_charge, silent
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
-from swarm_core.vocabulary import MissionPhase, RegionResult
+from swarm_core.vocabulary import MissionPhase, RegionResult, agent_name
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, shm, topics
-from swarm_ros.admission import Admission, load_swarm_key
+from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import COMMAND_QOS, LATCHED_SUB_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
 
+from swarm_agent.map_replica import MapReplica
 from swarm_agent.master_role import MasterRole
 
 SENSING_SOURCES = ("simulated", "topic")
@@ -111,7 +112,9 @@ class AgentNode(Node):
         self.brain = AgentBrain(self.agent_id, self.params)
         #: command messages pass the acceptance rules first (swarm_core.admission; rejections are logged)
         self.swarm_key = load_swarm_key(self)
-        self.admission = Admission(self, self.n_agents, key=self.swarm_key)
+        self._lost: list[int] = []  # agents declared lost (the status's lost_agents)
+        self.admission = Admission(self, self.n_agents, key=self.swarm_key, lost=lambda: self._lost,
+                                   master_timeout_s=self.params.master_timeout, dt=self.params.dt)
         self.own_scan_topic = topics.scan_topic(self.agent_id)
 
         # step data, keyed by stamp (ns) or step number (the newest few, see swarm_ros.step_cache)
@@ -135,6 +138,9 @@ class AgentNode(Node):
         self.last_step = -1
         self.steps_done = 0
         self.master: MasterRole | None = None
+        self.replica = MapReplica()  # the master's map, replicated (failover)
+        self._claimed_term = 0
+        self._claim_pub = None
         self._last_scan: LaserScan | None = None
         self._last_progress = time.monotonic()
         self._ended_logged = False
@@ -150,6 +156,7 @@ class AgentNode(Node):
             self._admitted_subscription(VirtualRegion, topics.REGION, self._on_region),
             self._admitted_subscription(MasterDesignation, topics.MASTER, self._on_master),
             self.create_subscription(PointCloud2, topics.MAP_POINTS, self._on_map_points, LATCHED_SUB_QOS)]
+        self.create_subscription(PointCloud2, topics.MAP_DELTA, self._on_map_delta, MAP_DELTA_QOS)
         if self.sensing_source == "simulated":
             self._latched_subs.append(
                 self.create_subscription(ObstacleMap, topics.OBSTACLES, self._on_obstacles, LATCHED_SUB_QOS))
@@ -208,7 +215,9 @@ class AgentNode(Node):
     def _on_status(self, msg: MissionStatus) -> None:
         held = self.admission.held
         if held is not None and int(msg.master_term) == held.number and int(msg.master_id) == held.master_id:
-            self.admission.heard_master()  # the sim stepped on: the master in force acked the step before
+            # lockstep liveness: the barrier says how many steps the master in force has not acked
+            self.admission.heard_master(int(msg.step) - 1 - int(msg.planner_missed))
+        self._lost = sorted(int(a) for a in msg.lost_agents)
         self._statuses.put(int(msg.step), msg)
         self._try_step()
 
@@ -247,7 +256,14 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/map_points: {exc}")
             return
+        self.replica.base = self._map_points
         self._try_step()
+
+    def _on_map_delta(self, msg: PointCloud2) -> None:
+        try:
+            self.replica.add_delta(convert.stamp_to_ns(msg.header.stamp), convert.cloud_to_points(msg, topics.MAP_DELTA))
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring {topics.MAP_DELTA}: {exc}")
 
     def _on_obstacles(self, msg: ObstacleMap) -> None:
         obstacles, bounds = convert.obstacle_map_to_arrays(msg)
@@ -312,7 +328,7 @@ class AgentNode(Node):
             if self._region_in_force is None:
                 raise ConfigError("/swarm/region", "the master was designated before any region was published",
                                   "the central node must publish the Phase 1 region (seq 1) first")
-            self.master.activate(self._region_in_force, step, self._map_points)
+            self.master.activate(self._region_in_force, step, self.replica.points())
 
     def planner_in_charge(self) -> Planner:
         """The planner in charge under the designation term in force (central before any)."""
@@ -393,10 +409,44 @@ class AgentNode(Node):
         self._last_progress = time.monotonic()
         if self.master is not None and self.master.active:
             mode = self._region_in_force.mode if self._region_in_force is not None else None
-            self.master.on_step(step, stamp_ns, positions, scan, mode, float(status.distance_to_target))
+            silent_ids = {int(a) for a in status.silent_agents}
+            self.master.on_step(step, stamp_ns, positions, scan, mode, float(status.distance_to_target),
+                                acting=[j for j in range(self.n_agents) if j not in silent_ids])
+        self._maybe_claim(step, stamp_ns, status)
         if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _maybe_claim(self, step: int, stamp_ns: int, status: MissionStatus) -> None:
+        """Failover (lockstep): the master in force has missed ``planner_missed`` acks; once that is
+        ``master_timeout`` (:func:`swarm_core.protocol.silent`) and the succession rule
+        (:func:`swarm_core.protocol.expected_master`, skipping lost agents) names this agent, claim term + 1
+        decided at this step: publish the designation and ack this step naming it (the sim waits for both)."""
+        held = self.admission.held
+        if held is None or int(status.master_term) != held.number or self._claimed_term > held.number:
+            return
+        if int(status.phase) != MissionPhase.TRANSPORTING:
+            return
+        last = step - 1 - int(status.planner_missed)
+        if not silent(last, step, self.params.dt, self.params.master_timeout):
+            return
+        if expected_master(held, held.number + 1, self.n_agents, self._lost) != self.agent_id:
+            return
+        term = held.number + 1
+        since = (last + 1) * self.params.dt
+        reason = f"failover: {agent_name(held.master_id)} (term {held.number}) silent since t = {since:.2f} s"
+        if self._claim_pub is None:
+            self._claim_pub = self.create_publisher(MasterDesignation, topics.MASTER, LATCHED_QOS)
+        msg = MasterDesignation(header=convert.header(convert.ns_to_stamp(stamp_ns)), master_id=self.agent_id,
+                                term=term, seed=int(self.scenario.seed), reason=reason)
+        self._claim_pub.publish(sign_message(msg, topics.MASTER, self.swarm_key))
+        self._claimed_term = term
+        self.get_logger().warning(f"claiming term {term} at step {step}: {reason}")
+        if self.master is not None:
+            self.master.destroy()
+        self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, term,
+                                 bounds=self.scenario.bounds, key=self.swarm_key)
+        self.master.claim(step, stamp_ns)
 
     def take_queued_latched(self) -> int:
         """Take every sample already queued on the latched subscriptions and handle it; returns the count.

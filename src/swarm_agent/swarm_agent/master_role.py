@@ -19,7 +19,7 @@ import functools
 
 import numpy as np
 from rclpy.node import Node
-from sensor_msgs.msg import LaserScan
+from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError
 from swarm_core.params import Params
 from swarm_core.protocol import Schedule
@@ -30,7 +30,7 @@ from swarm_msgs.msg import StepAck, VirtualRegion
 from swarm_ros import convert, topics
 from swarm_ros.admission import sign_message
 from swarm_ros.matched import MatchGate
-from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS
+from swarm_ros.qos import ACK_QOS, LATCHED_QOS, MAP_DELTA_QOS, SENSOR_QOS
 from swarm_ros.step_cache import StepCache
 
 
@@ -60,6 +60,9 @@ class MasterRole:
                                                functools.partial(self._on_scan_cdr, j), SENSOR_QOS, raw=True)
                       for j in range(self.n_agents) if j != self.agent_id]
         self._region_pub = node.create_publisher(VirtualRegion, topics.REGION, LATCHED_QOS)
+        self._delta_pub = node.create_publisher(PointCloud2, topics.MAP_DELTA, MAP_DELTA_QOS)
+        self._acting: list[int] = list(range(self.n_agents))  # the agents whose scans the step fuses
+        self._claim_ack: tuple[int, int] | None = None  # (step, stamp ns): a successor's ack of its claim step
         self._ack_pub = node.create_publisher(StepAck, topics.STEP_ACK, ACK_QOS)
         # the ack is volatile: hold the first one until our writer has matched the sim's reader
         self._ack_gate = MatchGate(node, self._ack_pub)
@@ -93,6 +96,7 @@ class MasterRole:
         for sub in self._subs:
             self.node.destroy_subscription(sub)
         self.node.destroy_publisher(self._region_pub)
+        self.node.destroy_publisher(self._delta_pub)
         self.node.destroy_publisher(self._ack_pub)
         self._subs = []
         self._scans.clear()
@@ -117,8 +121,14 @@ class MasterRole:
 
     # --- lockstep -------------------------------------------------------------------------------
 
+    def claim(self, step: int, stamp_ns: int) -> None:
+        """Failover: this agent claimed the role at step ``step``; ack that step naming the new term (the sim
+        takes it in place of the silent master's), once the ack writer has matched."""
+        self._claim_ack = (int(step), int(stamp_ns))
+        self.try_finish()
+
     def on_step(self, step: int, stamp_ns: int, positions: np.ndarray, own_scan: LaserScan,
-                region_mode: str | None, distance_to_target: float) -> None:
+                region_mode: str | None, distance_to_target: float, acting: list[int] | None = None) -> None:
         """The node has acted in step ``step`` (poses ``positions`` at ``stamp_ns``); plan and ack it.
 
         ``region_mode``: the mode of the region in force at the step (None before any);
@@ -126,21 +136,27 @@ class MasterRole:
         decide the arrival rule: once it holds the master acks without planning.
         """
         self._pending = (int(step), int(stamp_ns), positions, region_mode, float(distance_to_target))
+        self._acting = list(range(self.n_agents)) if acting is None else sorted(acting)
         self._scans.setdefault(stamp_ns, {})[self.agent_id] = own_scan
         self._scans.drop_below(stamp_ns)
         self.try_finish()
 
     def try_finish(self) -> None:
         """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
+        if self._claim_ack is not None and self._ack_gate.ready():
+            step, stamp_ns = self._claim_ack
+            self._claim_ack = None
+            self._ack(step, convert.ns_to_stamp(stamp_ns), master_term=self.term)
         if self._pending is None or not self.active or not self._ack_gate.ready():
             return
         step, stamp_ns, positions, region_mode, distance = self._pending
         held = self._scans.get(stamp_ns, {})
-        if len(held) < self.n_agents:
+        if any(j not in held for j in self._acting):
             return
         assert self.first_step is not None  # active: start() has run
         if self.schedule.master_plans(step, self.first_step, region_mode, distance):
-            points = convert.scans_to_world_points([held[j] for j in range(self.n_agents)], positions)
+            rows = self._acting
+            points = convert.scans_to_world_points([held[j] for j in rows], positions[rows])
             self._plan(points, convert.ns_to_stamp(stamp_ns))
         self._ack(step, convert.ns_to_stamp(stamp_ns))
         self._pending = None
@@ -180,16 +196,19 @@ class MasterRole:
 
     def _plan(self, points: np.ndarray, stamp) -> None:
         assert self.planner is not None  # active: start() has run
+        before = self.planner.fitter.points.shape[0]
         region = self.planner.plan(points)
+        delta = self.planner.fitter.points[before:]
         if region.seq <= self.region_seq:
             raise RuntimeError(f"MasterPlanner returned seq {region.seq} after {self.region_seq}")
         self._region_pub.publish(sign_message(convert.region_to_msg(region, stamp, self.agent_id), topics.REGION,
                                               self.key))
+        self._delta_pub.publish(convert.points_to_cloud(delta, stamp))  # the map replica (map_replica.py)
         self.region_seq = region.seq
         self.last_region = region
 
-    def _ack(self, step: int, stamp) -> None:
+    def _ack(self, step: int, stamp, master_term: int = 0) -> None:
         self._ack_pub.publish(StepAck(header=convert.header(stamp), node=agent_name(self.agent_id),
                                       step=int(step), goals_seq=0, region_seq=self.region_seq, load_seq=0,
-                                      master_term=0))
+                                      master_term=int(master_term)))
         self._acked_step = step

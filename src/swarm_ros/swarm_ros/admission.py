@@ -36,7 +36,7 @@ from rclpy.timer import Timer
 from swarm_core import admission as rules
 from swarm_core import signing
 from swarm_core.errors import ConfigError
-from swarm_core.protocol import Term
+from swarm_core.protocol import Term, missed_steps
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
@@ -55,9 +55,8 @@ UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 IDENTIFY_TIMEOUT_S = 2.0
 #: Wall s between retries while a sample waits for its writer.
 RETRY_PERIOD_S = 0.005
-#: Master liveness timeout (wall s) the claim rule compares with until the mission parameters carry
-#: ``master_timeout`` (master failover, issue 11 part 2).
-DEFAULT_MASTER_TIMEOUT_S = 0.5
+#: Master liveness timeout (sim s) when the node passes none (``Params.master_timeout``'s default).
+DEFAULT_MASTER_TIMEOUT_S = 0.3
 
 #: on_reject(topic, publisher identity or None, decision, term/seq or 0, sha256 hex of the CDR)
 RejectHook = Callable[[str, "str | None", rules.Decision, int, str], None]
@@ -108,13 +107,15 @@ class Admission:
     """Per node: the acceptance state and the gate of its command subscriptions (module docstring).
 
     ``n_agents`` N; ``key`` the swarm key (None: no signing); ``on_reject`` see :data:`RejectHook`;
-    ``lost``: the agent ids this node knows to be lost (default none); ``master_timeout_s`` wall s.
-    The node calls :meth:`heard_master` whenever the master in force shows it is alive.
+    ``lost``: the agent ids this node knows to be lost (default none); ``master_timeout_s`` sim s;
+    ``dt`` s (the lockstep step). Liveness is lockstep, in sim time (:func:`swarm_core.protocol.silent`):
+    the node calls :meth:`heard_master` with the last step the master in force acked, and a claim
+    stamped at step k finds the master silent for ``missed_steps(last, k) dt``.
     """
 
     def __init__(self, node: Node, n_agents: int, key: bytes | None = None, on_reject: RejectHook | None = None,
                  lost: Callable[[], Iterable[int]] | None = None,
-                 master_timeout_s: float = DEFAULT_MASTER_TIMEOUT_S) -> None:
+                 master_timeout_s: float = DEFAULT_MASTER_TIMEOUT_S, dt: float = 0.05) -> None:
         self.node = node
         self.n_agents = int(n_agents)
         self.key = key
@@ -129,7 +130,8 @@ class Admission:
         self._names: dict[bytes, str] = {}
         self._queue: deque[tuple[str, bytes, Callable[[Any], None], float]] = deque()
         self._timer: Timer | None = None
-        self._master_heard: float | None = None
+        self.dt = float(dt)
+        self._master_heard: int | None = None  # last step the master in force acked
 
     # --- set-up ------------------------------------------------------------------------------------
 
@@ -149,9 +151,12 @@ class Admission:
             tap.destroy()
         self._taps.clear()
 
-    def heard_master(self) -> None:
-        """The master of the term in force has just shown it is alive (an ack, a step under its term)."""
-        self._master_heard = time.monotonic()
+    def heard_master(self, step: int) -> None:
+        """The master of the term in force acked step ``step`` (lockstep liveness, sim time)."""
+        self._master_heard = int(step) if self._master_heard is None else max(self._master_heard, int(step))
+
+    def _step_of(self, stamp: Any) -> int:
+        return int(round(convert.stamp_to_ns(stamp) / (self.dt * 1e9)))
 
     # --- the gate ----------------------------------------------------------------------------------
 
@@ -227,7 +232,8 @@ class Admission:
         except ConfigError as exc:
             return msg, number, rules.Decision(rules.Verdict.REJECT, "malformed", str(exc))
         if topic == topics.MASTER:
-            silent = None if self._master_heard is None else time.monotonic() - self._master_heard
+            silent = None if self._master_heard is None else \
+                missed_steps(self._master_heard, self._step_of(msg.header.stamp)) * self.dt
             lost = () if self.lost is None else list(self.lost())
             return msg, number, rules.accept_designation(number, int(msg.master_id), publisher, self.held,
                                                          self.n_agents, lost, silent, self.master_timeout_s)
@@ -241,7 +247,7 @@ class Admission:
         if topic == topics.MASTER:
             self.held = Term(number=int(msg.term), master_id=int(msg.master_id), decided_step=0,
                              reason=str(msg.reason))
-            self._master_heard = time.monotonic()
+            self._master_heard = self._step_of(msg.header.stamp)  # a new term counts as heard when decided
         else:
             kind = PLAN_KIND[topic]
             self.last_seq[kind] = max(self.last_seq[kind], int(msg.seq))

@@ -26,6 +26,9 @@ LOAD = "/swarm/load"  # swarm_msgs/ObjectLoad, central, latched
 MAP_POINTS = "/swarm/map_points"  # sensor_msgs/PointCloud2, central, latched
 STEP_ACK = "/swarm/step_ack"  # swarm_msgs/StepAck, central then the master
 REJECTIONS = "/swarm/rejections"  # swarm_msgs/Rejection, world_sim: command messages it rejected
+EVENTS = "/swarm/events"  # std_msgs/String (one JSON event), world_sim: faults and the reactions (issue 11)
+FAULT_APPLIED = "/swarm/fault_applied"  # std_msgs/String {"applied": "<spec>@<step>"}, the launcher: signal landed
+MAP_DELTA = "/swarm/map_delta"  # sensor_msgs/PointCloud2, the master: the obstacle points each plan merged
 
 
 def robot_ns(agent_id: int) -> str:

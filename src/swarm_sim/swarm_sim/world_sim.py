@@ -58,7 +58,7 @@ from std_msgs.msg import Header
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
-from swarm_core.protocol import Schedule, distance_to_target, phase_in_force, planner_in_charge
+from swarm_core.protocol import LossAction, Schedule, Term, distance_to_target, phase_in_force, planner_in_charge
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
@@ -72,6 +72,8 @@ from swarm_ros.convert import array_to_polygon, ns_to_stamp
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
 from swarm_ros.qos import EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from visualization_msgs.msg import MarkerArray
+
+from swarm_sim.sim_faults import SimFaults
 
 if TYPE_CHECKING:
     from swarm_sim.recorder import TopicRecorder
@@ -177,11 +179,16 @@ class WorldSimNode(Node):
         self.latest_cmds = np.zeros((self.n, 2))
         self.barrier = _Barrier(self.n)
         self._waiting_master_pub = False
+        self._hold_timer: Timer | None = None
         self._last_liveness_check = 0.0
         self._build_publishers()
+        #: faults (launcher --fault) and lockstep liveness: who the barrier waits for (sim_faults)
+        self.faults = SimFaults(self, self.n, p, self.fault_specs)
         # command messages pass the acceptance rules (swarm_core.admission) before the sim uses them;
         # rejected ones are published on /swarm/rejections and so marked in the bag
-        self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected)
+        self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected,
+                                   master_timeout_s=p.master_timeout, dt=p.dt,
+                                   lost=lambda: sorted(self.faults.health.lost))
         self.recorder: TopicRecorder | None = None
         self._build_recorder()
         self._publish_obstacles()
@@ -215,6 +222,7 @@ class WorldSimNode(Node):
             "markers_period", float(SIM_DEFAULTS["markers_period"])).value)
         self.resend_period = float(self.declare_parameter("resend_period", 2.0).value)
         self.executor_kind = self.declare_parameter("executor", "events").value
+        self.fault_specs = str(self.declare_parameter("faults", "").value)
         self.swarm_key = load_swarm_key(self)
         if self.executor_kind not in EXECUTORS:
             raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
@@ -283,7 +291,7 @@ class WorldSimNode(Node):
             self.admission.watch(topic, RECORD_LATCHED_QOS)
         self.admission.watch(topics.STEP_ACK, RECORD_RELIABLE_QOS)
         own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
-               self.status_pub, self.markers_pub, self.rejections_pub]
+               self.status_pub, self.markers_pub, self.rejections_pub, self.faults.pub]
         if self.record:
             from swarm_sim.recorder import TopicRecorder  # noqa: PLC0415 (only when recording)
             os.makedirs(self.out_dir, exist_ok=True)
@@ -439,10 +447,11 @@ class WorldSimNode(Node):
         if self.mode != "lockstep":
             return
         msg = deserialize_message(data, StepAck)
-        if int(msg.step) == self.barrier.step and msg.node == self._planner_in_charge():
+        planner = self._planner_in_charge()
+        if self.faults.active and self.faults.claim is None and not self.faults.planner_acts(planner):
+            return  # a silenced planner's late ack (its signal landed after it sent it) is not the barrier's
+        if int(msg.step) == self.barrier.step and msg.node == self.faults.ack_from(planner):
             self.barrier.ack = msg
-            if msg.node != CENTRAL:
-                self.admission.heard_master()
             self._try_advance()
 
     def _planner_in_charge(self) -> str:
@@ -492,9 +501,42 @@ class WorldSimNode(Node):
             return
         self.barrier.reset(k, t_ns)
         self.step_started_wall = time.monotonic()
+        if self.mode == "lockstep" and self.faults.active and self._begin_fault_step(k):
+            return
         self._publish_state(t_ns)
         if self.mode == "lockstep":
             self._decide_arrival()
+
+    def _begin_fault_step(self, k: int) -> bool:
+        """Faults and liveness at step k (SimFaults); True when the step is held (a kill has not landed) or
+        the mission ended (safe stop)."""
+        if self.barrier.step == k and getattr(self, "_fault_step_done", -1) != k:
+            self._fault_step_done = k
+            term = (Term(number=self.in_force["master"], master_id=self.master_id, decided_step=0)
+                    if self.in_force["master"] >= 1 and self.master_id >= 0 else None)
+            out = self.faults.begin(k, term, self._planner_in_charge() == CENTRAL, self.phase, self.world)
+            failure = out.failure
+            if not failure and out.loss is not None and out.loss.action is LossAction.REPLAN:
+                failure = f"{out.loss.reason}; the ROS nodes do not re-plan Phase 1 after an agent loss yet"
+            self.faults.publish(lambda pub, msg: self._pub(pub, msg, k * self.dt_ns))
+            if failure:
+                self._finish_failed(failure)
+                return True
+        if self.faults.holding():
+            if self._hold_timer is None:
+                self._hold_timer = self.create_timer(0.01, self._resume_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            return True
+        return False
+
+    def _resume_held(self) -> None:
+        if self.faults.holding() or self.done:
+            return
+        assert self._hold_timer is not None
+        self.destroy_timer(self._hold_timer)
+        self._hold_timer = None
+        self.step_started_wall = time.monotonic()
+        self._publish_state(self.barrier.stamp_ns)
+        self._decide_arrival()
 
     def _decide_arrival(self) -> None:
         """At step k: the arrival rule (:meth:`swarm_core.protocol.Schedule.arrived`) -> ARRIVED at k+1."""
@@ -510,11 +552,20 @@ class WorldSimNode(Node):
         if self.mode != "lockstep" or not self.started or self.done:
             return
         b = self.barrier
-        if b.step < 0 or np.isnan(b.cmds).any() or b.ack is None:
+        if b.step < 0 or self._hold_timer is not None or b.step != self._published_step:
+            return
+        acting = self._acting()
+        if np.isnan(b.cmds[acting]).any():
+            return
+        planner = self._planner_in_charge()
+        if b.ack is None and (self.faults.claim is not None or self.faults.planner_acts(planner)):
             return
         ack = b.ack
-        named = {"goals": int(ack.goals_seq), "region": int(ack.region_seq), "load": int(ack.load_seq),
-                 "master": int(ack.master_term)}
+        if ack is None:  # the planner in charge is silent (faults): nothing new is named
+            named = dict(self.in_force)
+        else:
+            named = {"goals": int(ack.goals_seq), "region": int(ack.region_seq), "load": int(ack.load_seq),
+                     "master": int(ack.master_term)}
         if (named["goals"] and named["goals"] not in self.goal_plans) or \
                 any(s not in self.regions for s in range(self.applied_region + 1, named["region"] + 1)) or \
                 (named["load"] and named["load"] not in self.loads) or \
@@ -524,18 +575,31 @@ class WorldSimNode(Node):
             if self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
                 self._finish_failed(blocked_reason(seq))
                 return
-        if not b.scans.all():
+        if not b.scans[acting].all():
             now = time.monotonic()
             if b.ready_since is None:
                 b.ready_since = now
             if now - b.ready_since < self.scan_grace:
                 return  # the watchdog timer re-checks
-            self.dropped_scans += int((~b.scans).sum())
+            self.dropped_scans += int((~b.scans[acting]).sum())
             self.get_logger().warning(f"step {b.step}: scans of robot(s) {np.flatnonzero(~b.scans).tolist()} "
                                       "did not reach the recorder (best effort); going on", throttle_duration_sec=5.0)
         if named["master"] > self.in_force["master"] and not self._master_ack_ready(named["master"]):
             return
-        self._advance(b.cmds, named)
+        if b.ack is not None:
+            self.faults.health.planner_acked(b.step)
+            if b.ack.node != CENTRAL:
+                self.admission.heard_master(b.step)
+        self.faults.health.commanded(b.step)
+        velocities = b.cmds
+        if self.faults.active and len(acting) < self.n:
+            cmds = np.nan_to_num(b.cmds, nan=0.0)
+            velocities = self.world.passive_velocities(cmds, [i for i in range(self.n) if i not in set(acting)])
+        self._advance(velocities, named)
+
+    def _acting(self) -> list[int]:
+        """The agents the barrier waits for at this step (all, unless faults silenced some)."""
+        return [i for i in range(self.n) if self.faults.acts(i)] if self.faults.active else list(range(self.n))
 
     def _master_ack_ready(self, term: int) -> bool:
         """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
@@ -633,7 +697,7 @@ class WorldSimNode(Node):
             goals_seq=self.in_force["goals"], region_seq=self.in_force["region"], load_seq=self.in_force["load"],
             master_term=self.in_force["master"], master_id=int(self.master_id),
             collisions=int(self.world.collisions), min_clearance=float(self.world.min_clearance()),
-            failure_reason=failure)
+            failure_reason=failure, **self.faults.status_fields(int(self.world.step_index)))
 
     def _publish_markers(self, st: Any, stamp: Time, t_ns: int) -> None:
         try:
@@ -660,21 +724,22 @@ class WorldSimNode(Node):
                 return
         if now - self._last_liveness_check >= 1.0:
             self._last_liveness_check = now
-            gone = [i for i in range(self.n) if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0]
+            gone = [i for i in range(self.n) if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0
+                    and i not in self.faults.health.dead and i not in self.faults.health.lost]
             if gone:
                 self._finish_failed(f"node died: {', '.join(agent_name(i) for i in gone[:8])} left the graph "
                                     f"(no publisher on {topics.cmd_vel_topic(gone[0])})")
                 return
             if self.expect_central and self._planner_in_charge() == CENTRAL and \
-                    self.count_publishers(topics.GOALS) == 0:
+                    self.count_publishers(topics.GOALS) == 0 and not self.faults.health.central_dead:
                 self._finish_failed("central node exited: Phase 1 planning failed (see its log)")
                 return
         if self.mode == "lockstep" and now - self.last_publish_wall > self.resend_period and \
-                np.isnan(self.barrier.cmds[:, 0]).any():
+                self._hold_timer is None and np.isnan(self.barrier.cmds[self._acting(), 0]).any():
             # a subscriber matched late may have missed this step's state (volatile topics): send it again;
             # agents ignore a status or poses of a step they have already acted on
             self.resends += 1
-            missing = [agent_name(int(i)) for i in np.flatnonzero(np.isnan(self.barrier.cmds[:, 0]))]
+            missing = [agent_name(i) for i in self._acting() if np.isnan(self.barrier.cmds[i, 0])]
             self.get_logger().warning(f"step {self.barrier.step}: no cmd_vel from {', '.join(missing[:6])} after "
                                       f"{self.resend_period:.1f} s; re-sending the step's state",
                                       throttle_duration_sec=5.0)
@@ -684,7 +749,7 @@ class WorldSimNode(Node):
             self._publish_state(self.barrier.stamp_ns)
         if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
             b = self.barrier
-            silent = [agent_name(int(i)) for i in np.flatnonzero(np.isnan(b.cmds[:, 0]))]
+            silent = [agent_name(i) for i in self._acting() if np.isnan(b.cmds[i, 0])]
             if b.ack is None:
                 silent.append(f"{self._planner_in_charge()} (no step ack)")
             self._finish_failed(f"node died or stalled: no progress for {self.step_timeout:.0f} s at step {b.step}; "

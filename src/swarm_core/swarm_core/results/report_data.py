@@ -49,6 +49,7 @@ REPORT_TOPICS = (
     "/swarm/object",
     "/swarm/load",
     "/swarm/rejections",
+    "/swarm/events",
 )
 
 #: The command topics whose samples the nodes accept or reject (swarm_core.admission); a rejected
@@ -283,6 +284,7 @@ class RunData:
     masters: list[Designation] = dataclasses.field(default_factory=list)
     load_t: list[float] = dataclasses.field(default_factory=list)
     rejections: list[RejectionRecord] = dataclasses.field(default_factory=list)  # /swarm/rejections
+    events: list[dict[str, Any]] = dataclasses.field(default_factory=list)  # /swarm/events (faults, issue 11)
     # /swarm/status
     status_t: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     phase: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0, dtype=int))
@@ -585,6 +587,11 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
         elif topic == REJECTIONS_TOPIC:
             run.rejections.append(RejectionRecord(stamp_of(msg, log_t), str(msg.topic), str(msg.publisher),
                                                   str(msg.reason), str(msg.detail), int(msg.number)))
+        elif topic == "/swarm/events":
+            try:
+                run.events.append(json.loads(str(msg.data)))
+            except ValueError:
+                pass  # not an event of ours
         elif topic == "/swarm/status":
             st["t"].append(stamp_of(msg, log_t))
             st["phase"].append(int(msg.phase))

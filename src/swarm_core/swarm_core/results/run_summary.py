@@ -39,6 +39,7 @@ import numpy as np
 
 from swarm_core.results.report_data import (ARRIVED, FAILED, FORMING, REPORT_TOPICS, TRANSPORTING, RunData, open_bag,
                                             run_data_from_messages)
+from swarm_core.swarm_health import summary_from_events
 from swarm_core.vocabulary import PHASE_NAMES
 
 #: The keys every summary.json has (the headless runner's), in order.
@@ -123,6 +124,8 @@ def summary_from_run(run: RunData, dt: float | None = None, max_shape_steps: int
         "master_id": run.master_id,
         "regions": len(run.regions),
         "rejected": rejected_counts(run),
+        **summary_from_events(run.events),
+        "master_term": max((d.term for d in run.masters), default=0),
         "path_length_min": float(dist[-1].min()) if dist.size else None,
         "path_length_max": float(dist[-1].max()) if dist.size else None,
     }
