@@ -213,6 +213,7 @@ class HeadlessMission:
                     assert region is not None  # a term is in force: so is a region
                     coord.take_over(claimed, region)
                     pending.append((k + 1, "master", claimed))
+                    next_plan_step = claimed.first_step  # the successor plans when it is in charge, then every period
             # 4. the planner in charge decides from step-k data (the strategy says at what cost)
             coord.every_step(k)
             central_in_charge = (planner_in_charge(master_term, master_id).is_central if coord.has_master

@@ -1,0 +1,106 @@
+"""Issue 11 parts 2-4 through ROS lockstep: ``scripts/launch_swarm.py --fault`` really SIGKILLs the master's
+process (``--agents-per-process 1``: exactly that robot), the successor claims term 2 by the succession
+rule, the barrier stops waiting for the dead robot, and the run agrees with the headless runner with the
+same faults (same events, failover, agent loss, times to 1e-9 and figures to a relative 1e-9).
+
+Two missions on ``open_field`` (short): N = 6 with a near target, master killed at 20 s: arrives under
+term 2 (the loss of its support leaves the object held); N = 5, master killed at 40 s: term 2 takes
+over at 40.3 s, then the dead robot is lost at 41 s and the remaining supports cannot hold the object:
+safe stop, FAILED with the reason, the object whole.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+
+from swarm_core.faults import parse_faults  # noqa: E402
+from swarm_core.mission import HeadlessMission  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+
+pytestmark = pytest.mark.skipif(not (ROOT / "install" / "swarm_sim").is_dir(), reason="workspace not built")
+
+SAME = ("reached_target", "object_broken", "failure_reason", "collisions", "steps", "master_id", "master_term",
+        "regions", "faults", "failovers", "agents_lost")
+TIMES = ("phase1_time_s", "sim_time_s")
+FLOATS = ("max_strain", "min_clearance")
+
+
+def _domain(offset: int) -> int:
+    from ros_harness import domain_id
+    return domain_id(offset)
+
+
+def _fly(tmp_path: Path, n: int, faults: list[str], sets: list[str], offset: int) -> tuple[int, dict, str]:
+    out = tmp_path / "run"
+    args = ["--no-progress", "--scenario", "open_field", "--agents", str(n), "--seed", "1", "--rate", "0",
+            "--out", str(out), "--domain-id", str(_domain(offset))]
+    for f in faults:
+        args += ["--fault", f]
+    for s in sets:
+        args += ["--set", s]
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    with open(tmp_path / "stderr.txt", "wb") as err:
+        proc = subprocess.Popen([sys.executable, str(LAUNCHER), *args], env=env, stdout=subprocess.DEVNULL,
+                                stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
+        try:
+            code = proc.wait(timeout=900)
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+    text = (tmp_path / "stderr.txt").read_text(errors="replace")
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
+    return code, summary, text
+
+
+def _headless(n: int, faults: list[str], overrides: dict) -> dict:
+    scen = load_scenario("open_field", n_agents=n, seed=1, overrides=overrides or None)
+    return HeadlessMission(scen, seed=1, faults=parse_faults(faults, n)).run().summary
+
+
+def _agree(ros: dict, head: dict) -> None:
+    for key in SAME:
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    for key in TIMES + (("total_time_s",) if head["reached_target"] else ()):
+        assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
+    for key in FLOATS:
+        assert math.isclose(ros[key], head[key], rel_tol=1e-9, abs_tol=1e-12), (key, ros[key], head[key])
+    strip = [{k: v for k, v in e.items() if k != "resume_step"} for e in ros["events"]]
+    assert strip == [{k: v for k, v in e.items() if k != "resume_step"} for e in head["events"]]
+
+
+def test_master_sigkilled_mid_phase_2_fails_over_to_term_2_and_arrives_as_headless(tmp_path):
+    faults, sets = ["kill:master@20"], ["target=[40, 40]"]
+    code, ros, text = _fly(tmp_path, 6, faults, sets, 37)
+    assert code == 0, text[-3000:]
+    assert "SIGKILL to robot_5" in text, text[-2000:]  # exactly that robot's process
+    head = _headless(6, faults, {"target": [40, 40]})
+    assert head["reached_target"] and head["master_term"] == 2
+    _agree(ros, head)
+    (fo,) = ros["failovers"]
+    assert fo["detection_delay_s"] == pytest.approx(0.3) and fo["to"] == 0  # within master_timeout of the kill
+    assert ros["object_intact"] and ros["rejected"] == {}
+
+
+def test_master_sigkilled_then_lost_support_is_a_safe_stop_as_headless(tmp_path):
+    faults = ["kill:master@40"]
+    code, ros, text = _fly(tmp_path, 5, faults, [], 43)
+    assert code == 1, text[-3000:]
+    head = _headless(5, faults, {})
+    assert not head["reached_target"] and head["failure_reason"].startswith(
+        "agent 4 lost at t = 41.00 s; the remaining supports cannot hold the object")
+    _agree(ros, head)
+    assert ros["object_intact"] and [e["kind"] for e in ros["events"]] == \
+        ["fault", "master_silent", "new_master", "agent_lost", "safe_stop"]
