@@ -398,7 +398,8 @@ class StatusWatcher:
         self.injector = injector
         self._applied_pub = self.node.create_publisher(String, "/swarm/fault_applied", EVENT_LOG_QOS)
         injector.confirm = lambda key: self._applied_pub.publish(String(data=json.dumps({"applied": key})))
-        self.node.create_subscription(String, "/swarm/events", lambda m: injector.on_event(m.data), EVENT_LOG_QOS)
+        self.node.create_subscription(String, "/swarm/events", lambda m: injector.on_event(str(getattr(m, "data"))),
+                                      EVENT_LOG_QOS)
 
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)

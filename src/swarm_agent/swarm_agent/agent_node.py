@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import rclpy
@@ -140,7 +141,7 @@ class AgentNode(Node):
         self.master: MasterRole | None = None
         self.replica = MapReplica()  # the master's map, replicated (failover)
         self._claimed_term = 0
-        self._claim_pub = None
+        self._claim_pub: Any = None  # /swarm/master publisher, made at the first claim
         self._last_scan: LaserScan | None = None
         self._last_progress = time.monotonic()
         self._ended_logged = False
