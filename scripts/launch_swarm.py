@@ -336,6 +336,11 @@ class ShmWatch:
                 print(f"launch_swarm: {shm.describe_deleted(c.name, names)}", file=sys.stderr)
 
 
+def _data(msg: Any) -> str:
+    """A std_msgs/String's text (typed Any: rclpy's message types are opaque to mypy)."""
+    return str(msg.data)
+
+
 # ------------------------------------------------------------------------------------ progress
 class StatusWatcher:
     """Subscribes to /swarm/status (own rclpy context) to show progress and to time the run."""
@@ -398,8 +403,7 @@ class StatusWatcher:
         self.injector = injector
         self._applied_pub = self.node.create_publisher(String, "/swarm/fault_applied", EVENT_LOG_QOS)
         injector.confirm = lambda key: self._applied_pub.publish(String(data=json.dumps({"applied": key})))
-        self.node.create_subscription(String, "/swarm/events", lambda m: injector.on_event(str(getattr(m, "data"))),
-                                      EVENT_LOG_QOS)
+        self.node.create_subscription(String, "/swarm/events", lambda m: injector.on_event(_data(m)), EVENT_LOG_QOS)
 
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)

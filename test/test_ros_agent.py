@@ -138,8 +138,10 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     # scans, plans (first master step), acks
     map_pts = central.fitter.points
     sim.peers.points.publish(convert.points_to_cloud(map_pts, convert.ns_to_stamp(0)))
-    h.spin_for(0.3)  # robot_2 silent for more than CLAIM_SILENCE_FRACTION * 0.5 s (no status under its term)
-    sim.peers.master.publish(MasterDesignation(header=convert.header(convert.ns_to_stamp(0)), master_id=AGENT, term=2))
+    # term 2 decided at t = 1 s: robot_2 (term 1, decided at t = 0, no status under its term since) has
+    # missed 19 steps of acks, more than CLAIM_SILENCE_FRACTION * master_timeout (lockstep sim time)
+    sim.peers.master.publish(MasterDesignation(header=convert.header(convert.ns_to_stamp(1_000_000_000)),
+                                               master_id=AGENT, term=2))
     h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions")
     sim.world.publish_step(4, pos, goals_seq=2, region_seq=2, master_term=2, master_id=AGENT)
@@ -182,8 +184,10 @@ def test_master_role_moves_with_a_higher_term(rig):
     h.spin_until(lambda: agent.master is not None, what="master role created")
     h.spin_until(lambda: all(pub.get_subscription_count() >= 1 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions")
-    h.spin_for(0.3)  # the master silent long enough for a successor's claim (swarm_core.admission)
-    sim.peers.master.publish(MasterDesignation(master_id=AGENT + 1, term=2, reason="failover test"))
+    # term 2 decided at t = 1 s: the term-1 master (decided at t = 0) has acked nothing since, long
+    # enough for a successor's claim in sim time (swarm_core.admission, protocol.silent)
+    sim.peers.master.publish(MasterDesignation(header=convert.header(convert.ns_to_stamp(1_000_000_000)),
+                                               master_id=AGENT + 1, term=2, reason="failover test"))
     h.spin_until(lambda: agent.master is None, what="master role destroyed")
     h.spin_until(lambda: all(pub.get_subscription_count() == 0 for pub in sim.peers.scan_pubs.values()),
                  what="master's scan subscriptions gone")
