@@ -3,10 +3,11 @@ process (``--agents-per-process 1``: exactly that robot), the successor claims t
 rule, the barrier stops waiting for the dead robot, and the run agrees with the headless runner with the
 same faults (same events, failover, agent loss, times to 1e-9 and figures to a relative 1e-9).
 
-Two missions on ``open_field`` (short): N = 6 with a near target, master killed at 20 s: arrives under
+Missions on ``open_field`` (short): N = 6 with a near target, master killed at 20 s: arrives under
 term 2 (the loss of its support leaves the object held); N = 5, master killed at 40 s: term 2 takes
 over at 40.3 s, then the dead robot is lost at 41 s and the remaining supports cannot hold the object:
-safe stop, FAILED with the reason, the object whole.
+safe stop, FAILED with the reason, the object whole; N = 5, near target, master frozen (SIGSTOP) for
+0.5 s at 20 s: term 2 takes over, the old master resumes (SIGCONT), sees term 2 and steps down.
 """
 
 from __future__ import annotations
@@ -104,3 +105,17 @@ def test_master_sigkilled_then_lost_support_is_a_safe_stop_as_headless(tmp_path)
     _agree(ros, head)
     assert ros["object_intact"] and [e["kind"] for e in ros["events"]] == \
         ["fault", "master_silent", "new_master", "agent_lost", "safe_stop"]
+
+
+def test_master_frozen_then_resumed_steps_down_one_master_per_term_as_headless(tmp_path):
+    faults, sets = ["freeze:master@20+0.5"], ["target=[40, 40]"]
+    code, ros, text = _fly(tmp_path, 5, faults, sets, 47)
+    assert code == 0, text[-3000:]
+    assert "SIGSTOP to robot_4" in text and "SIGCONT to robot_4" in text, text[-2000:]
+    head = _headless(5, faults, {"target": [40, 40]})
+    assert head["reached_target"] and head["master_term"] == 2 and head["agents_lost"] == []
+    _agree(ros, head)
+    kinds = [e["kind"] for e in ros["events"]]
+    assert kinds == ["fault", "master_silent", "new_master", "resumed", "stepped_down"]
+    terms = [e["term"] for e in ros["events"] if e["kind"] == "new_master"]
+    assert terms == [2]  # exactly one master per term

@@ -180,6 +180,7 @@ class WorldSimNode(Node):
         self.barrier = _Barrier(self.n)
         self._waiting_master_pub = False
         self._hold_timer: Timer | None = None
+        self._fault_step_done = -1  # the last step whose faults and liveness were decided
         self._last_liveness_check = 0.0
         self._build_publishers()
         #: faults (launcher --fault) and lockstep liveness: who the barrier waits for (sim_faults)
@@ -510,7 +511,7 @@ class WorldSimNode(Node):
     def _begin_fault_step(self, k: int) -> bool:
         """Faults and liveness at step k (SimFaults); True when the step is held (a kill has not landed) or
         the mission ended (safe stop)."""
-        if self.barrier.step == k and getattr(self, "_fault_step_done", -1) != k:
+        if self._fault_step_done != k:
             self._fault_step_done = k
             term = (Term(number=self.in_force["master"], master_id=self.master_id, decided_step=0)
                     if self.in_force["master"] >= 1 and self.master_id >= 0 else None)
