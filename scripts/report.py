@@ -99,6 +99,29 @@ def _shade_phases(ax: Any, run: RunData, label: bool = True) -> None:
         ax.axvspan(t0, t1, color=PHASE_COLORS.get(name, "#eeeeee"), alpha=0.6, lw=0,
                    label=(f"phase: {name}" if label and name not in seen else None), zorder=0)
         seen.add(name)
+    for ev in run.events:  # faults and reactions (issue 11): a vertical line each, labelled once per kind
+        style = EVENT_STYLES.get(str(ev.get("kind")))
+        if style is None:
+            continue
+        kind = str(ev["kind"])
+        ax.axvline(float(ev["t_s"]), color=style[0], ls=style[1], lw=1.0, zorder=1,
+                   label=(f"event: {kind.replace('_', ' ')}" if label and kind not in seen else None))
+        seen.add(kind)
+
+
+#: Line colour and style per event kind on the time plots (the rest stay in the events table).
+EVENT_STYLES = {"fault": ("#d62728", "--"), "new_master": ("#1f77b4", "-"), "agent_lost": ("#ff7f0e", "-."),
+                "stepped_down": ("#9467bd", ":"), "replan": ("#2ca02c", "-."), "safe_stop": ("#000000", "-"),
+                "central_lost": ("#000000", "--")}
+
+
+def events_table(run: RunData) -> str:
+    """Markdown table of the run's ``/swarm/events`` (faults and the swarm's reactions), in order."""
+    lines = ["| t (s) | step | event | detail |", "|---|---|---|---|"]
+    for ev in run.events:
+        lines.append(f"| {float(ev.get('t_s', 0.0)):.2f} | {ev.get('step', '')} | {ev.get('kind', '')} | "
+                     f"{str(ev.get('detail', '')).replace('|', '/')} |")
+    return "\n".join(lines)
 
 
 def _phase1_end(run: RunData) -> float:
@@ -655,7 +678,10 @@ def write_report_md(run: RunData, figures: dict[str, Figure], out_dir: Path) -> 
         last = PHASE_NAMES[run.final_phase] if 0 <= run.final_phase < 6 else "none"
         details.append(f"- Last recorded phase: {last} at t = {run.end_time:.2f} s")
         lines += details + [""]
-    lines += ["## Summary", "", summary_table(run), "", "## Phases", "", phase_table(run), "", "## Figures", ""]
+    lines += ["## Summary", "", summary_table(run), "", "## Phases", "", phase_table(run), ""]
+    if run.events:
+        lines += ["## Faults and reactions", "", events_table(run), ""]
+    lines += ["## Figures", ""]
     for fig in figures.values():
         png = next((f for f in fig.files if f.suffix == ".png"), None)
         if png is None:

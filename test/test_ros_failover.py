@@ -14,23 +14,18 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import signal
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+from launcher_harness import ROOT, child_pids, kill_group, pid_alive, start_launcher
+
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 
 from swarm_core.faults import parse_faults  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
-
-pytestmark = pytest.mark.skipif(not (ROOT / "install" / "swarm_sim").is_dir(), reason="workspace not built")
 
 SAME = ("reached_target", "object_broken", "failure_reason", "collisions", "steps", "master_id", "master_term",
         "regions", "faults", "failovers", "agents_lost")
@@ -45,23 +40,20 @@ def _domain(offset: int) -> int:
 
 def _fly(tmp_path: Path, n: int, faults: list[str], sets: list[str], offset: int) -> tuple[int, dict, str]:
     out = tmp_path / "run"
-    args = ["--no-progress", "--scenario", "open_field", "--agents", str(n), "--seed", "1", "--rate", "0",
+    args = ["--scenario", "open_field", "--agents", str(n), "--seed", "1", "--rate", "0",
             "--out", str(out), "--domain-id", str(_domain(offset))]
     for f in faults:
         args += ["--fault", f]
     for s in sets:
         args += ["--set", s]
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
-    with open(tmp_path / "stderr.txt", "wb") as err:
-        proc = subprocess.Popen([sys.executable, str(LAUNCHER), *args], env=env, stdout=subprocess.DEVNULL,
-                                stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
-        try:
-            code = proc.wait(timeout=900)
-        finally:
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait(timeout=10)
+    proc, err = start_launcher(args, tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=900)
+    finally:
+        kill_group(proc)
+        err.close()
     text = (tmp_path / "stderr.txt").read_text(errors="replace")
+    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     return code, summary, text
 
