@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The fault matrix of issue 11: each case flown with its faults, one table row per run.
 
-    scripts/fault_matrix.py [--quick] [--ros] [--agents-per-process 1] [--json out.json]
+    scripts/fault_matrix.py [--quick] [--ros] [--json out.json]
 
 Cases: no fault; master killed early / mid / late in Phase 2; master killed twice; master frozen
 2 s; one agent killed in Phase 1; one agent killed in Phase 2; central killed in Phase 1. Full:
@@ -63,10 +63,10 @@ def headless(matrix: dict[str, Any], faults: list[str]) -> dict[str, Any]:
     return HeadlessMission(scen, seed=1, faults=parse_faults(faults, matrix["agents"])).run().summary
 
 
-def ros(matrix: dict[str, Any], faults: list[str], out: Path, per_process: int) -> dict[str, Any]:
+def ros(matrix: dict[str, Any], faults: list[str], out: Path) -> dict[str, Any]:
     args = [sys.executable, str(ROOT / "scripts" / "launch_swarm.py"), "--no-progress", "--scenario",
             matrix["scenario"], "--agents", str(matrix["agents"]), "--seed", "1", "--rate", "0", "--out", str(out),
-            "--agents-per-process", str(per_process)]
+            "--agents-per-process", "1"]
     for f in faults:
         args += ["--fault", f]
     for k, v in matrix["overrides"].items():
@@ -110,7 +110,6 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="open_field N = 6, near target (about 1 min headless)")
     ap.add_argument("--ros", action="store_true", help="also fly every case through ROS lockstep (slow)")
-    ap.add_argument("--agents-per-process", type=int, default=1, help="ROS runs: agents per process (default 1)")
     ap.add_argument("--json", help="write the rows here too")
     ap.add_argument("--reason-width", type=int, default=90, help="cut reasons to this many characters")
     args = ap.parse_args(argv)
@@ -125,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
             r = {**row(case, faults, s, base), "runner": "headless"}
             if args.ros:
                 with tempfile.TemporaryDirectory(prefix="fault_matrix_") as tmp:
-                    rs = ros(matrix, faults, Path(tmp) / "run", args.agents_per_process)
+                    rs = ros(matrix, faults, Path(tmp) / "run")
                 rr = {**row(case, faults, rs, base), "runner": "ros"}
                 r["agree"] = rr["agree"] = "agree" if agree(s, rs) else "DIFFER"
                 rows += [r, rr]

@@ -499,6 +499,9 @@ def run(argv: list[str] | None = None) -> int:
             if standalone or float(cfg["rate"]) != 0:
                 raise ConfigError("--fault", "faults are injected in lockstep runs with world_sim only",
                                   "drop --rate / --robots standalone, or the --fault options")
+            if int(cfg["agents_per_process"]) != 1:
+                raise ConfigError("--fault", "a fault hits one robot's process, and agent_group processes hold several",
+                                  "run with --agents-per-process 1")
         for pkg, exe in launch_standalone.executables() if standalone else (
                 ("swarm_sim", "world_sim"), ("swarm_central", "central_node"),
                 ("swarm_agent", "agent_node" if int(cfg["agents_per_process"]) <= 1 else "agent_group")):

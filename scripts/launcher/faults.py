@@ -2,9 +2,8 @@
 
 The world sim knows the faults (its ``faults`` parameter) and, at the step a fault is due, publishes
 a ``fault`` event on ``/swarm/events`` naming the node it hits and holds that step. The
-:class:`FaultInjector` maps the node to its process (``robot_<i>`` -> the ``robot_<i>`` child, or
-the ``agents_<a>-<b>`` group holding it, which is then hit as a whole; ``central`` -> the central
-node), sends ``SIGKILL`` (waits for the process to end) or ``SIGSTOP`` (waits until the kernel shows
+:class:`FaultInjector` maps the node to its process (``robot_<i>`` -> the ``robot_<i>`` child, run
+with ``--agents-per-process 1``; ``central`` -> the central node), sends ``SIGKILL`` (waits for the process to end) or ``SIGSTOP`` (waits until the kernel shows
 it stopped), then confirms on ``/swarm/fault_applied`` so the sim goes on. A freeze ends with
 ``SIGCONT`` once the sim's status reaches the step the fault names (``resume_step``).
 """
@@ -21,18 +20,9 @@ SIGNAL_WAIT_S = 5.0
 
 
 def child_for(node: str, children: list[Any]) -> Any | None:
-    """The child process hosting ``node`` (``robot_<i>`` or ``central``): by name, or the agent group."""
-    for c in children:
-        if c.name == node:
-            return c
-    if node.startswith("robot_"):
-        i = int(node.split("_", 1)[1])
-        for c in children:
-            if c.name.startswith("agents_"):
-                a, b = (int(x) for x in c.name[len("agents_"):].split("-"))
-                if a <= i <= b:
-                    return c
-    return None
+    """The child process hosting ``node`` (``robot_<i>`` or ``central``; the launcher refuses faults with
+    agent groups, so each robot is its own child)."""
+    return next((c for c in children if c.name == node), None)
 
 
 def _stopped(pid: int) -> bool:
