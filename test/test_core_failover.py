@@ -195,3 +195,17 @@ def test_agent_lost_in_phase_1_replans_for_the_rest_and_arrives():
 def test_central_killed_in_phase_1_fails_with_the_reason():
     s = _run("open_field", 4, ["kill:central@5"])
     assert not s["reached_target"] and s["failure_reason"].startswith("central node lost at t = 5.00 s")
+
+
+def test_a_region_is_taken_only_under_the_term_in_force():
+    from swarm_core.admission import accept_plan
+
+    held = Term(number=2, master_id=4, decided_step=10)
+    assert accept_plan("region", 9, 4, "robot_4", held, 8, term=2).accepted
+    assert accept_plan("region", 9, 4, "robot_4", held, 8).accepted  # no term given: the publisher rule alone
+    stale = accept_plan("region", 9, 4, "robot_4", held, 8, term=1)
+    assert stale.rejected and stale.reason == "stale_term"
+    ahead = accept_plan("region", 9, 4, "robot_4", held, 8, term=3)
+    assert ahead.rejected and ahead.reason == "term_gap"
+    old = accept_plan("region", 9, 3, "robot_3", held, 8, term=1)  # the frozen old master, back
+    assert old.rejected and old.reason == "wrong_publisher"

@@ -201,7 +201,7 @@ class MasterRole:
         delta = self.planner.fitter.points[before:]
         if region.seq <= self.region_seq:
             raise RuntimeError(f"MasterPlanner returned seq {region.seq} after {self.region_seq}")
-        self._region_pub.publish(sign_message(convert.region_to_msg(region, stamp, self.agent_id), topics.REGION,
+        self._region_pub.publish(sign_message(convert.region_to_msg(region, stamp, self.agent_id, self.term), topics.REGION,
                                               self.key))
         self._delta_pub.publish(convert.points_to_cloud(delta, stamp))  # the map replica (map_replica.py)
         self.region_seq = region.seq

@@ -42,7 +42,7 @@ import dataclasses
 import enum
 from typing import Iterable
 
-from swarm_core.protocol import Term, claim_valid, expected_master
+from swarm_core.protocol import Term, claim_valid, expected_master, plan_term_verdict
 from swarm_core.vocabulary import CENTRAL, agent_name
 
 __all__ = ["Verdict", "Decision", "REASONS", "CLAIM_SILENCE_FRACTION", "accept_designation", "accept_plan",
@@ -190,13 +190,16 @@ def accept_designation(term: int, master_id: int, publisher: str | None, held: T
 
 
 def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, held: Term | None,
-                last_seq: int) -> Decision:
+                last_seq: int, term: int = 0) -> Decision:
     """Accept or reject a plan of ``kind`` (``region`` | ``goals`` | ``load``) numbered ``seq``.
 
     ``planner_id``: the message's ``planner_id`` (regions; -1 = central; ignored for goals/load);
     ``publisher``: the writer's identity (None = unknown); ``held``: the highest accepted
     designation (None before any); ``last_seq``: the highest seq of this kind accepted so far (0 =
-    none). Exact re-deliveries are the caller's to drop before (they are duplicates, not replays).
+    none). ``term``: the master term a Phase 2 region says it was planned under (0 = not given); it must
+    be the term in force (:func:`swarm_core.protocol.plan_term_verdict`: a lower one is an old master's,
+    a higher one is ahead of the designation this node holds). Exact re-deliveries are the caller's to
+    drop before (they are duplicates, not replays).
     """
     if kind not in PLAN_KINDS:
         raise ValueError(f"unknown plan kind {kind!r}; one of {PLAN_KINDS}")
@@ -220,6 +223,11 @@ def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, hel
                            f"(term {held.number})")
         if planner_id != held.master_id:
             return _reject("wrong_planner", f"{name} names planner {planner_id}; the master in force is {master}")
+        verdict = plan_term_verdict(term, held.number) if term else "accept"
+        if verdict == "stale":
+            return _reject("stale_term", f"{name} planned under term {term}; term {held.number} is in force")
+        if verdict == "ahead":
+            return _reject("term_gap", f"{name} planned under term {term}, above the term in force ({held.number})")
     if seq <= last_seq:
         return _reject("stale_seq", f"{name} from {publisher}: {kind} seq {last_seq} already accepted")
     return ACCEPT

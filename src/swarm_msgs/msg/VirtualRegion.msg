@@ -19,5 +19,6 @@ uint32 seq                  # region number: 1 for the Phase 1 circle, then 2, 3
 uint8 phase                 # PHASE_1 or PHASE_2
 uint8 mode                  # MODE_* above
 int32 planner_id            # agent id of the master that fitted it, -1 for the central node
+uint32 term                 # the master term it was planned under (0: the central node's Phase 1 circle)
 uint8[] signature           # HMAC-SHA256 (32 bytes) of the other fields (canonical form), when the swarm signs
                             # (swarm_key_file; swarm_core/signing.py); empty when it does not

@@ -239,7 +239,8 @@ class Admission:
                                                          self.n_agents, lost, silent, self.master_timeout_s)
         kind = PLAN_KIND[topic]
         planner = int(msg.planner_id) if topic == topics.REGION else -1
-        return msg, number, rules.accept_plan(kind, number, planner, publisher, self.held, self.last_seq[kind])
+        term = int(msg.term) if topic == topics.REGION else 0
+        return msg, number, rules.accept_plan(kind, number, planner, publisher, self.held, self.last_seq[kind], term)
 
     def _record(self, topic: str, msg: Any) -> None:
         if topic == topics.STEP_ACK:

@@ -281,8 +281,9 @@ def goal_msg_to_plan(msg: GoalAssignment, n_agents: int) -> Phase1Plan:
 
 # --- RegionResult <-> VirtualRegion --------------------------------------------------------------
 
-def region_to_msg(region: RegionResult, stamp: Time, planner_id: int) -> VirtualRegion:
-    """vocabulary.RegionResult -> swarm_msgs/VirtualRegion; ``planner_id`` -1 for the central node."""
+def region_to_msg(region: RegionResult, stamp: Time, planner_id: int, term: int = 0) -> VirtualRegion:
+    """vocabulary.RegionResult -> swarm_msgs/VirtualRegion; ``planner_id`` -1 for the central node; ``term``
+    the master term it is planned under (0 for the central node's)."""
     region_mode_code(region.mode)  # ConfigError for an unknown mode
     msg = VirtualRegion(header=header(stamp))
     msg.center = Point(x=float(region.center[0]), y=float(region.center[1]), z=0.0)
@@ -291,6 +292,7 @@ def region_to_msg(region: RegionResult, stamp: Time, planner_id: int) -> Virtual
     msg.phase = VirtualRegion.PHASE_1 if int(region.seq) == 1 else VirtualRegion.PHASE_2
     msg.mode = REGION_MODE_CODES[region.mode]
     msg.planner_id = int(planner_id)
+    msg.term = int(term)
     return msg
 
 

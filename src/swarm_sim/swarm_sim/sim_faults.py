@@ -120,8 +120,12 @@ class SimFaults:
         """Whose ack the barrier takes at this step: the claimant's while a claim is due, else the planner's."""
         return agent_name(self.claim.master_id) if self.claim is not None else planner
 
-    def status_fields(self, step: int) -> dict[str, Any]:
+    def status_fields(self, step: int, lockstep: bool = True) -> dict[str, Any]:
+        """``MissionStatus`` liveness fields; outside lockstep the sim keeps no barrier, so it reports no
+        missed acks (no failover in real time: a claim is then refused as ``master_alive``)."""
         h = self.health
         missed = self._missed[1] if self._missed[0] == step else missed_steps(h.planner_ack, step)
+        if not lockstep:
+            missed = 0
         return {"planner_missed": missed,
                 "silent_agents": [i for i in range(self.n) if not h.acts(i)], "lost_agents": sorted(h.lost)}

@@ -698,7 +698,7 @@ class WorldSimNode(Node):
             goals_seq=self.in_force["goals"], region_seq=self.in_force["region"], load_seq=self.in_force["load"],
             master_term=self.in_force["master"], master_id=int(self.master_id),
             collisions=int(self.world.collisions), min_clearance=float(self.world.min_clearance()),
-            failure_reason=failure, **self.faults.status_fields(int(self.world.step_index)))
+            failure_reason=failure, **self.faults.status_fields(int(self.world.step_index), self.mode == "lockstep"))
 
     def _publish_markers(self, st: Any, stamp: Time, t_ns: int) -> None:
         try:
