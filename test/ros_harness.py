@@ -28,7 +28,7 @@ import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data  # noqa: E402
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.signals import SignalHandlerOptions  # noqa: E402
 from swarm_ros import startup_gate  # noqa: E402
 
@@ -37,6 +37,10 @@ REPLAY = _ROOT / "scripts" / "replay.py"
 KEEP_ALL = QoSProfile(history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# best effort like sensor data, but a deep queue: what is counted is what the replay delivers, not how far
+# the test's own spinning thread falls behind on a loaded machine (depth 5 lost 40 % of the scans at load 15)
+SENSOR_DEEP = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.VOLATILE)
 
 
 def script_module(name: str) -> ModuleType:
@@ -155,7 +159,7 @@ class Listener:
         self.lock = threading.Lock()
         for topic, mtype, qos in (("/swarm/status", MissionStatus, KEEP_ALL), ("/swarm/poses", PoseArray, KEEP_ALL),
                                   ("/world/obstacles", ObstacleMap, LATCHED),
-                                  ("/robot_0/scan", LaserScan, qos_profile_sensor_data), ("/clock", Clock, KEEP_ALL)):
+                                  ("/robot_0/scan", LaserScan, SENSOR_DEEP), ("/clock", Clock, KEEP_ALL)):
             self.node.create_subscription(mtype, topic, self._cb(topic), qos)
         self.executor = SingleThreadedExecutor(context=self.ctx)
         self.executor.add_node(self.node)
