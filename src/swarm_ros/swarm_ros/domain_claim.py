@@ -14,6 +14,8 @@ from __future__ import annotations
 import fcntl
 import os
 
+from swarm_ros import shm
+
 __all__ = ["LOCK_DIR", "claim", "claimed", "lock_path"]
 
 #: Where the claim files live (beside Fast DDS's own files, whose domains they name).
@@ -52,18 +54,4 @@ def claim(domain: int, lock_dir: str = LOCK_DIR) -> bool:
 def claimed(domain: int, lock_dir: str = LOCK_DIR) -> bool:
     """True while some process (this one included) holds ``domain``'s claim."""
     path = lock_path(domain, lock_dir)
-    if path in _held:
-        return True
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    else:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        return False
-    finally:
-        os.close(fd)
+    return path in _held or shm.lock_held(path)

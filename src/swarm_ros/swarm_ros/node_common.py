@@ -134,9 +134,9 @@ def init_ros(args: list[str] | None = None) -> StopRequest:
 
     Raises rclpy's ``RCLError`` for bad ``--ros-args`` like ``rclpy.init``. With
     ``SWARM_DDS_WARNINGS=1`` (the launcher sets it) Fast DDS's own warnings go to the node's output
-    first (:mod:`swarm_ros.dds_log`), so a port it resets or removes is on record. Under the
-    launcher it first takes the run's start-up gate (:mod:`swarm_ros.startup_gate`): the caller
-    calls ``startup_gate.release()`` once its nodes exist (``run_node_main`` does).
+    first (:mod:`swarm_ros.dds_log`), so a port it resets or removes is on record. It first
+    takes the machine's start-up gate (:mod:`swarm_ros.startup_gate`); the caller calls
+    ``startup_gate.release()`` once its nodes exist (``run_node_main`` does).
     """
     why_not = dds_log.enable_from_env()
     if why_not:

@@ -60,7 +60,7 @@ def domain_ports(domain: int) -> range:
     return range(first, first + DOMAIN_GAIN)
 
 
-def _lock_held(path: Path) -> bool:
+def lock_held(path: str | Path) -> bool:
     """True when some process holds an flock (shared or exclusive) on ``path``; False if free or gone."""
     try:
         fd = os.open(path, os.O_RDONLY)
@@ -96,7 +96,7 @@ def clean_domain_files(domain: int, shm_dir: Path = SHM_DIR) -> list[str]:
             by_port.setdefault(int(m.group(1)), []).append(shm_dir / name)
     removed: list[str] = []
     for _port, files in sorted(by_port.items()):
-        if any(f.name.endswith(("_el", "_sl")) and _lock_held(f) for f in files):
+        if any(f.name.endswith(("_el", "_sl")) and lock_held(f) for f in files):
             continue
         for f in files:
             try:

@@ -1,4 +1,4 @@
-"""One DDS participant at a time: the run's processes create their participants in turn.
+"""One DDS participant at a time: the processes on this machine build their participants in turn.
 
 Why (issue 12, the step-0 stall). Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` every
 participant listens on Fast DDS shared-memory ports (``/dev/shm/fastrtps_port<P>``, with an
@@ -10,9 +10,9 @@ opens the port then finds an unlocked ``_el``, logs ``Port <P> Zombie. Reset the
 the live port's segment: its owner keeps listening on a segment no one can open any more and never
 receives from peers that open the port later (seen in a soak run: robot_2 logged the reset of robot_3's
 port 15917, robot_3 then logged ``Failed to remove .../fastrtps_port15917_el`` and took nothing for
-30 s). Several processes creating participants at the same moment is what brings the lock files of
-one port into play in two processes at once; once a participant exists, peers only open its ports,
-whose locks are held. Some of those ports are numbered machine-wide, whatever the domain (every
+30 s). In both stalls seen, the process that reset the port and the owner were still being built,
+with the run's other processes doing the same; the exact interleaving inside Fast DDS is not
+pinned down, so this gate is a mitigation of that condition, not a proven fix. Some of those ports are numbered machine-wide, whatever the domain (every
 participant also takes the first free one of ``fastrtps_port7000``, ``7001``, ...), so two runs, or a
 run and a test, starting at the same time race as well.
 
