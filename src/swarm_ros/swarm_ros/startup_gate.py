@@ -2,19 +2,20 @@
 
 Why (issue 12, the step-0 stall). Under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` every
 participant listens on Fast DDS shared-memory ports (``/dev/shm/fastrtps_port<P>``, with an
-``_el`` lock file that its owner holds with ``flock``). Fast DDS 2.14's zombie test
-(``SharedMemGlobal::Port::is_zombie``) opens a port's ``_el`` file, tries the lock, and *removes the
-file* when it is done; a participant that is creating or locking the same port at that moment can
-end up holding its lock on a file that is no longer the one at the path. The next process that
-opens the port then finds an unlocked ``_el``, logs ``Port <P> Zombie. Reset the port`` and deletes
-the live port's segment: its owner keeps listening on a segment no one can open any more and never
-receives from peers that open the port later (seen in a soak run: robot_2 logged the reset of robot_3's
-port 15917, robot_3 then logged ``Failed to remove .../fastrtps_port15917_el`` and took nothing for
-30 s). In both stalls seen, the process that reset the port and the owner were still being built,
-with the run's other processes doing the same; the exact interleaving inside Fast DDS is not
-pinned down, so this gate is a mitigation of that condition, not a proven fix. Some of those ports are numbered machine-wide, whatever the domain (every
-participant also takes the first free one of ``fastrtps_port7000``, ``7001``, ...), so two runs, or a
-run and a test, starting at the same time race as well.
+``_el`` lock file that its owner holds with ``flock``), and opens or creates each one under the
+port's named mutex (``sem.fastrtps_port<P>_mutex``). Fast DDS 2.14 waits only 2 s for that mutex
+(``SharedMemSegment::open_or_create_and_lock_named_mutex``); then it assumes the holder died,
+removes the mutex, makes a new one and goes on, and its zombie test
+(``SharedMemGlobal::Port::is_zombie``) finds a port whose creator has made the segment but not yet
+locked its ``_el`` file: it logs ``Port <P> Zombie. Reset the port`` and deletes the live port. The
+creator keeps listening on a segment no one can open any more and never receives from peers that
+open the port later (seen twice in a soak: robot_2 reset robot_3's port 15917, robot_3 then logged
+``Failed to remove .../fastrtps_port15917_el`` and took nothing for 30 s). ``test/test_shm_race.py``
+reproduces it deterministically: a node frozen at that point in its build (an ``LD_PRELOAD`` shim
+on ``flock``) gets its port reset by a second node built meanwhile, with the same log lines, and
+not when this gate is on. Every participant opens ports numbered machine-wide while it is built
+(``fastrtps_port7000``, ``7001``, ... whatever the domain), so two runs, or a run and a test,
+starting at the same time race as well.
 
 What. One lock file per machine, beside the shared-memory files it protects
 (:data:`DEFAULT_PATH`; :data:`ENV` names another, ``off`` disables the gate). :func:`acquire`
