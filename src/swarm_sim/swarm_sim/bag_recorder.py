@@ -38,6 +38,7 @@ def mission_topics(n: int) -> list[tuple[str, str, QoSProfile]]:
     out: list[tuple[str, str, QoSProfile]] = []
     for i in range(n):
         out += [(topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", RECORD_RELIABLE_QOS),
+                (topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_RELIABLE_QOS),
                 (topics.odom_topic(i), "nav_msgs/msg/Odometry", RECORD_RELIABLE_QOS),
                 (topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS)]
     out += [(topics.OBSTACLES, "swarm_msgs/msg/ObstacleMap", RECORD_LATCHED_QOS),
@@ -49,6 +50,7 @@ def mission_topics(n: int) -> list[tuple[str, str, QoSProfile]]:
             (topics.LOAD, "swarm_msgs/msg/ObjectLoad", RECORD_LATCHED_QOS),
             (topics.MASTER, "swarm_msgs/msg/MasterDesignation", RECORD_LATCHED_QOS),
             (topics.MAP_POINTS, "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS),
+            (topics.MAP_DELTA, "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS),
             (topics.STEP_ACK, "swarm_msgs/msg/StepAck", RECORD_RELIABLE_QOS)]
     return out
 

@@ -296,6 +296,7 @@ class WorldSimNode(Node):
             (topics.LOAD, "swarm_msgs/msg/ObjectLoad", RECORD_LATCHED_QOS, self._admitted(self._on_load)),
             (topics.MASTER, "swarm_msgs/msg/MasterDesignation", RECORD_LATCHED_QOS, self._admitted(self._on_master)),
             (topics.MAP_POINTS, "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS, None),
+            (topics.MAP_DELTA, "sensor_msgs/msg/PointCloud2", RECORD_LATCHED_QOS, None),  # the map replica (failover)
             (topics.STEP_ACK, "swarm_msgs/msg/StepAck", RECORD_RELIABLE_QOS, self._admitted(self._on_ack)),
         ]
         for topic in (topics.GOALS, topics.REGION, topics.LOAD, topics.MASTER):
