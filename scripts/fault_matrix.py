@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """The fault matrix of issue 11: each case flown with its faults, one table row per run.
 
-    scripts/fault_matrix.py [--quick] [--ros] [--json out.json]
+    scripts/fault_matrix.py [--quick] [--ros] [--cases 2,5,7] [--json out.json]
 
 Cases: no fault; master killed early / mid / late in Phase 2; master killed twice; master frozen
 2 s; one agent killed in Phase 1; one agent killed in Phase 2; central killed in Phase 1. Full:
@@ -9,7 +9,9 @@ Cases: no fault; master killed early / mid / late in Phase 2; master killed twic
 seed 1, target (40, 40), the times scaled to its shorter mission. Headless always
 (:class:`swarm_core.mission.HeadlessMission` with the faults); ``--ros`` also flies every case
 through ``scripts/launch_swarm.py --fault ...`` in lockstep (one run at a time) and says whether the
-two agree (outcome, reason, events, total time to 1e-9).
+two agree (outcome, reason, events, total time to 1e-9). ``--cases``: only these cases (1-based
+numbers in the order above, comma-separated); the fault-free run is flown headless anyway for the
+"vs fault-free" column.
 
 Columns: outcome, failure reason (cut), detection delay (sim s: each failover's, then each agent
 loss's), object intact, total time and its difference to the fault-free run.
@@ -106,18 +108,35 @@ def fmt(r: dict[str, Any], width: int) -> str:
             f"{'yes' if r['object_intact'] else 'NO'} | {t} | {d}{extra} |")
 
 
+def pick_cases(cases: list[tuple[str, list[str]]], spec: str | None) -> list[tuple[str, list[str]]]:
+    """The cases ``spec`` names (``"2,5,7"``: 1-based numbers), all for None; ConfigError for a bad number."""
+    if spec is None:
+        return list(cases)
+    out = []
+    for part in (x.strip() for x in spec.split(",")):
+        if not part.isdigit() or not 1 <= int(part) <= len(cases):
+            raise ConfigError("--cases", f"'{part}' is not a case number 1..{len(cases)}",
+                              "pass numbers from the case list, e.g. --cases 3,5")
+        out.append(cases[int(part) - 1])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="open_field N = 6, near target (about 1 min headless)")
     ap.add_argument("--ros", action="store_true", help="also fly every case through ROS lockstep (slow)")
+    ap.add_argument("--cases", help="only these cases: 1-based numbers, comma-separated (default: all)")
     ap.add_argument("--json", help="write the rows here too")
     ap.add_argument("--reason-width", type=int, default=90, help="cut reasons to this many characters")
     args = ap.parse_args(argv)
     matrix = QUICK if args.quick else FULL
     rows: list[dict[str, Any]] = []
     try:
+        cases = pick_cases(matrix["cases"], args.cases)
         base = None
-        for case, faults in matrix["cases"]:
+        if not any(not faults for _case, faults in cases):
+            base = headless(matrix, []).get("total_time_s")
+        for case, faults in cases:
             s = headless(matrix, faults)
             if not faults:
                 base = s.get("total_time_s")

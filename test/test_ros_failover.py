@@ -7,7 +7,10 @@ Missions on ``open_field`` (short): N = 6 with a near target, master killed at 2
 term 2 (the loss of its support leaves the object held); N = 5, master killed at 40 s: term 2 takes
 over at 40.3 s, then the dead robot is lost at 41 s and the remaining supports cannot hold the object:
 safe stop, FAILED with the reason, the object whole; N = 5, near target, master frozen (SIGSTOP) for
-0.5 s at 20 s: term 2 takes over, the old master resumes (SIGCONT), sees term 2 and steps down.
+0.5 s at 20 s: term 2 takes over, the old master resumes (SIGCONT), sees term 2 and steps down; N = 6,
+near target, agent 3 killed at 5 s (Phase 1, before loading): lost at 6 s, the central node re-plans
+Phase 1 for the 5 remaining agents (goals seq 2), they form, load, designate a live master and arrive,
+at the headless runner's steps.
 """
 
 from __future__ import annotations
@@ -111,3 +114,24 @@ def test_master_frozen_then_resumed_steps_down_one_master_per_term_as_headless(t
     assert kinds == ["fault", "master_silent", "new_master", "resumed", "stepped_down"]
     terms = [e["term"] for e in ros["events"] if e["kind"] == "new_master"]
     assert terms == [2]  # exactly one master per term
+
+
+def test_agent_sigkilled_in_phase_1_replans_for_the_rest_and_arrives_as_headless(tmp_path):
+    faults, sets = ["kill:agent=3@5"], ["target=[40, 40]"]
+    code, ros, text = _fly(tmp_path, 6, faults, sets, 53)
+    assert code == 0, text[-3000:]
+    assert "SIGKILL to robot_3" in text, text[-2000:]
+    head = _headless(6, faults, {"target": [40, 40]})
+    assert head["reached_target"] and [e["kind"] for e in head["events"]] == ["fault", "agent_lost", "replan"]
+    _agree(ros, head)
+    assert ros["total_time_s"] == pytest.approx(head["total_time_s"], abs=1e-9)
+    assert math.isclose(ros["mean_formation_error_phase2"], head["mean_formation_error_phase2"], rel_tol=1e-9)
+    (lost,) = ros["agents_lost"]
+    assert lost["agent"] == 3 and lost["action"] == "replan" and lost["detection_delay_s"] == pytest.approx(1.0)
+    assert ros["master_id"] != 3 and ros["master_term"] == 1
+    # the re-plan is a second Phase 1 plan: the goals seq 2 came from the central node and was taken
+    from swarm_core.results.report_data import load_run
+
+    run = load_run(tmp_path / "run" / "bag")
+    assert sorted({g.seq for g in run.goal_plans}) == [1, 2]
+    assert run.goals_seq.max() == 2 and ros["object_intact"] and ros["rejected"] == {}

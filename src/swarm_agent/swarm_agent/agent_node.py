@@ -138,6 +138,7 @@ class AgentNode(Node):
         self._input_scans: StepCache = StepCache()  # stamp ns -> LaserScan (sensing_source topic)
         self._goal_plans: StepCache = StepCache()  # GoalAssignment.seq -> Phase1Plan
         self._map_points: np.ndarray | None = None  # central node's obstacle points (/swarm/map_points)
+        self._map_stamp_ns = -1  # their stamp: the Phase 1 plan they were sent with
         self._regions: dict[int, RegionResult] = {}
         self._designations: dict[int, MasterDesignation] = {}
         self._resends = 0
@@ -306,6 +307,7 @@ class AgentNode(Node):
             self.get_logger().error(f"ignoring /swarm/map_points: {exc}")
             return
         self.replica.base = self._map_points
+        self._map_stamp_ns = convert.stamp_to_ns(msg.header.stamp)
         self._try_step()
 
     def _on_map_delta(self, msg: PointCloud2) -> None:
@@ -364,6 +366,10 @@ class AgentNode(Node):
             plan = self._goal_plans[goals_seq]
             self.brain.set_goal(plan.goals[self.agent_id], center=plan.center)
             self._applied_goals_seq = goals_seq
+            if goals_seq >= 2 and self._applied_region_seq <= 1:
+                # a Phase 1 re-plan (agent loss): its circle is the Phase 1 region in force from now on,
+                # which the first master starts from (the central planner's first_region, headless)
+                self._region_in_force = plan.region()
         for seq in sorted(s for s in self._regions if self._applied_region_seq < s <= region_seq):
             region = self._regions[seq]
             self.brain.on_region(region)
@@ -455,8 +461,9 @@ class AgentNode(Node):
         if status.master_term and status.master_term not in self._designations:
             return False
         if (self.master is not None and not self.master.active and status.master_term >= self.master.term
-                and self._map_points is None):
-            return False
+                and (self._map_points is None
+                     or self._map_stamp_ns < self._plan_stamps.get(("goals", int(status.goals_seq)), 0))):
+            return False  # the master starts from the map of the Phase 1 plan in force (a re-plan sends a new one)
         if not self._cmd_gate.ready():
             return False
         if self.sensing_source == "simulated":

@@ -12,6 +12,15 @@ the master designation is in force, and acks every such step on ``/swarm/step_ac
   :meth:`CentralPlanner.choose_master`, latched) and steps back: from the first step whose status
   shows ``master_term >= 1`` the master acks instead.
 
+Agent loss before loading (issue 11 part 3): when a step's status declares agents lost that were not
+before and :func:`swarm_core.protocol.agent_loss_decision` re-plans Phase 1, the node plans again from
+that step's scans of the agents that act and the poses of the live ones, publishes
+``/swarm/map_points`` and ``/swarm/goals`` under the next seq (one goal per agent, a lost agent's where
+it stands, :func:`swarm_core.mission_faults.replan_goals`), restarts its Phase 1 schedule at that step
+and goes on (load under the next load seq, designation of a live agent,
+:func:`swarm_core.protocol.live_master_choice`), as the headless runner does. It keeps the scan
+subscriptions until it steps back for that.
+
 The decision steps are :class:`swarm_core.protocol.Phase1Schedule`'s, the same object
 :class:`swarm_core.mission.HeadlessMission` follows (docs/ARCHITECTURE.md "Decision steps"), so a ROS
 run reproduces the headless one. At step 0 it also hands its fitter's
@@ -37,7 +46,9 @@ from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
-from swarm_core.protocol import CentralAction, Phase1Schedule, first_term, planner_in_charge
+from swarm_core.mission_faults import replan_goals
+from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, agent_loss_decision, first_term,
+                                 live_master_choice, planner_in_charge)
 from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
 from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan, agent_name
@@ -79,6 +90,7 @@ class CentralNode(Node):
         self.master_term = 0
         self.last_step = -1
         self.stepped_back = False
+        self._lost: set[int] = set()  # agents declared lost (the status's lost_agents) as of the last step
 
         self._scans: StepCache = StepCache()  # stamp ns -> {agent id -> scan}
         self._poses: StepCache = StepCache()  # stamp ns -> (N, 2) positions
@@ -184,10 +196,22 @@ class CentralNode(Node):
                 continue
             if stamp_ns not in self._poses:
                 return
-            if self.schedule.action(step) is CentralAction.PLAN and \
-                    len(self._scans.get(stamp_ns, {})) < self.n_agents:
+            lost = {int(a) for a in status.lost_agents}
+            replan = self._replan_due(step, status, lost)
+            if replan:  # the step-k scans of the agents that act (the headless runner's rows)
+                need = [i for i in range(self.n_agents) if i not in {int(a) for a in status.silent_agents}]
+            else:
+                need = list(range(self.n_agents)) if self.schedule.action(step) is CentralAction.PLAN else []
+            held = self._scans.get(stamp_ns, {})
+            if any(i not in held for i in need):
                 return
-            self._decide(step, stamp_ns, self._poses[stamp_ns])
+            self._lost = lost
+            positions = self._poses[stamp_ns]
+            if replan:
+                self._replan(step, stamp_ns, positions, need)
+                if self.exit_code:
+                    return
+            self._decide(step, stamp_ns, positions)
             if self.exit_code:
                 return
             self._held_ack = (step, stamp_ns)  # acked at the top of the loop once the writer has matched
@@ -201,10 +225,26 @@ class CentralNode(Node):
             points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
             self._plan(positions, points, stamp, step)
         elif action is CentralAction.AWAIT_FORMATION:
-            if self.planner.formation_converged(positions):
+            if self.planner.formation_converged(positions[self._live()]):
                 self._load(stamp, stamp_ns, step)
         elif action is CentralAction.DESIGNATE:
             self._designate(stamp, step)
+
+    def _live(self) -> list[int]:
+        """The agents not declared lost (the status's ``lost_agents``), ascending: the rows a re-plan is for."""
+        return [i for i in range(self.n_agents) if i not in self._lost]
+
+    def _replan_due(self, step: int, status: MissionStatus, lost: set[int]) -> bool:
+        """True when the status of ``step`` declares agents lost that were not before and the agent-loss policy
+        (:func:`swarm_core.protocol.agent_loss_decision`, the headless runner's) re-plans Phase 1 for the rest.
+        A safe stop is the world sim's to carry out (it fails the mission in this step)."""
+        new = sorted(lost - self._lost)
+        if not new or self.schedule.plan_step is None:
+            return False
+        decision = agent_loss_decision(new, round(step * self.params.dt, 9),
+                                       [i for i in range(self.n_agents) if i not in lost],
+                                       loaded=int(status.phase) == MissionPhase.TRANSPORTING)
+        return decision.action is LossAction.REPLAN
 
     # --- decisions -----------------------------------------------------------------------------------
 
@@ -222,23 +262,47 @@ class CentralNode(Node):
         self._goals_pub.publish(sign_message(convert.plan_to_goal_msg(self.plan, 1, stamp), topics.GOALS, self.key))
         self.goals_seq = 1
         self.schedule.planned(step)
-        for sub in self._scan_subs:
-            self.destroy_subscription(sub)
-        self._scan_subs = []
-        self._scans.clear()
+        if not self.lockstep:
+            self._drop_scans()  # real time: no re-plan (faults are lockstep only)
         c = self.plan.center
         self.get_logger().info(f"step {step}: first circle at ({c[0]:.2f}, {c[1]:.2f}), r_c {self.plan.radius}, "
                                f"n {self.plan.n}, segments {self.plan.chosen_segments}, {len(self.plan.goals)} goals")
 
+    def _replan(self, step: int, stamp_ns: int, positions: np.ndarray, acting: list[int]) -> None:
+        """Agent loss before loading (:attr:`LossAction.REPLAN`), as the headless runner: plan again from the
+        step-k scans of the ``acting`` agents and the poses of the live ones, send every agent its goal under
+        the next goals seq (a lost agent's is where it stands, :func:`swarm_core.mission_faults.replan_goals`)
+        and the fitter's map (the master starts from it), and restart the Phase 1 schedule at this step."""
+        stamp = convert.ns_to_stamp(stamp_ns)
+        held = self._scans[stamp_ns]
+        points = convert.scans_to_world_points([held[i] for i in acting], positions[acting])
+        live = self._live()
+        try:
+            self.plan = self.planner.plan(positions[live], points)
+        except (NoFreeCircle, ConfigError) as exc:
+            self._fail(f"Phase 1 re-plan failed at step {step}: {exc}")
+            return
+        self._points_pub.publish(convert.points_to_cloud(self.planner.fitter.points, stamp))
+        self.goals_seq += 1
+        full = replan_goals(self.plan, live, positions)
+        self._goals_pub.publish(sign_message(convert.plan_to_goal_msg(full, self.goals_seq, stamp), topics.GOALS,
+                                             self.key))
+        self.schedule = Phase1Schedule.of(self.params)
+        self.schedule.planned(step)
+        c = self.plan.center
+        self.get_logger().warning(f"step {step}: agents {sorted(self._lost)} lost, re-planned Phase 1 for the "
+                                  f"{len(live)} remaining: circle at ({c[0]:.2f}, {c[1]:.2f}), goals seq {self.goals_seq}")
+
     def _load(self, stamp, stamp_ns: int, step: int) -> None:
         assert self.plan is not None  # the load follows the plan
-        self._load_pub.publish(sign_message(convert.load_msg(1, self.plan.center, 0.0, stamp), topics.LOAD, self.key))
-        self.load_seq = 1
+        seq = self.load_seq + 1  # a re-plan's load comes under the next seq
+        self._load_pub.publish(sign_message(convert.load_msg(seq, self.plan.center, 0.0, stamp), topics.LOAD, self.key))
+        self.load_seq = seq
         self.schedule.loaded(step, stamp_ns)
         self.get_logger().info(f"step {step}: formation converged, loading the object")
 
     def _designate(self, stamp, step: int) -> None:
-        term = first_term(self.planner.choose_master(), step)
+        term = first_term(live_master_choice(self.planner.choose_master(), self.n_agents, self._lost), step)
         self._master_pub.publish(sign_message(convert.master_msg(term.master_id, term.number, self.scenario.seed,
                                                                  term.reason, stamp), topics.MASTER, self.key))
         self.master_term = term.number
@@ -268,8 +332,16 @@ class CentralNode(Node):
         self._status_sub = self._poses_sub = None
         self._poses.clear()
         self._statuses.clear()
+        self._drop_scans()
         self._retire_region_writer()
         self.get_logger().info(f"step {step}: master designation in force, central controller steps back")
+
+    def _drop_scans(self) -> None:
+        """No Phase 1 decision needs scans any more (designated): drop the N scan subscriptions."""
+        for sub in self._scan_subs:
+            self.destroy_subscription(sub)
+        self._scan_subs = []
+        self._scans.clear()
 
     def _retire_region_writer(self) -> None:
         """The master publishes ``/swarm/region`` from now on: withdraw this node's latched seq 1.
@@ -308,6 +380,7 @@ class CentralNode(Node):
         elif action is CentralAction.DESIGNATE:
             self._designate(now.to_msg(), step)
             self.stepped_back = True
+            self._drop_scans()
             self._retire_region_writer()
 
 

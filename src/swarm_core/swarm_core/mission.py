@@ -41,7 +41,7 @@ from swarm_core.metrics import convergence_time
 from swarm_core.faults import Fault
 from swarm_core.mission_faults import apply_replan, begin_fault_step
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, Term, distance_to_target,
-                                 phase_in_force, planner_in_charge)
+                                 phase_after_replan, phase_in_force, planner_in_charge)
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
@@ -190,10 +190,8 @@ class HeadlessMission:
             v = batch_commands(brains, positions)
             if fs is not None:
                 if fs.loss is not None and fs.loss.action is LossAction.REPLAN:
-                    if health.central_dead:
-                        phase, failure = MissionPhase.FAILED, f"{fs.loss.reason}; the central node is gone"
-                        health.event(k, "safe_stop", failure)
-                        break
+                    # the central node plans again from step-k data (begin_fault_step failed the mission
+                    # if it is gone): the acting agents' scans, the live agents' poses
                     live = health.live()
                     try:
                         plan = central.plan(positions[live], points)
@@ -205,8 +203,8 @@ class HeadlessMission:
                     phase1 = Phase1Schedule.of(p)
                     phase1.planned(k)
                     load_seq, load_center = 0, None
-                    if phase == MissionPhase.LOADING:
-                        phase = world.phase = MissionPhase.FORMING
+                    region = central.first_region()  # the Phase 1 circle in force moves with the goals
+                    phase = world.phase = phase_after_replan(phase)
                     regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
                 if fs.claim is not None:
                     claimed = fs.claim

@@ -9,6 +9,7 @@ carry out the same decisions in a ROS run.
 from __future__ import annotations
 
 import dataclasses
+from typing import Sequence
 
 import numpy as np
 
@@ -18,8 +19,8 @@ from swarm_core.roles import AgentBrain, WorldModel
 from swarm_core.swarm_health import SwarmHealth
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, agent_name
 
-__all__ = ["claim_successor", "loss_reaction", "apply_replan", "central_lost_reason", "StepFaults",
-           "begin_fault_step"]
+__all__ = ["claim_successor", "loss_reaction", "replan_goals", "apply_replan", "replan_failure",
+           "central_lost_reason", "StepFaults", "begin_fault_step"]
 
 
 def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -> Term | None:
@@ -65,15 +66,39 @@ def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step:
     return decision
 
 
+def replan_goals(plan: Phase1Plan, live: Sequence[int], positions: np.ndarray) -> Phase1Plan:
+    """The re-plan ``plan`` for the ``live`` agents (rows of ``plan.goals`` in that order) as a plan for all N
+    agents of ``positions`` ``(N, 2)`` m: a lost agent's goal is where it stands (goal segment 0, none).
+    This is what the central node sends as ``/swarm/goals`` (one goal per agent) and what the headless
+    runner gives every brain."""
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    rows = np.asarray(list(live), dtype=np.int64)
+    goals = pos.copy()
+    goals[rows] = np.asarray(plan.goals, dtype=np.float64).reshape(-1, 2)
+    segments = np.zeros(pos.shape[0], dtype=np.int64)
+    segments[rows] = np.asarray(plan.goal_segments, dtype=np.int64).reshape(-1)
+    return dataclasses.replace(plan, goals=goals, goal_segments=segments)
+
+
 def apply_replan(brains: list[AgentBrain], world: WorldModel, plan: Phase1Plan, live: list[int],
                  positions: np.ndarray) -> None:
-    """A Phase 1 re-plan for the ``live`` agents (rows of ``plan.goals`` in that order): each takes its new
-    goal and the new circle; the lost ones keep standing (their goal row is where they stand)."""
-    goals = np.asarray(positions, dtype=np.float64).copy()
-    for row, i in enumerate(live):
-        brains[i].set_goal(plan.goals[row], center=plan.center)
-        goals[i] = plan.goals[row]
-    world.goals = goals
+    """A Phase 1 re-plan for the ``live`` agents (rows of ``plan.goals`` in that order): every brain takes its
+    row of :func:`replan_goals` and the new circle (the lost ones keep standing: their goal is where they
+    stand, as the agent nodes receive it in ROS)."""
+    full = replan_goals(plan, live, positions)
+    for b in brains:
+        b.set_goal(full.goals[b.agent_id], center=plan.center)
+    world.goals = full.goals.copy()
+
+
+def replan_failure(health: SwarmHealth, step: int, loss: LossDecision) -> str:
+    """A re-plan (``loss``, REPLAN) needs the central node: when it is dead the mission stops safely with the
+    reason (recorded as a ``safe_stop`` event); "" when the re-plan can go ahead."""
+    if loss.action is not LossAction.REPLAN or not health.central_dead:
+        return ""
+    failure = f"{loss.reason}; the central node is gone"
+    health.event(step, "safe_stop", failure)
+    return failure
 
 
 def central_lost_reason(health: SwarmHealth, step: int) -> str:
@@ -96,8 +121,10 @@ def begin_fault_step(health: SwarmHealth, world: WorldModel, step: int, phase: M
                      former_masters: set[int]) -> StepFaults:
     """The start of step ``step`` for the headless runner and the world sim alike: apply the faults due, note
     a resumed old master stepping down, declare silent agents lost (and ask the agent-loss policy), fail
-    when the central node is silent while in charge, and decide a successor's claim when the master in
-    force (``term``) is silent and no claim is pending."""
+    when the central node is silent while in charge or a re-plan is due without it
+    (:func:`replan_failure`), and decide a successor's claim when the master in force (``term``) is
+    silent and no claim is pending. A REPLAN in ``loss`` with no ``failure`` is the caller's to carry out
+    (the headless runner: :func:`apply_replan`; ROS: the central node plans, the world sim follows)."""
     out = StepFaults()
     before = len(health.events)
     health.begin_step(step, term.master_id if term is not None else -1)
@@ -119,6 +146,10 @@ def begin_fault_step(health: SwarmHealth, world: WorldModel, step: int, phase: M
         out.failure = central_lost_reason(health, step)
         health.event(step, "central_lost", out.failure)
         return out
+    if out.loss is not None:
+        out.failure = replan_failure(health, step, out.loss)
+        if out.failure:
+            return out
     if term is not None and not central_in_charge and not claim_pending and health.planner_silent(step):
         out.claim = claim_successor(health, term, world.positions.shape[0], step)
         if out.claim is not None:

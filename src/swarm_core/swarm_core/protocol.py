@@ -41,7 +41,11 @@ step it was decided. Then:
   (:func:`plan_term_verdict`);
 * agent silent at step k: it is lost (:func:`lost_agents`), and the agent-loss policy
   (:func:`agent_loss_decision`) says what the swarm does: before the object is loaded, re-plan
-  Phase 1 for the remaining agents while at least :data:`MIN_AGENTS` remain; once it is loaded, go on
+  Phase 1 for the remaining agents while at least :data:`MIN_AGENTS` remain (the central controller
+  plans again from the data of step k: the scans of the agents that act, the poses of those not lost;
+  a lost agent's goal is where it stands; the plan is in force from k + 1 under the next goals seq,
+  the swarm is FORMING again from k, :func:`phase_after_replan`, and the Phase 1 schedule restarts
+  at k; a load decided before no longer counts, :func:`load_counts`); once it is loaded, go on
   only if the object's centre of mass lies inside the convex hull of the remaining supports by at
   least ``support_margin`` (:func:`support_margin_of`), else stop safely (every agent holds still and
   the mission fails with the reason).
@@ -61,7 +65,7 @@ from swarm_core.params import Params
 from swarm_core.vocabulary import CENTRAL, MissionPhase, agent_name
 
 __all__ = ["LOAD_SLACK_S", "Schedule", "CentralAction", "Phase1Schedule", "load_held", "designation_due",
-           "phase_in_force", "Planner", "planner_in_charge", "distance_to_target", "Term", "first_term",
+           "phase_in_force", "phase_after_replan", "load_counts", "Planner", "planner_in_charge", "distance_to_target", "Term", "first_term",
            "successor", "master_timeout", "agent_timeout", "LIVENESS_SLACK_S", "MIN_AGENTS", "expected_master",
            "claim_valid", "plan_term_verdict", "steps_down", "missed_steps", "silent", "lost_agents",
            "LossAction", "LossDecision", "support_margin_of", "agent_loss_decision", "live_master_choice"]
@@ -260,6 +264,24 @@ def phase_in_force(phase: MissionPhase, goals_seq: int, load_seq: int, master_te
     if arrived:
         phase = MissionPhase.ARRIVED
     return phase
+
+
+def phase_after_replan(phase: MissionPhase) -> MissionPhase:
+    """The phase at step k when the agent-loss policy re-plans Phase 1 at k (:attr:`LossAction.REPLAN`).
+
+    The remaining agents form anew on the new goals from step k on: a load decided under the old
+    plan no longer holds (LOADING -> FORMING) and the next load must come from the new schedule
+    (:meth:`Phase1Schedule.planned` at k); PLANNING and FORMING stay. The headless runner and the
+    world sim both call this; a load decided before the re-plan does not count again
+    (:func:`load_counts`).
+    """
+    return MissionPhase.FORMING if phase == MissionPhase.LOADING else phase
+
+
+def load_counts(load_seq: int, replan_load_seq: int) -> int:
+    """The load seq that counts for :func:`phase_in_force` after a Phase 1 re-plan: ``load_seq`` once it is
+    above ``replan_load_seq`` (the load seq in force when the last re-plan was decided, 0 without one), else 0."""
+    return int(load_seq) if int(load_seq) > int(replan_load_seq) else 0
 
 
 # ------------------------------------------------------------------------------ who is in charge

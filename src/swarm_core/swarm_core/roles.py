@@ -73,7 +73,7 @@ class CentralPlanner:
         """The Phase 1 circle as region seq 1 (mode "initial")."""
         if self.last_plan is None:
             raise RuntimeError("plan() has not run yet")
-        return RegionResult(center=self.last_plan.center.copy(), radius=self.last_plan.radius, seq=1, mode="initial")
+        return self.last_plan.region()
 
     def formation_converged(self, positions: np.ndarray) -> bool:
         """True when every agent is within ``convergence_tol`` (m) of its Phase 1 goal."""

@@ -103,6 +103,15 @@ class Phase1Plan:
     goals: np.ndarray  # (N, 2), row = agent id
     goal_segments: np.ndarray  # (N,) int
 
+    def region(self) -> "RegionResult":
+        """The plan's circle as the Phase 1 region: seq 1, mode ``initial``, centre O_c (m), radius r_c (m).
+
+        A Phase 1 re-plan (agent loss, :class:`swarm_core.protocol.LossAction` REPLAN) moves this circle
+        with its goals: the region seq 1 in force is then the circle of the goals plan in force, and the
+        first master starts from it (the central planner's ``first_region``, the agent node alike)."""
+        return RegionResult(center=np.asarray(self.center, dtype=np.float64).copy(), radius=float(self.radius), seq=1,
+                            mode="initial")
+
 
 @dataclasses.dataclass(frozen=True)
 class RegionResult:

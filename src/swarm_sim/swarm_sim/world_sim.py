@@ -9,8 +9,10 @@ One node, :class:`WorldSimNode`, a thin wrapper around :class:`swarm_core.roles.
 * integrates every robot from its ``/robot_<i>/cmd_vel`` (TwistStamped, frame ``world``, Eq. 1
   computed by the agent), runs the object / fragility model, detects collisions;
 * follows the goals, regions, load request and master designation to track the mission phase and
-  to place the object (``WorldModel.load_object``) exactly as docs/ARCHITECTURE.md "Decision steps"
-  and :class:`swarm_core.mission.HeadlessMission` do;
+  to place the object (``WorldModel.load_object``, not on lost robots) exactly as docs/ARCHITECTURE.md
+  "Decision steps" and :class:`swarm_core.mission.HeadlessMission` do; after a Phase 1 re-plan (agent
+  loss, :class:`swarm_core.protocol.LossAction` REPLAN) it is FORMING again and takes the central
+  node's next goals seq (:meth:`WorldSimNode._replan`);
 * records every topic of the run into ``<out_dir>/bag`` (:class:`swarm_sim.recorder.TopicRecorder`,
   log_time = sim time) and finalises the bag at mission end and on SIGINT/SIGTERM.
 
@@ -63,7 +65,8 @@ from swarm_core.command_trajectory import TrajectoryFollower
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
-from swarm_core.protocol import LossAction, Schedule, Term, distance_to_target, phase_in_force, planner_in_charge
+from swarm_core.protocol import (LossAction, Schedule, Term, distance_to_target, load_counts, phase_after_replan,
+                                 phase_in_force, planner_in_charge)
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
@@ -167,6 +170,8 @@ class WorldSimNode(Node):
         self.designations: dict[int, int] = {}  # term -> master id
         self.in_force = {"goals": 0, "region": 0, "load": 0, "master": 0}
         self.applied_region = 0
+        self._applied_goals = 0  # the goals seq applied (a Phase 1 re-plan brings a higher one)
+        self._replan_load = 0  # the load seq in force at the last Phase 1 re-plan (protocol.load_counts)
         self.master_id = -1
         self.goals: np.ndarray | None = None
         self.goal_ref: np.ndarray | None = None
@@ -485,9 +490,12 @@ class WorldSimNode(Node):
         f = self.in_force
         for key in ("goals", "region", "load", "master"):
             f[key] = max(f[key], int(seqs.get(key, 0)))
-        if f["goals"] and self.goals is None and f["goals"] in self.goal_plans:
+        if f["goals"] and f["goals"] != self._applied_goals and f["goals"] in self.goal_plans:
+            # the first plan, or a re-plan after an agent loss (its circle is the Phase 1 circle from now on)
             center, goals = self.goal_plans[f["goals"]]
             self.goals, self.goal_ref, self.plan_center = goals.copy(), center.copy(), center.copy()
+            self._applied_goals = f["goals"]
+            self._goals_region = -1  # world.goals follows below
         while self.applied_region < f["region"] and self.goals is not None:
             seq = self.applied_region + 1
             if seq not in self.regions:
@@ -502,10 +510,13 @@ class WorldSimNode(Node):
         if self.goals is not None and (self.world.goals is None or self.applied_region != self._goals_region):
             self.world.goals = self.goals.copy()
             self._goals_region = self.applied_region
-        phase = phase_in_force(self.phase, f["goals"], f["load"], f["master"], self.arrival_decided)
+        phase = phase_in_force(self.phase, f["goals"], load_counts(f["load"], self._replan_load), f["master"],
+                               self.arrival_decided)
         if phase == MissionPhase.TRANSPORTING and self.phase != MissionPhase.TRANSPORTING:
             assert self.plan_center is not None  # TRANSPORTING needs the goals (and so the plan) in force
-            self.world.load_object(self.loads.get(f["load"], self.plan_center))  # rests on the formation from now
+            # rests on the formation from now, not on a lost robot that stands under it
+            self.world.load_object(self.loads.get(f["load"], self.plan_center),
+                                   exclude=sorted(self.faults.health.lost))
         self.phase = phase
         self.world.phase = phase
 
@@ -529,7 +540,7 @@ class WorldSimNode(Node):
 
     def _begin_fault_step(self, k: int) -> bool:
         """Faults and liveness at step k (SimFaults); True when the step is held (a kill has not landed) or
-        the mission ended (safe stop)."""
+        the mission ended (safe stop). A Phase 1 re-plan starts here (:meth:`_replan`)."""
         if self._fault_step_done != k:
             self._fault_step_done = k
             term = (Term(number=self.in_force["master"], master_id=self.master_id, decided_step=0)
@@ -537,7 +548,7 @@ class WorldSimNode(Node):
             out = self.faults.begin(k, term, self._planner_in_charge() == CENTRAL, self.phase, self.world)
             failure = out.failure
             if not failure and out.loss is not None and out.loss.action is LossAction.REPLAN:
-                failure = f"{out.loss.reason}; the ROS nodes do not re-plan Phase 1 after an agent loss yet"
+                self._replan(k, out.loss.reason)
             self.faults.publish(lambda pub, msg: self._pub(pub, msg, k * self.dt_ns))
             if failure:
                 self._finish_failed(failure)
@@ -547,6 +558,16 @@ class WorldSimNode(Node):
                 self._hold_timer = self.create_timer(0.01, self._resume_held, clock=Clock(clock_type=ClockType.STEADY_TIME))
             return True
         return False
+
+    def _replan(self, k: int, reason: str) -> None:
+        """The agent-loss policy re-plans Phase 1 at step k (as the headless runner does): the swarm is FORMING
+        again from k (:func:`swarm_core.protocol.phase_after_replan`), a load in force no longer counts
+        (:func:`~swarm_core.protocol.load_counts`), and the central node, which reads the loss in this step's
+        status, plans again: its ack of step k names the next goals seq, in force from k + 1."""
+        self._replan_load = self.in_force["load"]
+        self.phase = phase_after_replan(self.phase)
+        self.world.phase = self.phase
+        self.get_logger().warning(f"step {k}: {reason}")
 
     def _resume_held(self) -> None:
         if self.faults.holding() or self.done:
@@ -725,8 +746,11 @@ class WorldSimNode(Node):
         except ImportError:
             return
         region = self.regions.get(self.in_force["region"])
+        center = region[0] if region else None
+        if region is not None and self.in_force["region"] <= 1 and self.plan_center is not None:
+            center = self.plan_center  # the Phase 1 circle of the goals in force (a re-plan moves it)
         msg = build_markers(stamp, self.scenario.obstacles, self.world.positions,
-                            region[0] if region else None, region[1] if region else None, self.goals,
+                            center, region[1] if region else None, self.goals,
                             st.footprint_world if st.loaded else None, float(st.strain) if st.loaded else None,
                             float(self.params.strain_tol), self.master_id if self.master_id >= 0 else None,
                             self.target, bounds=self.scenario.bounds)

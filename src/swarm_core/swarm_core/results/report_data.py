@@ -242,6 +242,16 @@ class Region:
     planner_id: int
 
 
+def region_shift(plan_center: np.ndarray, region: "Region | None") -> np.ndarray:
+    """How far (m) the goals of a Phase 1 plan centred at ``plan_center`` have moved under ``region`` in force
+    (Eqs. 15-16: a pure translation): ``region.center - plan_center`` for a Phase 2 region (seq >= 2), zero
+    for none or the Phase 1 region (seq 1), which a re-plan (agent loss) has superseded: the goals of a
+    re-plan are taken from the new circle, and the first Phase 2 region moves from there."""
+    if region is None or region.seq < 2:
+        return np.zeros(2)
+    return np.asarray(region.center, dtype=np.float64) - np.asarray(plan_center, dtype=np.float64)
+
+
 @dataclasses.dataclass
 class Designation:
     """One ``swarm_msgs/MasterDesignation``."""
@@ -429,11 +439,8 @@ class RunData:
             plan = plans.get(g)
             if plan is None or plan.goals.shape[0] != n:
                 continue
-            shift = np.zeros(2)
-            if r in regions and r > 0:
-                shift = regions[r].center - plan.center
             rows = (gseq == g) & (rseq == r)
-            out[rows] = plan.goals + shift
+            out[rows] = plan.goals + region_shift(plan.center, regions.get(r))
         return out
 
     def goal_error(self) -> np.ndarray:

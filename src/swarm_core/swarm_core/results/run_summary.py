@@ -15,8 +15,9 @@ seed can be compared key by key. Step ``k`` is the status stamp divided by ``dt`
 * ``max_strain`` / ``max_speed_spread``: maxima over the ``/swarm/object`` messages with the object
   loaded (0 when it never was);
 * ``collisions`` / ``min_clearance``: from the final ``/swarm/status``;
-* ``regions``: the regions the run accepted (a ``/swarm/region`` sample marked on
-  ``/swarm/rejections`` is not counted); ``rejected``: ``{topic: {reason: count}}`` of the marked
+* ``regions``: the planning circles: the regions the run accepted (a ``/swarm/region`` sample marked on
+  ``/swarm/rejections`` is not counted) plus one per Phase 1 re-plan (``/swarm/goals`` seq >= 2, whose
+  centre is the new Phase 1 circle), as the headless runner logs them; ``rejected``: ``{topic: {reason: count}}`` of the marked
   samples (reasons: :data:`swarm_core.admission.REASONS`);
 * ``mean_formation_error_phase2`` / ``mean_shape_error_phase2``: means over the integrated
   TRANSPORTING steps k of ``E = mean_i ||p_i(t_{k+1}) - Omega_i(k)||`` and of E_s with the same
@@ -38,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from swarm_core.results.report_data import (ARRIVED, FAILED, FORMING, REPORT_TOPICS, TRANSPORTING, RunData, open_bag,
-                                            run_data_from_messages)
+                                            region_shift, run_data_from_messages)
 from swarm_core.swarm_health import summary_from_events
 from swarm_core.vocabulary import PHASE_NAMES
 
@@ -122,7 +123,7 @@ def summary_from_run(run: RunData, dt: float | None = None, max_shape_steps: int
         "mean_formation_error_phase2": e_p2,
         "mean_shape_error_phase2": es_p2,
         "master_id": run.master_id,
-        "regions": len(run.regions),
+        "regions": len(run.regions) + len({p.seq for p in run.goal_plans if p.seq >= 2}),
         "rejected": rejected_counts(run),
         **summary_from_events(run.events),
         "master_term": max((d.term for d in run.masters), default=0),
@@ -149,8 +150,7 @@ def _formation_errors_phase2(run: RunData, steps: np.ndarray, dt: float | None,
         plan = plans.get(int(run.goals_seq[i]))
         if plan is None:
             continue
-        r = int(run.region_seq[i])
-        shift = regions[r].center - plan.center if r in regions else np.zeros(2)
+        shift = region_shift(plan.center, regions.get(int(run.region_seq[i])))
         pairs.append((run.positions[pose_step[k + 1]], plan.goals + shift))
     if not pairs:
         return None, None
