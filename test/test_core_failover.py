@@ -192,6 +192,42 @@ def test_agent_lost_in_phase_1_replans_for_the_rest_and_arrives():
     assert [e["kind"] for e in s["events"]] == ["fault", "agent_lost", "replan"]
 
 
+def test_a_replan_gives_every_agent_a_goal_and_a_lost_one_stands():
+    from swarm_core.mission_faults import replan_goals
+    from swarm_core.roles import CentralPlanner
+
+    scen = load_scenario("open_field", n_agents=5)
+    pos = scen.starts.copy()
+    live = [0, 1, 3, 4]
+    plan = CentralPlanner(scen, 1).plan(pos[live], np.zeros((0, 2)))
+    full = replan_goals(plan, live, pos)
+    assert full.goals.shape == (5, 2) and np.array_equal(full.goals[live], plan.goals)
+    assert np.array_equal(full.goals[2], pos[2]) and full.goal_segments[2] == 0
+    assert np.array_equal(full.goal_segments[live], plan.goal_segments)
+    assert np.array_equal(full.center, plan.center) and full.radius == plan.radius  # the circle is the plan's
+    region = full.region()
+    assert region.seq == 1 and region.mode == "initial" and np.array_equal(region.center, plan.center)
+
+
+def test_a_replan_forms_anew_and_an_earlier_load_no_longer_counts():
+    from swarm_core.protocol import load_counts, phase_after_replan
+    from swarm_core.vocabulary import MissionPhase
+
+    assert phase_after_replan(MissionPhase.LOADING) == MissionPhase.FORMING
+    assert phase_after_replan(MissionPhase.FORMING) == MissionPhase.FORMING
+    assert phase_after_replan(MissionPhase.PLANNING) == MissionPhase.PLANNING
+    assert load_counts(1, 1) == 0 and load_counts(2, 1) == 2 and load_counts(1, 0) == 1 and load_counts(0, 0) == 0
+
+
+def test_a_replan_without_the_central_node_is_a_safe_stop():
+    # agent 1 lost at 6.00 s; the central node, killed at 5.9 s, is not yet silent for master_timeout then
+    s = _run("open_field", 4, ["kill:agent=1@5", "kill:central@5.9"])
+    assert not s["reached_target"] and s["failure_reason"] == (
+        "agent 1 lost at t = 6.00 s; Phase 1 re-plans for the 3 remaining agents; the central node is gone")
+    assert [e["kind"] for e in s["events"]] == ["fault", "fault", "agent_lost", "replan", "safe_stop"]
+    assert s["sim_time_s"] == pytest.approx(6.0)
+
+
 def test_central_killed_in_phase_1_fails_with_the_reason():
     s = _run("open_field", 4, ["kill:central@5"])
     assert not s["reached_target"] and s["failure_reason"].startswith("central node lost at t = 5.00 s")
