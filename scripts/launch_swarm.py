@@ -43,6 +43,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -64,6 +65,11 @@ from swarm_ros import domain_claim, shm, startup_gate  # noqa: E402  (no rclpy: 
 import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the real deployment's set)
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
+#: Wall s the launcher waits for its own DDS participant to close (StatusWatcher.close).
+WATCHER_CLOSE_TIMEOUT_S = 10.0
+#: Set when that participant did not close: main() then exits without the interpreter's clean-up.
+_HUNG_DDS = False
+
 CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown",
                "swarm_key", "robots", "faults"}
 WORLD_SIM_KEYS = set(launch_defaults.WORLD_SIM)
@@ -90,7 +96,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="sim (default): world_sim simulates the robots; standalone: no world_sim, per robot a "
                          "driver, a lidar and the agent, plus central, pose source, monitor and recorder (real time)")
     ap.add_argument("--fault", dest="faults", action="append", default=[], metavar="SPEC",
-                    help="inject a fault at a sim time (repeatable; lockstep): kill:agent=3@60, kill:master@80, "
+                    help="inject a fault at a sim time (repeatable; lockstep or real time, --agents-per-process 1): kill:agent=3@60, kill:master@80, "
                          "freeze:master@40+2, kill:central@5 (SIGKILL / SIGSTOP+SIGCONT to that process)")
     ap.add_argument("--no-progress", action="store_true", help="do not show progress")
     add_topology_arguments(ap)  # --hosts, --discovery (scripts/launcher/topology.py)
@@ -409,12 +415,26 @@ class StatusWatcher:
     def spin(self, timeout: float) -> None:
         self.executor.spin_once(timeout_sec=timeout)
 
-    def close(self) -> None:
+    def close(self, timeout: float = WATCHER_CLOSE_TIMEOUT_S) -> bool:
+        """Close the progress line and the watcher's participant; False when the participant did not close
+        within ``timeout`` wall s. Seen once (2026-12-20, real time, after a SIGKILLed robot): Fast DDS
+        2.14 deadlocked inside ``delete_datawriter`` (its event thread waiting for the PDP mutex while a
+        receive thread, removing the dead participant's writers, held it and waited for the event thread),
+        and the launcher hung for good after every node had exited. The close runs in a daemon thread
+        so that the run still ends, writes its summary and exits (:func:`main` then skips the
+        interpreter's clean-up, which would wait on the same locks)."""
         if self.progress is not None:
             self.progress.close()
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.ctx)
+
+        def _close() -> None:
+            self.executor.shutdown()
+            self.node.destroy_node()
+            self._rclpy.try_shutdown(context=self.ctx)
+
+        worker = threading.Thread(target=_close, name="watcher-close", daemon=True)
+        worker.start()
+        worker.join(timeout)
+        return not worker.is_alive()
 
 
 # ------------------------------------------------------------------------------------ the run
@@ -446,10 +466,12 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
             sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])
     agents = {**mission, "lockstep": lockstep}
     if not lockstep:  # plans and command trajectories cover a wall-clock margin (swarm_core.realtime_margins)
-        margins = realtime_margins(float(cfg["rate"]), scenario.params.dt)
-        agents.update(plan_latency=margins.plan_latency, cmd_horizon=margins.cmd_horizon)
+        margins = realtime_margins(float(cfg["rate"]), scenario.params.dt, scenario.params.replan_period)
+        agents.update(plan_latency=margins.plan_latency, cmd_horizon=margins.cmd_horizon,
+                      realtime_master_timeout=margins.master_timeout)
+        sim_params["realtime_master_timeout"] = margins.master_timeout  # the sim's admission judges claims alike
     if cfg.get("faults"):
-        sim_params["faults"] = ",".join(cfg["faults"])  # the sim holds each fault's step (launcher/faults.py)
+        sim_params["faults"] = ",".join(cfg["faults"])  # lockstep: the sim holds each fault's step (launcher/faults.py)
     files = {
         "mission": {"/**": {"ros__parameters": agents}},
         "world_sim": {"/world_sim": {"ros__parameters": sim_params}},
@@ -501,9 +523,9 @@ def run(argv: list[str] | None = None) -> int:
         if cfg["faults"]:
             from swarm_core.faults import parse_faults  # noqa: PLC0415
             parse_faults(cfg["faults"], scenario.n_agents)
-            if standalone or float(cfg["rate"]) != 0:
-                raise ConfigError("--fault", "faults are injected in lockstep runs with world_sim only",
-                                  "drop --rate / --robots standalone, or the --fault options")
+            if standalone:
+                raise ConfigError("--fault", "faults are injected in runs with world_sim only (it knows the sim time)",
+                                  "drop --robots standalone, or the --fault options")
             if int(cfg["agents_per_process"]) != 1:
                 raise ConfigError("--fault", "a fault hits one robot's process, and agent_group processes hold several",
                                   "run with --agents-per-process 1")
@@ -628,7 +650,12 @@ def run(argv: list[str] | None = None) -> int:
         stop_all(services, cfg_sd["sigint_timeout"], cfg_sd["sigterm_timeout"])
         if watcher is not None:
             t_first_status = watcher.first_wall
-            watcher.close()
+            if not watcher.close():
+                global _HUNG_DDS  # noqa: PLW0603 - main() must not wait for the stuck participant at exit
+                _HUNG_DDS = True
+                print(f"launch_swarm: the launcher's own DDS participant did not close within "
+                      f"{WATCHER_CLOSE_TIMEOUT_S:.0f} s (a Fast DDS deadlock, see StatusWatcher.close); "
+                      "the run's nodes have ended, going on", file=sys.stderr)
         removed = topo.stop()
         if removed:
             print(f"launch_swarm: hosts removed: {', '.join(removed)}", file=sys.stderr)
@@ -691,7 +718,12 @@ def run(argv: list[str] | None = None) -> int:
 
 
 def main() -> None:
-    sys.exit(run())
+    code = run()
+    if _HUNG_DDS:  # a daemon thread is stuck inside Fast DDS: the interpreter's exit would wait on it
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 if __name__ == "__main__":

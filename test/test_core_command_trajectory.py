@@ -64,6 +64,10 @@ def test_margins_cover_wall_time_at_every_rate():
     assert m8.plan_latency == pytest.approx(1.0) and m8.cmd_horizon == 80
     slow = realtime_margins(0.01, 0.05)
     assert slow.plan_latency == pytest.approx(0.1) and slow.cmd_horizon == MIN_CMD_HORIZON  # never under 2 dt / 8
+    # real-time failover timeout: the longest regular gap between the master's stamps (2 plan latencies from a
+    # designation to its first plan) plus 1 s of wall time at the rate
+    assert m1.master_timeout == pytest.approx(3.0) and m2.master_timeout == pytest.approx(4.0)
+    assert slow.master_timeout == pytest.approx(0.5 + 0.01)  # replan_period 0.5 s dominates 2 x 0.1 s
     for rate, dt in ((0.0, 0.05), (-1.0, 0.05), (float("nan"), 0.05), (1.0, 0.0)):
         with pytest.raises(ConfigError):
             realtime_margins(rate, dt)
@@ -124,6 +128,15 @@ def test_extrapolated_regions_go_on_along_a_straight_run_only():
     assert extrapolate_regions([(10.0, r(3, 2.0)), (10.5, r(5, 2.6))], 12.0, 1.0) == []  # a gap
     assert extrapolate_regions([(9.0, r(4, 2.0)), (10.5, r(5, 2.6))], 12.0, 1.0) == []  # the master paused
     assert extrapolate_regions([(10.0, r(1, 2.0, "initial")), (10.5, r(2, 2.6))], 12.0, 1.0) == []  # Phase 1 circle
+    # the next plan's effect time (11.0 s) has passed without the plan: the master is off its period (a
+    # failover's silence), so no guessed move: every robot keeps to the plans actually held
+    on_time = extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], 11.6, 1.0, now=10.95)
+    assert [t for t, _ in on_time] == [11.0, 11.5]
+    assert extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], 11.6, 1.0, now=11.0) != []
+    assert extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], 12.6, 1.0, now=11.05) == []
+    # with half a 1-s plan latency to hold it by: the next plan (stamped 10.0 s, effect 11.0 s) is overdue at 10.5 s
+    assert extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], 11.6, 1.0, now=10.5, hold_before=0.5) != []
+    assert extrapolate_regions([(10.0, r(4, 2.0)), (10.5, r(5, 2.6))], 11.6, 1.0, now=10.55, hold_before=0.5) == []
 
 
 def _fly(follow: bool, stall: tuple[int, int, int], n: int = 8, steps: int = 120, extrapolate: bool = False,

@@ -14,7 +14,8 @@ from swarm_core.errors import ConfigError
 from swarm_core.mission import HeadlessMission
 from swarm_core.protocol import (LOAD_SLACK_S, CentralAction, Phase1Schedule, Planner, Schedule, Term,
                                  agent_timeout, designation_due, distance_to_target, first_term, load_held,
-                                 master_timeout, phase_in_force, planner_in_charge, successor)
+                                 master_heard_s, master_timeout, phase_in_force, planner_in_charge, silent,
+                                 successor, timed_out)
 from swarm_core.params import Params
 from swarm_core.reasons import broken_reason, collision_reason, timeout_reason
 from swarm_core.scenario import load_scenario
@@ -121,6 +122,11 @@ def test_real_time_replan_period():
     sc = _schedule(dt=0.05, replan_period=0.5)
     assert sc.replan_due(123, None)
     assert not sc.replan_due(1_499_999_999, 1_000_000_000) and sc.replan_due(1_500_000_000, 1_000_000_000)
+    # real time: plans stamped on the term's grid, whatever the master's lateness (36.55 s -> 36.50 s)
+    assert sc.replan_slot_ns(36_550_000_000, None) == 36_550_000_000  # the term's first plan: its own time
+    assert sc.replan_slot_ns(36_550_000_000, 30_000_000_000) == 36_500_000_000
+    assert sc.replan_slot_ns(36_499_999_999, 30_000_000_000) == 36_000_000_000
+    assert sc.replan_slot_ns(37_400_000_000, 30_000_000_000) == 37_000_000_000  # a missed slot is skipped
 
 
 def test_eta_and_distance_to_target():
@@ -179,6 +185,19 @@ def test_liveness_timeouts():
             master_timeout(0.0, 1.0, bad)
         with pytest.raises(ConfigError, match="agent_timeout"):
             agent_timeout({0: 0.0}, 1.0, bad)
+
+
+def test_realtime_and_lockstep_liveness_share_one_comparison():
+    # real time: heard at the designation's stamp, then at each plan's stamp; silent after the timeout on the
+    # agent's own clock (the sample it acts on)
+    heard = master_heard_s(20.0, [21.0, 21.5, 22.0])
+    assert heard == 22.0 and master_heard_s(20.0) == 20.0 and master_heard_s(20.0, [19.5]) == 20.0
+    assert not master_timeout(heard, 24.95, 3.0) and master_timeout(heard, 25.0, 3.0)
+    # lockstep: 6 missed steps of 0.05 s are 0.3 s; both go through timed_out
+    assert silent(10, 17, 0.05, 0.3) and not silent(10, 16, 0.05, 0.3)
+    assert timed_out(6 * 0.05, 0.3) and not timed_out(0.29, 0.3)
+    with pytest.raises(ConfigError, match="agent_timeout"):
+        timed_out(1.0, 0.0, "agent_timeout")
 
 
 # ------------------------------------------------------------------------------ reasons

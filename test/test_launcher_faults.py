@@ -72,7 +72,7 @@ def test_bad_faults_are_one_line_and_exit_2():
     for argv, needle in ((["--fault", "boom:master@3"], "unknown fault kind"),
                          (["--fault", "kill:agent=40@3"], "not one of"),
                          (["--fault", "kill:master@3", "--agents-per-process", "2"], "--agents-per-process 1"),
-                         (["--fault", "kill:master@3", "--rate", "1"], "lockstep")):
+                         (["--fault", "kill:master@3", "--robots", "standalone"], "world_sim only")):
         r = subprocess.run([sys.executable, str(LAUNCHER), "--no-progress", *argv], env=env, capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 2, (argv, r.stderr)

@@ -40,7 +40,8 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.command_trajectory import extrapolate_regions, predict_commands
 from swarm_core.errors import ConfigError
-from swarm_core.protocol import Planner, expected_master, planner_in_charge, silent
+from swarm_core.protocol import Planner, Term, expected_master, master_timeout, planner_in_charge, silent
+from swarm_core.realtime_margins import realtime_master_timeout
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
@@ -78,7 +79,11 @@ class AgentNode(Node):
     ``scan_resend_period`` (wall s, default 1.0: lockstep re-sends the current scan while the step stalls,
     because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
     time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent),
-    ``cmd_horizon`` (int samples, default 20: the real-time command trajectory's length), ``executor``
+    ``cmd_horizon`` (int samples, default 20: the real-time command trajectory's length),
+    ``realtime_master_timeout`` (s of node clock, default -1 = the rate-1 value of
+    :func:`swarm_core.realtime_margins.realtime_master_timeout` for this plan latency: in real time the
+    master is silent, and its successor claims term + 1, after this long without its designation's or a
+    plan's stamp; the launcher passes the value for its rate), ``executor``
     ("events" | "single_threaded", see
     :func:`~swarm_ros.node_common.make_executor`). ``use_sim_time`` defaults to true.
 
@@ -123,13 +128,21 @@ class AgentNode(Node):
                               f"pass cmd_horizon:={DEFAULT_CMD_HORIZON}")
         #: real time: samples of the command trajectory sent beside each cmd_vel (swarm_core.command_trajectory)
         self.cmd_horizon = int(horizon)
+        rt_timeout = float(self.declare_parameter("realtime_master_timeout", -1.0).value)
+        if not (rt_timeout == -1.0 or (np.isfinite(rt_timeout) and rt_timeout > 0)):
+            raise ConfigError("realtime_master_timeout", f"must be > 0 s or -1 (derived), got {rt_timeout}",
+                              "pass realtime_master_timeout:=3.0")
+        #: real time: the master is silent after this long (s, node clock) without a stamp of its (failover)
+        self.rt_master_timeout = rt_timeout if rt_timeout > 0 else realtime_master_timeout(
+            1.0, self.plan_latency_ns * 1e-9, self.params.replan_period)
 
         self.brain = AgentBrain(self.agent_id, self.params)
         #: command messages pass the acceptance rules first (swarm_core.admission; rejections are logged)
         self.swarm_key = load_swarm_key(self)
         self._lost: list[int] = []  # agents declared lost (the status's lost_agents)
         self.admission = Admission(self, self.n_agents, key=self.swarm_key, lost=lambda: self._lost,
-                                   master_timeout_s=self.params.master_timeout, dt=self.params.dt)
+                                   master_timeout_s=self.params.master_timeout if self.lockstep else self.rt_master_timeout,
+                                   dt=self.params.dt, realtime=not self.lockstep)
         self.own_scan_topic = topics.scan_topic(self.agent_id)
 
         # step data, keyed by stamp (ns) or step number (the newest few, see swarm_ros.step_cache)
@@ -437,8 +450,10 @@ class AgentNode(Node):
         # beyond the newest plan held, the circle's next moves as expected (only shapes the late samples)
         newest = [((self._plan_stamps[("region", q)] + lat) * 1e-9, self._regions[q])
                   for q in sorted(self._regions)[-2:] if ("region", q) in self._plan_stamps]
-        until = (self._last_tick_ns or 0) * 1e-9 + self.cmd_horizon * self.params.dt
-        for t, region in extrapolate_regions(newest, until, 2.0 * self.params.replan_period):
+        now = (self._last_tick_ns or 0) * 1e-9
+        until = now + self.cmd_horizon * self.params.dt
+        for t, region in extrapolate_regions(newest, until, 2.0 * self.params.replan_period, now=now,
+                                             hold_before=0.5 * self.plan_latency_ns * 1e-9):
             out.append((t, lambda b, r=region: b.on_region(r)))
         return out
 
@@ -512,21 +527,44 @@ class AgentNode(Node):
             return
         if expected_master(held, held.number + 1, self.n_agents, self._lost) != self.agent_id:
             return
+        self._claim(held, (last + 1) * self.params.dt, stamp_ns, f"step {step}")
+        assert self.master is not None  # _claim made the role
+        self.master.claim(step, stamp_ns)
+
+    def _maybe_claim_realtime(self, stamp_ns: int, status: MissionStatus | None) -> None:
+        """Failover (real time): the master in force was last heard at the stamp of its designation or of its
+        newest plan (:attr:`Admission.master_heard_at_s`); once this sample's stamp is
+        ``realtime_master_timeout`` past that (:func:`swarm_core.protocol.master_timeout`) and the succession
+        rule names this agent, claim term + 1 stamped with this sample. The new role plans from the region in
+        force and the replicated map once its designation is settled (:meth:`_designation_settled`)."""
+        held = self.admission.held
+        heard = self.admission.master_heard_at_s
+        if held is None or heard is None or self._claimed_term > held.number or held.master_id == self.agent_id:
+            return
+        if status is None or int(status.phase) != MissionPhase.TRANSPORTING:
+            return
+        if not master_timeout(heard, stamp_ns * 1e-9, self.rt_master_timeout):
+            return
+        if expected_master(held, held.number + 1, self.n_agents, self._lost) != self.agent_id:
+            return
+        self._claim(held, heard, stamp_ns, f"t = {stamp_ns * 1e-9:.2f} s (last heard {heard:.2f} s, "
+                    f"timeout {self.rt_master_timeout:g} s)")
+
+    def _claim(self, held: Term, since_s: float, stamp_ns: int, when: str) -> None:
+        """Claim term ``held.number + 1`` (stamped ``stamp_ns``): publish the designation, take the master role."""
         term = held.number + 1
-        since = (last + 1) * self.params.dt
-        reason = f"failover: {agent_name(held.master_id)} (term {held.number}) silent since t = {since:.2f} s"
+        reason = f"failover: {agent_name(held.master_id)} (term {held.number}) silent since t = {since_s:.2f} s"
         if self._claim_pub is None:
             self._claim_pub = self.create_publisher(MasterDesignation, topics.MASTER, LATCHED_QOS)
         msg = MasterDesignation(header=convert.header(convert.ns_to_stamp(stamp_ns)), master_id=self.agent_id,
                                 term=term, seed=int(self.scenario.seed), reason=reason)
         self._claim_pub.publish(sign_message(msg, topics.MASTER, self.swarm_key))
         self._claimed_term = term
-        self.get_logger().warning(f"claiming term {term} at step {step}: {reason}")
+        self.get_logger().warning(f"claiming term {term} at {when}: {reason}")
         if self.master is not None:
             self.master.destroy()
         self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, term,
                                  bounds=self.scenario.bounds, key=self.swarm_key)
-        self.master.claim(step, stamp_ns)
 
     def take_queued_latched(self) -> int:
         """Take every sample already queued on the latched subscriptions and handle it; returns the count.
@@ -649,6 +687,7 @@ class AgentNode(Node):
                 self.master.add_own_scan(scan)
             if self._designation_settled(stamp_ns):
                 self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
+        self._maybe_claim_realtime(stamp_ns, status)
 
     def _designation_settled(self, stamp_ns: int) -> bool:
         """Real time: True once the master's designation is 2 plan latencies old on the sample clock.

@@ -55,7 +55,8 @@ class MasterRole:
         #: (step, stamp ns, positions, region mode in force, distance to target) of the step to finish
         self._pending: tuple[int, int, np.ndarray, str | None, float] | None = None
         self._acked_step = -1
-        self._last_plan_ns: int | None = None
+        self._last_plan_ns: int | None = None  # real time: stamp of the last plan (on the grid)
+        self._first_plan_ns: int | None = None  # real time: stamp of the term's first plan, the grid's origin
         self._subs = [node.create_subscription(LaserScan, topics.scan_topic(j),
                                                functools.partial(self._on_scan_cdr, j), SENSOR_QOS, raw=True)
                       for j in range(self.n_agents) if j != self.agent_id]
@@ -175,10 +176,13 @@ class MasterRole:
         """Real-time mode: every ``replan_period`` (node clock) fuse each agent's latest scan and plan.
 
         Scans are placed with the latest poses (the scan stamps may lag them by one control period).
+        The plan (region, map delta, ack) is stamped on the term's re-plan grid
+        (:meth:`swarm_core.protocol.Schedule.replan_slot_ns`), not with ``now_ns``.
         """
         if not self.active:
             return
-        if not self.schedule.replan_due(now_ns, self._last_plan_ns):
+        slot_ns = self.schedule.replan_slot_ns(now_ns, self._first_plan_ns)
+        if self._last_plan_ns is not None and slot_ns <= self._last_plan_ns:
             return
         if self._last_plan_ns is None and not self._region_gate.ready():
             return
@@ -189,8 +193,10 @@ class MasterRole:
             return
         ids = sorted(latest)
         points = convert.scans_to_world_points([latest[j] for j in ids], positions[ids]) if ids else np.zeros((0, 2))
-        self._last_plan_ns = now_ns
-        stamp = convert.ns_to_stamp(now_ns)
+        self._last_plan_ns = slot_ns
+        if self._first_plan_ns is None:
+            self._first_plan_ns = slot_ns
+        stamp = convert.ns_to_stamp(slot_ns)
         self._plan(points, stamp)
         self._ack(step, stamp)
         newest = max(self._scans)

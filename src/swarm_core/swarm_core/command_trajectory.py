@@ -161,14 +161,22 @@ def predict_commands(brain: AgentBrain, positions: np.ndarray, first: np.ndarray
 
 
 def extrapolate_regions(newest: Sequence[tuple[float, RegionResult]], until: float,
-                        max_period: float) -> list[tuple[float, RegionResult]]:
+                        max_period: float, now: float | None = None,
+                        hold_before: float = 0.0) -> list[tuple[float, RegionResult]]:
     """The master's next circles as the agent expects them, for its prediction only: ``(effect time s, region)``.
 
     ``newest``: the agent's two newest Phase 2 regions ``(effect time s, region)``, oldest first. When
     both are ``direct`` moves (seq >= 2), consecutive and ``0 < period <= max_period`` s apart, the
     circle is taken to go on at that velocity: region ``seq + k`` takes effect ``k`` periods after
     the newest with its centre moved ``k`` times the last move, up to ``until`` s. Otherwise (a
-    corner, boundary following, arrival, a gap) nothing is extrapolated. The real plan replaces the
+    corner, boundary following, arrival, a gap) nothing is extrapolated. With ``now`` (s, the
+    agent's clock) nothing is extrapolated either once ``now`` is past the next plan's effect time
+    minus ``hold_before`` s without the agent holding that plan: the master has missed its period
+    (late, stalled or dead, as in a failover), and a guessed move the others do not make would put a
+    late robot out of step. The agent passes ``hold_before`` = half its plan latency: a plan stamped
+    on time is held long before that (it is stamped a whole plan latency before its effect), and a
+    robot whose agent computed a guess before the master died runs it only if that agent then stalls
+    for more than ``hold_before``. The real plan replaces the
     guess as soon as the agent holds it; the guess only shapes the samples a robot runs while its
     agent is late past the plan latency (without it, such a robot would keep going to the old goal
     while the others switch).
@@ -180,6 +188,8 @@ def extrapolate_regions(newest: Sequence[tuple[float, RegionResult]], until: flo
     if not (a.seq >= 2 and b.seq == a.seq + 1 and a.mode == "direct" and b.mode == "direct"
             and 0.0 < period <= max_period + TIME_SLACK_S):
         return []
+    if now is not None and t_b + period - hold_before < now - TIME_SLACK_S:
+        return []  # the next plan is overdue: the master is off its period
     step = np.asarray(b.center, dtype=np.float64) - np.asarray(a.center, dtype=np.float64)
     out: list[tuple[float, RegionResult]] = []
     k = 1

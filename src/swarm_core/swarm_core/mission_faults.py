@@ -9,6 +9,7 @@ carry out the same decisions in a ROS run.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +19,7 @@ from swarm_core.roles import AgentBrain, WorldModel
 from swarm_core.swarm_health import SwarmHealth
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, agent_name
 
-__all__ = ["claim_successor", "loss_reaction", "apply_replan", "central_lost_reason", "StepFaults",
+__all__ = ["claim_successor", "record_failover", "loss_reaction", "apply_replan", "central_lost_reason", "StepFaults",
            "begin_fault_step"]
 
 
@@ -33,14 +34,26 @@ def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -
     t = round(step * health.dt, 9)
     new = Term(number=term.number + 1, master_id=cand, decided_step=step,
                reason=f"failover: {agent_name(term.master_id)} (term {term.number}) silent since t = {since:.2f} s")
-    record = {"term": new.number, "from": term.master_id, "to": cand, "silent_since_s": since, "decided_s": t,
-              "in_force_s": round((step + 1) * health.dt, 9), "detection_delay_s": round(t - since, 9)}
-    health.event(step, "master_silent", f"{agent_name(term.master_id)} (term {term.number}) silent since "
-                 f"t = {since:.2f} s", agent=term.master_id)
-    health.event(step, "new_master", f"term {new.number}: {agent_name(cand)} takes over from "
-                 f"{agent_name(term.master_id)}", agent=cand, term=new.number, failover=record)
+    record_failover(health, term, new, step, since, t, round((step + 1) * health.dt, 9))
     health.term_started(step)
     return new
+
+
+def record_failover(health: SwarmHealth, old: Term, new: Term, step: int, since_s: float, decided_s: float,
+                    in_force_s: float, **extra: float) -> dict[str, Any]:
+    """Record a failover from ``old`` to ``new`` (the ``master_silent`` and ``new_master`` events, the
+    ``failovers`` record): the old master silent since ``since_s``, the claim decided at ``decided_s``, in
+    force from ``in_force_s`` (sim s; ``step`` the event's step). Lockstep decides it here
+    (:func:`claim_successor`); in real time the agents decide it and the world sim records the claim it
+    accepts with this (``extra`` adds keys to the record, e.g. the claimant's ``last_heard_s``)."""
+    record = {"term": new.number, "from": old.master_id, "to": new.master_id, "silent_since_s": since_s,
+              "decided_s": decided_s, "in_force_s": in_force_s, "detection_delay_s": round(decided_s - since_s, 9),
+              **extra}
+    health.event(step, "master_silent", f"{agent_name(old.master_id)} (term {old.number}) silent since "
+                 f"t = {since_s:.2f} s", agent=old.master_id)
+    health.event(step, "new_master", f"term {new.number}: {agent_name(new.master_id)} takes over from "
+                 f"{agent_name(old.master_id)}", agent=new.master_id, term=new.number, failover=record)
+    return record
 
 
 def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step: int, phase: MissionPhase,

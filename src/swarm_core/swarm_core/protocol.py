@@ -45,6 +45,18 @@ step it was decided. Then:
   only if the object's centre of mass lies inside the convex hull of the remaining supports by at
   least ``support_margin`` (:func:`support_margin_of`), else stop safely (every agent holds still and
   the mission fails with the reason).
+
+Real-time liveness (issue 11, ``--rate R > 0``): there is no barrier and no per-step ack, so every
+agent judges the master from what it holds, on its own clock (the sim time of the pose sample it
+acts on). The master of the term in force is *heard* at the stamp of its designation and at the
+stamp of every Phase 2 plan of its term (:func:`master_heard_s`); it is silent once ``now - heard``
+reaches the real-time timeout (:func:`master_timeout`, the same comparison as the lockstep
+:func:`silent`, :func:`timed_out`). The timeout must exceed the longest regular gap between two of
+those stamps (``replan_period``; ``2 plan_latency`` from a designation to its master's first plan)
+plus the stalls of a loaded machine: :func:`swarm_core.realtime_margins.realtime_margins` gives it
+(3.0 s at rate 1). The successor is the same (:func:`expected_master`), it claims term + 1 stamped
+with its own clock, and the claim is accepted by the others' admission only when they, too, have
+not heard the master for half the timeout (``swarm_core.admission``).
 """
 
 from __future__ import annotations
@@ -64,7 +76,8 @@ __all__ = ["LOAD_SLACK_S", "Schedule", "CentralAction", "Phase1Schedule", "load_
            "phase_in_force", "Planner", "planner_in_charge", "distance_to_target", "Term", "first_term",
            "successor", "master_timeout", "agent_timeout", "LIVENESS_SLACK_S", "MIN_AGENTS", "expected_master",
            "claim_valid", "plan_term_verdict", "steps_down", "missed_steps", "silent", "lost_agents",
-           "LossAction", "LossDecision", "support_margin_of", "agent_loss_decision", "live_master_choice"]
+           "LossAction", "LossDecision", "support_margin_of", "agent_loss_decision", "live_master_choice",
+           "timed_out", "master_heard_s"]
 
 #: Slack (s) of the load-hold comparison, so that ``(k - k_c) dt`` equal to ``load_duration`` up to
 #: float round-off counts as held.
@@ -194,6 +207,18 @@ class Schedule:
     def replan_due(self, now_ns: int, last_plan_ns: int | None) -> bool:
         """Real time: plan when ``replan_period`` s of node time have passed since the last plan (or none yet)."""
         return last_plan_ns is None or now_ns - last_plan_ns >= int(self.replan_period * 1e9)
+
+    def replan_slot_ns(self, now_ns: int, first_plan_ns: int | None) -> int:
+        """Real time: the stamp (ns) a plan made at node time ``now_ns`` carries: the newest point at or before
+        ``now_ns`` of the term's re-plan grid ``first_plan_ns + j replan_period`` (``now_ns`` itself for the
+        term's first plan, ``first_plan_ns`` None). A master that runs late then still stamps its plans on the
+        grid (36.50 s, not 36.55 s), so every agent switches them in at ``stamp + plan_latency`` on the
+        period the command trajectories extrapolate (:func:`swarm_core.command_trajectory.extrapolate_regions`).
+        A plan is due when this is newer than the last plan's stamp (:meth:`replan_due` on the grid)."""
+        if first_plan_ns is None:
+            return int(now_ns)
+        period = int(round(self.replan_period * 1e9))
+        return int(first_plan_ns) + max(0, (int(now_ns) - int(first_plan_ns)) // period) * period
 
     def arrived(self, region_mode: str | None, distance_to_target: float) -> bool:
         """Arrival rule at step k: the region in force has mode ``arrived`` and the object's centre is
@@ -346,13 +371,27 @@ def _check_timeout(timeout_s: float, field: str) -> None:
         raise ConfigError(field, f"must be a positive number of seconds, got {timeout_s}", f"pass {field}:=2.0")
 
 
+def timed_out(silence_s: float, timeout_s: float, field: str = "master_timeout") -> bool:
+    """The one liveness comparison: a party silent for ``silence_s`` s is silent once that is
+    ``>= timeout_s`` (> 0, s; :data:`LIVENESS_SLACK_S` slack). Lockstep (:func:`silent`) and real time
+    (:func:`master_timeout`) differ only in how they measure the silence."""
+    _check_timeout(timeout_s, field)
+    return float(silence_s) >= timeout_s - LIVENESS_SLACK_S
+
+
 def master_timeout(last_heard_s: float, now_s: float, timeout_s: float) -> bool:
     """True when the master has been silent (no ack or region) for at least ``timeout_s`` s.
 
-    ``last_heard_s`` and ``now_s`` on one clock (s); ``timeout_s`` > 0 (``master_timeout``).
+    ``last_heard_s`` and ``now_s`` on one clock (s); ``timeout_s`` > 0 (``master_timeout``). Real time:
+    ``last_heard_s`` is :func:`master_heard_s`, ``now_s`` the stamp of the pose sample the agent acts on.
     """
-    _check_timeout(timeout_s, "master_timeout")
-    return now_s - last_heard_s >= timeout_s - LIVENESS_SLACK_S
+    return timed_out(now_s - last_heard_s, timeout_s, "master_timeout")
+
+
+def master_heard_s(designated_s: float, plan_stamps_s: Iterable[float] = ()) -> float:
+    """Real time: when the master of the term in force was last heard (s, sim clock): the newest of the
+    stamp of its designation ``designated_s`` and the stamps of the Phase 2 plans of its term it sent."""
+    return max([float(designated_s), *(float(t) for t in plan_stamps_s)])
 
 
 def agent_timeout(last_heard_s: Mapping[int, float], now_s: float, timeout_s: float) -> list[int]:
@@ -418,8 +457,7 @@ def missed_steps(last_ack_step: int, step: int) -> int:
 def silent(last_ack_step: int, step: int, dt: float, timeout_s: float, field: str = "master_timeout") -> bool:
     """Lockstep liveness at the data of step ``step``: the party last acked step ``last_ack_step`` and has
     missed :func:`missed_steps` steps of ``dt`` s; silent once that is ``>= timeout_s`` (sim s)."""
-    _check_timeout(timeout_s, field)
-    return missed_steps(last_ack_step, step) * float(dt) >= timeout_s - LIVENESS_SLACK_S
+    return timed_out(missed_steps(last_ack_step, step) * float(dt), timeout_s, field)
 
 
 def lost_agents(last_ack_steps: Mapping[int, int], step: int, dt: float, timeout_s: float) -> list[int]:

@@ -15,7 +15,14 @@ so a margin that covers a wall stall ``S`` must be ``R S`` sim seconds long:
   went into boundary following at the fourth corner and never arrived; at 1 s it arrived);
 * ``cmd_horizon`` (samples of dt): the length of each command trajectory
   (:mod:`swarm_core.command_trajectory`), which the robot side runs on while the next command is
-  late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples.
+  late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples;
+* ``master_timeout`` (s of the nodes' clock, real-time failover, :func:`swarm_core.protocol.master_timeout`):
+  an agent that has not heard the master (its designation's stamp, then each plan's stamp) for this
+  long claims term + 1. The longest regular gap between two such stamps is
+  ``max(2 plan_latency, replan_period)`` (a new master's first plan waits two plan latencies after
+  its designation, then one plan per ``replan_period``); the timeout adds
+  :data:`MASTER_WALL_MARGIN_S` of wall time for a stalled master or late delivery (this 2-core
+  machine: stalls of 0.1-0.4 s at rate 1). Rate 1, dt 0.05 (plan latency 1 s): 2.0 + 1.0 = 3.0 s.
 
 Above ``MAX_PLAN_LATENCY_S / PLAN_WALL_MARGIN_S`` (rate 1) the plan margin in wall time shrinks as
 the rate grows: that is one limit of the real-time rate. A longer command horizon costs a few
@@ -35,6 +42,8 @@ PLAN_WALL_MARGIN_S = 1.0
 MAX_PLAN_LATENCY_S = 1.0
 #: Wall s a command trajectory lasts (a stalled agent's robot runs on its prediction that long).
 CMD_WALL_HORIZON_S = 1.0
+#: Wall s a live master may stall (or its plan be delayed) beyond its regular gap before the swarm replaces it.
+MASTER_WALL_MARGIN_S = 1.0
 #: Fewest and most samples of a command trajectory.
 MIN_CMD_HORIZON = 8
 MAX_CMD_HORIZON = 80
@@ -42,18 +51,26 @@ MAX_CMD_HORIZON = 80
 
 @dataclass(frozen=True)
 class RealtimeMargins:
-    """``plan_latency`` (s, node clock) and ``cmd_horizon`` (samples) of a real-time run."""
+    """``plan_latency`` (s, node clock), ``cmd_horizon`` (samples) and ``master_timeout`` (s, node clock)
+    of a real-time run."""
 
     plan_latency: float
     cmd_horizon: int
+    master_timeout: float
 
 
-def realtime_margins(rate: float, dt: float) -> RealtimeMargins:
-    """The margins at real-time factor ``rate`` (> 0; 1 = real time) with control period ``dt`` s."""
+def realtime_master_timeout(rate: float, plan_latency: float, replan_period: float) -> float:
+    """Real-time ``master_timeout`` (s): ``max(2 plan_latency, replan_period) + rate MASTER_WALL_MARGIN_S``."""
+    return float(max(2.0 * plan_latency, replan_period) + rate * MASTER_WALL_MARGIN_S)
+
+
+def realtime_margins(rate: float, dt: float, replan_period: float = 0.5) -> RealtimeMargins:
+    """The margins at real-time factor ``rate`` (> 0; 1 = real time) with control period ``dt`` s and the
+    master's re-plan period ``replan_period`` s (``Params.replan_period``)."""
     if not (math.isfinite(rate) and rate > 0):
         raise ConfigError("rate", f"must be > 0 for a real-time run, got {rate}", "pass --rate 1")
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError("dt", f"must be > 0 s, got {dt}", "set dt: 0.05")
     latency = max(2.0 * dt, min(rate * PLAN_WALL_MARGIN_S, MAX_PLAN_LATENCY_S))
     horizon = min(MAX_CMD_HORIZON, max(MIN_CMD_HORIZON, int(math.ceil(rate * CMD_WALL_HORIZON_S / dt - 1e-9))))
-    return RealtimeMargins(float(latency), int(horizon))
+    return RealtimeMargins(float(latency), int(horizon), realtime_master_timeout(rate, latency, replan_period))

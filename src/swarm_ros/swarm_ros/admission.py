@@ -36,7 +36,7 @@ from rclpy.timer import Timer
 from swarm_core import admission as rules
 from swarm_core import signing
 from swarm_core.errors import ConfigError
-from swarm_core.protocol import Term, missed_steps
+from swarm_core.protocol import Term, master_heard_s, missed_steps
 from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
@@ -108,14 +108,19 @@ class Admission:
 
     ``n_agents`` N; ``key`` the swarm key (None: no signing); ``on_reject`` see :data:`RejectHook`;
     ``lost``: the agent ids this node knows to be lost (default none); ``master_timeout_s`` sim s;
-    ``dt`` s (the lockstep step). Liveness is lockstep, in sim time (:func:`swarm_core.protocol.silent`):
-    the node calls :meth:`heard_master` with the last step the master in force acked, and a claim
-    stamped at step k finds the master silent for ``missed_steps(last, k) dt``.
+    ``dt`` s (the lockstep step). Liveness is lockstep by default, in sim time
+    (:func:`swarm_core.protocol.silent`): the node calls :meth:`heard_master` with the last step the
+    master in force acked, and a claim stamped at step k finds the master silent for
+    ``missed_steps(last, k) dt``. With ``realtime`` the master is heard at the stamps of what this gate
+    accepts from it (its designation, the Phase 2 regions of its term:
+    :func:`swarm_core.protocol.master_heard_s`), and a claim stamped t finds it silent for
+    ``t - heard`` (:meth:`master_silent_s`).
     """
 
     def __init__(self, node: Node, n_agents: int, key: bytes | None = None, on_reject: RejectHook | None = None,
                  lost: Callable[[], Iterable[int]] | None = None,
-                 master_timeout_s: float = DEFAULT_MASTER_TIMEOUT_S, dt: float = 0.05) -> None:
+                 master_timeout_s: float = DEFAULT_MASTER_TIMEOUT_S, dt: float = 0.05,
+                 realtime: bool = False) -> None:
         self.node = node
         self.n_agents = int(n_agents)
         self.key = key
@@ -132,6 +137,8 @@ class Admission:
         self._timer: Timer | None = None
         self.dt = float(dt)
         self._master_heard: int | None = None  # last step the master in force acked
+        self.realtime = bool(realtime)
+        self._master_heard_s: float | None = None  # real time: when the master in force was last heard (sim s)
 
     # --- set-up ------------------------------------------------------------------------------------
 
@@ -154,6 +161,15 @@ class Admission:
     def heard_master(self, step: int) -> None:
         """The master of the term in force acked step ``step`` (lockstep liveness, sim time)."""
         self._master_heard = int(step) if self._master_heard is None else max(self._master_heard, int(step))
+
+    def master_silent_s(self, now_s: float) -> float | None:
+        """Real time: sim s since the master in force was last heard, at ``now_s`` (None before any term)."""
+        return None if self._master_heard_s is None else float(now_s) - self._master_heard_s
+
+    @property
+    def master_heard_at_s(self) -> float | None:
+        """Real time: when the master in force was last heard (sim s; None before any term)."""
+        return self._master_heard_s
 
     def _step_of(self, stamp: Any) -> int:
         return int(round(convert.stamp_to_ns(stamp) / (self.dt * 1e9)))
@@ -232,8 +248,11 @@ class Admission:
         except ConfigError as exc:
             return msg, number, rules.Decision(rules.Verdict.REJECT, "malformed", str(exc))
         if topic == topics.MASTER:
-            silent = None if self._master_heard is None else \
-                missed_steps(self._master_heard, self._step_of(msg.header.stamp)) * self.dt
+            if self.realtime:
+                silent = self.master_silent_s(convert.stamp_to_ns(msg.header.stamp) * 1e-9)
+            else:
+                silent = None if self._master_heard is None else \
+                    missed_steps(self._master_heard, self._step_of(msg.header.stamp)) * self.dt
             lost = () if self.lost is None else list(self.lost())
             return msg, number, rules.accept_designation(number, int(msg.master_id), publisher, self.held,
                                                          self.n_agents, lost, silent, self.master_timeout_s)
@@ -249,9 +268,13 @@ class Admission:
             self.held = Term(number=int(msg.term), master_id=int(msg.master_id), decided_step=0,
                              reason=str(msg.reason))
             self._master_heard = self._step_of(msg.header.stamp)  # a new term counts as heard when decided
+            self._master_heard_s = master_heard_s(convert.stamp_to_ns(msg.header.stamp) * 1e-9)
         else:
             kind = PLAN_KIND[topic]
             self.last_seq[kind] = max(self.last_seq[kind], int(msg.seq))
+            if topic == topics.REGION and int(msg.seq) >= 2 and self._master_heard_s is not None:
+                # a Phase 2 plan of the term in force (accept_plan checked planner and term): the master is heard
+                self._master_heard_s = master_heard_s(self._master_heard_s, [convert.stamp_to_ns(msg.header.stamp) * 1e-9])
 
     # --- retry timer -------------------------------------------------------------------------------
 

@@ -15,6 +15,15 @@ same step. Per step k it
   while it acts; when a successor's claim is due it waits for the claimant's ack of step k naming the
   new term (and for the designation itself);
 * tells the agents in ``MissionStatus`` (``planner_missed``, ``silent_agents``, ``lost_agents``).
+
+In real time (``mode:=realtime``) there is no barrier to hold: :meth:`begin_realtime` applies the
+faults due at the step the clock has reached and publishes their events at once (the launcher's
+signal lands a few ms later; the robot the fault hit is carried by the object from that step on,
+:meth:`WorldModel.passive_velocities`, as in lockstep), and the failover is the agents' decision:
+:meth:`claim_seen` records, as ``master_silent`` / ``new_master`` events, each successor's claim the
+sim's admission accepts, with the detection delay from the moment the fault hit the old master (or,
+with no fault, from its last plan's stamp). Agent loss is not decided in real time (the killed robot
+is known from the fault; a live agent is never declared lost).
 """
 
 from __future__ import annotations
@@ -26,7 +35,7 @@ from typing import Any
 from rclpy.node import Node
 from std_msgs.msg import String
 from swarm_core.faults import parse_faults
-from swarm_core.mission_faults import StepFaults, begin_fault_step
+from swarm_core.mission_faults import StepFaults, begin_fault_step, record_failover
 from swarm_core.params import Params
 from swarm_core.protocol import Term, missed_steps
 from swarm_core.roles import WorldModel
@@ -83,6 +92,29 @@ class SimFaults:
             self.claim = out.claim
         return out
 
+    def begin_realtime(self, step: int, master_id: int) -> list[int]:
+        """Real time: apply the faults due at ``step`` (the master in force is ``master_id``, -1 = none) and
+        note an old master that resumes after a freeze stepping down; returns the agents that do not act."""
+        before = len(self.health.events)
+        self.health.begin_step(step, master_id)
+        for ev in self.health.events[before:]:
+            if ev["kind"] == "resumed" and ev["agent"] in self.former_masters and ev["agent"] != master_id:
+                self.health.event(step, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw the newer term "
+                                  f"({agent_name(master_id)}) and stepped down", agent=ev["agent"])
+        return [i for i in range(self.n) if not self.health.acts(i)]
+
+    def claim_seen(self, old: Term, new: Term, decided_s: float, last_heard_s: float | None) -> None:
+        """Real time: the admission accepted ``new`` (term + 1, stamped ``decided_s``) after ``old``; record the
+        failover. Silent since: the newest fault that hit the old master at or before the claim, else its
+        last plan's stamp (``last_heard_s``, as the sim heard it), else the claim's own time."""
+        hits = [float(e["t_s"]) for e in self.health.events
+                if e["kind"] == "fault" and e.get("agent") == old.master_id and float(e["t_s"]) <= decided_s + 1e-9]
+        since = hits[-1] if hits else (last_heard_s if last_heard_s is not None else decided_s)
+        step = int(round(decided_s / self.params.dt))
+        extra = {} if last_heard_s is None else {"last_heard_s": round(float(last_heard_s), 9)}
+        record_failover(self.health, old, new, step, round(since, 9), round(decided_s, 9), round(decided_s, 9), **extra)
+        self.former_masters.add(old.master_id)
+
     def publish(self, recorder_pub: Any) -> None:
         """Publish (and record, through ``recorder_pub(pub, msg)``) the events not sent yet."""
         for ev in self.health.events[self._sent:]:
@@ -122,7 +154,7 @@ class SimFaults:
 
     def status_fields(self, step: int, lockstep: bool = True) -> dict[str, Any]:
         """``MissionStatus`` liveness fields; outside lockstep the sim keeps no barrier, so it reports no
-        missed acks (no failover in real time: a claim is then refused as ``master_alive``)."""
+        missed acks (in real time the agents judge the master from its plans' stamps themselves)."""
         h = self.health
         missed = self._missed[1] if self._missed[0] == step else missed_steps(h.planner_ack, step)
         if not lockstep:

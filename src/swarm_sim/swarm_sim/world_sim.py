@@ -63,7 +63,9 @@ from swarm_core.command_trajectory import TrajectoryFollower
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
-from swarm_core.protocol import LossAction, Schedule, Term, distance_to_target, phase_in_force, planner_in_charge
+from swarm_core.protocol import (LossAction, Schedule, Term, distance_to_target, master_heard_s, phase_in_force,
+                                 planner_in_charge)
+from swarm_core.realtime_margins import realtime_margins
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
@@ -97,6 +99,11 @@ _NS = 1_000_000_000
 def yaw_quaternion(yaw: float) -> Quaternion:
     """Rotation about z by ``yaw`` rad."""
     return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def _stamp_s(stamp: Time) -> float:
+    """A header stamp in s."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 def _endpoint_owner(namespace: str, name: str) -> str:
@@ -188,6 +195,7 @@ class WorldSimNode(Node):
         self._waiting_master_pub = False
         self._hold_timer: Timer | None = None
         self._fault_step_done = -1  # the last step whose faults and liveness were decided
+        self._rt_silent: list[int] = []  # real time: the robots faults silence at this step
         self._last_liveness_check = 0.0
         self._build_publishers()
         #: faults (launcher --fault) and lockstep liveness: who the barrier waits for (sim_faults)
@@ -195,8 +203,11 @@ class WorldSimNode(Node):
         # command messages pass the acceptance rules (swarm_core.admission) before the sim uses them;
         # rejected ones are published on /swarm/rejections and so marked in the bag
         self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected,
-                                   master_timeout_s=p.master_timeout, dt=p.dt,
-                                   lost=lambda: sorted(self.faults.health.lost))
+                                   master_timeout_s=p.master_timeout if self.mode == "lockstep" else self.rt_master_timeout,
+                                   dt=p.dt, lost=lambda: sorted(self.faults.health.lost),
+                                   realtime=self.mode == "realtime")
+        #: real time: per term, the stamps (sim s) of its designation and newest plan (the failover record)
+        self._term_heard_s: dict[int, float] = {}
         self.recorder: TopicRecorder | None = None
         self._build_recorder()
         self._publish_obstacles()
@@ -231,6 +242,7 @@ class WorldSimNode(Node):
         self.resend_period = float(self.declare_parameter("resend_period", 2.0).value)
         self.executor_kind = self.declare_parameter("executor", "events").value
         self.fault_specs = str(self.declare_parameter("faults", "").value)
+        self.rt_master_timeout = float(self.declare_parameter("realtime_master_timeout", -1.0).value)
         self.swarm_key = load_swarm_key(self)
         if self.executor_kind not in EXECUTORS:
             raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
@@ -248,6 +260,11 @@ class WorldSimNode(Node):
         if self.record and not out_dir:
             raise ConfigError("out_dir", "is empty but record is true", "pass out_dir:=runs/my_run or record:=false")
         self.params = self.scenario.params
+        if not (self.rt_master_timeout == -1.0 or (math.isfinite(self.rt_master_timeout) and self.rt_master_timeout > 0)):
+            raise ConfigError("realtime_master_timeout", f"must be > 0 s or -1 (derived), got {self.rt_master_timeout}",
+                              "pass realtime_master_timeout:=3.0")
+        if self.rt_master_timeout == -1.0:  # the agents' timeout at this rate (the launcher passes it to both)
+            self.rt_master_timeout = realtime_margins(self.rate, self.params.dt, self.params.replan_period).master_timeout
         self.seed = int(self.scenario.seed)
         self.out_dir = out_dir
         self.bag_dir = os.path.join(out_dir, "bag") if out_dir else ""
@@ -451,6 +468,9 @@ class WorldSimNode(Node):
     def _on_region(self, _topic: str, data: bytes, _ns: int) -> None:
         msg = deserialize_message(data, VirtualRegion)  # validated by the admission (convert.msg_to_region)
         self.regions[int(msg.seq)] = (np.array([msg.center.x, msg.center.y]), float(msg.radius), int(msg.mode))
+        if int(msg.seq) >= 2 and int(msg.term) in self._term_heard_s:
+            self._term_heard_s[int(msg.term)] = master_heard_s(self._term_heard_s[int(msg.term)],
+                                                               [_stamp_s(msg.header.stamp)])
         self._try_advance()
 
     def _on_load(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -460,7 +480,17 @@ class WorldSimNode(Node):
 
     def _on_master(self, _topic: str, data: bytes, _ns: int) -> None:
         msg = deserialize_message(data, MasterDesignation)
-        self.designations[int(msg.term)] = int(msg.master_id)
+        term, stamp_s = int(msg.term), _stamp_s(msg.header.stamp)
+        old = max(self.designations, default=0)
+        if self.mode == "realtime" and term > old >= 1:  # the agents failed over: record it as lockstep does
+            self.faults.claim_seen(Term(number=old, master_id=self.designations[old], decided_step=0),
+                                   Term(number=term, master_id=int(msg.master_id), decided_step=0, reason=str(msg.reason)),
+                                   stamp_s, self._term_heard_s.get(old))
+            self.faults.publish(lambda pub, m: self._pub(pub, m, self._sim_ns()))
+            self.get_logger().warning(f"failover: term {term} names {agent_name(int(msg.master_id))} (t = {stamp_s:.2f} s): "
+                                      f"{msg.reason}")
+        self._term_heard_s[term] = stamp_s
+        self.designations[term] = int(msg.master_id)
         self._try_advance()
 
     def _on_ack(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -523,6 +553,11 @@ class WorldSimNode(Node):
         self.step_started_wall = time.monotonic()
         if self.mode == "lockstep" and self.faults.active and self._begin_fault_step(k):
             return
+        if self.mode == "realtime" and self.faults.active:
+            # no barrier to hold: the faults due now hit, their events go out (the launcher signals), and the
+            # robots they silence are carried by the object from this step on (_realtime_tick)
+            self._rt_silent = self.faults.begin_realtime(k, self.master_id if self.in_force["master"] >= 1 else -1)
+            self.faults.publish(lambda pub, msg: self._pub(pub, msg, t_ns))
         self._publish_state(t_ns)
         if self.mode == "lockstep":
             self._decide_arrival()
@@ -658,7 +693,10 @@ class WorldSimNode(Node):
                 self._finish_failed(blocked_reason(seq))
                 return
         self._decide_arrival()
-        self._advance(self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds), named)
+        velocities = self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds)
+        if self._rt_silent:  # killed or frozen robots free-wheel, carried by the object (as in lockstep)
+            velocities = self.world.passive_velocities(velocities, self._rt_silent)
+        self._advance(velocities, named)
         assert self.wall_start is not None  # set before the real-time timer starts
         behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
         if behind > 1.0:
