@@ -18,7 +18,7 @@ same step. Per step k it
 
 In real time (``mode:=realtime``) there is no barrier to hold: :meth:`begin_realtime` applies the
 faults due at the step the clock has reached and publishes their events at once (the launcher's
-signal lands a few ms later; the robot the fault hit is carried by the object from that step on,
+signal lands a few ms to a few hundred ms of wall time later; the robot the fault hit is carried by the object from that step on,
 :meth:`WorldModel.passive_velocities`, as in lockstep), and the failover is the agents' decision:
 :meth:`claim_seen` records, as ``master_silent`` / ``new_master`` events, each successor's claim the
 sim's admission accepts, with the detection delay from the moment the fault hit the old master (or,

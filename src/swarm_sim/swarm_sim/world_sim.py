@@ -26,7 +26,9 @@ Modes (parameter ``mode``):
     at t_k each robot runs the sample in force of its agent's newest command trajectory
     (``/robot_<i>/cmd_trajectory``, :class:`swarm_core.command_trajectory.TrajectoryFollower`), so a
     command that misses its period costs the agent's prediction error, not a period on the old
-    velocity; a robot whose agent sends none runs on its latest ``cmd_vel``.
+    velocity; a robot whose agent sends none runs on its latest ``cmd_vel``. Faults (``faults``) hit at
+    the step the clock reaches, without holding it; the agents fail over on their own
+    (:mod:`swarm_sim.sim_faults`), and the sim records each claim it accepts.
 
 The clock does not start until every expected node is matched (agents' cmd_vel/scan publishers and
 their status/poses/odometry subscriptions, the central node's publishers); after
@@ -148,7 +150,9 @@ class WorldSimNode(Node):
     ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
     ``markers_period`` (sim s between MarkerArrays, 0 = none), ``resend_period`` (s a lockstep step
     may stall before its state is re-sent, for a subscriber matched late), ``executor`` ("events" |
-    "single_threaded"). ``use_sim_time`` must stay false.
+    "single_threaded"), ``faults`` (str, comma-separated ``--fault`` specs), ``realtime_master_timeout``
+    (sim s, real time: the agents' failover timeout, used by the sim's admission to judge a claim;
+    -1 = :func:`swarm_core.realtime_margins.realtime_margins` at ``rate``). ``use_sim_time`` must stay false.
     """
 
     def __init__(self, **kwargs: Any) -> None:
