@@ -139,6 +139,8 @@ class Admission:
         self._master_heard: int | None = None  # last step the master in force acked
         self.realtime = bool(realtime)
         self._master_heard_s: float | None = None  # real time: when the master in force was last heard (sim s)
+        self._designated_s = 0.0  # real time: the stamp (sim s) of the designation in force
+        self._plan_stamps_s: deque[float] = deque(maxlen=64)  # real time: its newest plans' stamps (sim s)
 
     # --- set-up ------------------------------------------------------------------------------------
 
@@ -164,7 +166,11 @@ class Admission:
 
     def master_silent_s(self, now_s: float) -> float | None:
         """Real time: sim s since the master in force was last heard, at ``now_s`` (None before any term)."""
-        return None if self._master_heard_s is None else float(now_s) - self._master_heard_s
+        if self._master_heard_s is None:
+            return None
+        # heard *up to* now_s: a plan stamped after a claim (an old master that resumed and planned before it took
+        # the claim) does not make the claimant's timeout wrong
+        return float(now_s) - master_heard_s(self._designated_s, [t for t in self._plan_stamps_s if t <= now_s])
 
     @property
     def master_heard_at_s(self) -> float | None:
@@ -268,13 +274,16 @@ class Admission:
             self.held = Term(number=int(msg.term), master_id=int(msg.master_id), decided_step=0,
                              reason=str(msg.reason))
             self._master_heard = self._step_of(msg.header.stamp)  # a new term counts as heard when decided
-            self._master_heard_s = master_heard_s(convert.stamp_to_ns(msg.header.stamp) * 1e-9)
+            self._designated_s = convert.stamp_to_ns(msg.header.stamp) * 1e-9
+            self._plan_stamps_s.clear()
+            self._master_heard_s = master_heard_s(self._designated_s)
         else:
             kind = PLAN_KIND[topic]
             self.last_seq[kind] = max(self.last_seq[kind], int(msg.seq))
             if topic == topics.REGION and int(msg.seq) >= 2 and self._master_heard_s is not None:
                 # a Phase 2 plan of the term in force (accept_plan checked planner and term): the master is heard
-                self._master_heard_s = master_heard_s(self._master_heard_s, [convert.stamp_to_ns(msg.header.stamp) * 1e-9])
+                self._plan_stamps_s.append(convert.stamp_to_ns(msg.header.stamp) * 1e-9)
+                self._master_heard_s = master_heard_s(self._master_heard_s, [self._plan_stamps_s[-1]])
 
     # --- retry timer -------------------------------------------------------------------------------
 

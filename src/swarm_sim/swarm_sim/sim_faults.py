@@ -70,6 +70,8 @@ class SimFaults:
         self.claim: Term | None = None
         self.former_masters: set[int] = set()
         self._missed = (-1, 0)
+        #: real time: agent id -> sim s it resumed after a freeze (its robot waits for a command from after it)
+        self.resumed_s: dict[int, float] = {}
 
     @property
     def active(self) -> bool:
@@ -98,10 +100,24 @@ class SimFaults:
         before = len(self.health.events)
         self.health.begin_step(step, master_id)
         for ev in self.health.events[before:]:
+            if ev["kind"] == "resumed":
+                self.resumed_s[int(ev["agent"])] = float(ev["t_s"])
             if ev["kind"] == "resumed" and ev["agent"] in self.former_masters and ev["agent"] != master_id:
                 self.health.event(step, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw the newer term "
                                   f"({agent_name(master_id)}) and stepped down", agent=ev["agent"])
         return [i for i in range(self.n) if not self.health.acts(i)]
+
+    def stale_after_resume(self, newest_t0: dict[int, float | None]) -> list[int]:
+        """Real time: the resumed agents whose newest command trajectory (``newest_t0``: agent -> its stamp s,
+        None = none) is from before their resumption. Their robots keep free-wheeling until the agent, running
+        again, sends a command from after it: the trajectory held from before the freeze is seconds old, and
+        its last sample (held past its end) would drive the robot out of the formation (measured: 62 mm)."""
+        stale = []
+        for i, since in sorted(self.resumed_s.items()):
+            t0 = newest_t0.get(i)
+            if t0 is None or t0 < since - 1e-9:
+                stale.append(i)
+        return stale
 
     def claim_seen(self, old: Term, new: Term, decided_s: float, last_heard_s: float | None) -> None:
         """Real time: the admission accepted ``new`` (term + 1, stamped ``decided_s``) after ``old``; record the

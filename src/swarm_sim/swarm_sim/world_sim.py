@@ -698,8 +698,12 @@ class WorldSimNode(Node):
                 return
         self._decide_arrival()
         velocities = self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds)
-        if self._rt_silent:  # killed or frozen robots free-wheel, carried by the object (as in lockstep)
-            velocities = self.world.passive_velocities(velocities, self._rt_silent)
+        silent = self._rt_silent
+        if self.faults.resumed_s:  # back from a freeze: free-wheel until the agent commands from after it
+            newest = {i: (tr.t0 if (tr := self.follower.newest(i)) is not None else None) for i in self.faults.resumed_s}
+            silent = sorted(set(silent) | set(self.faults.stale_after_resume(newest)))
+        if silent:  # killed or frozen robots free-wheel, carried by the object (as in lockstep)
+            velocities = self.world.passive_velocities(velocities, silent)
         self._advance(velocities, named)
         assert self.wall_start is not None  # set before the real-time timer starts
         behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
