@@ -28,7 +28,9 @@ Modes (parameter ``mode``):
     at t_k each robot runs the sample in force of its agent's newest command trajectory
     (``/robot_<i>/cmd_trajectory``, :class:`swarm_core.command_trajectory.TrajectoryFollower`), so a
     command that misses its period costs the agent's prediction error, not a period on the old
-    velocity; a robot whose agent sends none runs on its latest ``cmd_vel``.
+    velocity; a robot whose agent sends none runs on its latest ``cmd_vel``. Faults (``faults``) hit at
+    the step the clock reaches, without holding it; the agents fail over on their own
+    (:mod:`swarm_sim.sim_faults`), and the sim records each claim it accepts.
 
 The clock does not start until every expected node is matched (agents' cmd_vel/scan publishers and
 their status/poses/odometry subscriptions, the central node's publishers); after
@@ -65,8 +67,9 @@ from swarm_core.command_trajectory import TrajectoryFollower
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
-from swarm_core.protocol import (LossAction, Schedule, Term, distance_to_target, load_counts, phase_after_replan,
-                                 phase_in_force, planner_in_charge)
+from swarm_core.protocol import (LossAction, Schedule, Term, distance_to_target, load_counts, master_heard_s,
+                                 phase_after_replan, phase_in_force, planner_in_charge)
+from swarm_core.realtime_margins import realtime_margins
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
@@ -100,6 +103,11 @@ _NS = 1_000_000_000
 def yaw_quaternion(yaw: float) -> Quaternion:
     """Rotation about z by ``yaw`` rad."""
     return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def _stamp_s(stamp: Time) -> float:
+    """A header stamp in s."""
+    return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
 def _endpoint_owner(namespace: str, name: str) -> str:
@@ -144,7 +152,9 @@ class WorldSimNode(Node):
     ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
     ``markers_period`` (sim s between MarkerArrays, 0 = none), ``resend_period`` (s a lockstep step
     may stall before its state is re-sent, for a subscriber matched late), ``executor`` ("events" |
-    "single_threaded"). ``use_sim_time`` must stay false.
+    "single_threaded"), ``faults`` (str, comma-separated ``--fault`` specs), ``realtime_master_timeout``
+    (sim s, real time: the agents' failover timeout, used by the sim's admission to judge a claim;
+    -1 = :func:`swarm_core.realtime_margins.realtime_margins` at ``rate``). ``use_sim_time`` must stay false.
     """
 
     def __init__(self, **kwargs: Any) -> None:
@@ -193,6 +203,7 @@ class WorldSimNode(Node):
         self._waiting_master_pub = False
         self._hold_timer: Timer | None = None
         self._fault_step_done = -1  # the last step whose faults and liveness were decided
+        self._rt_silent: list[int] = []  # real time: the robots faults silence at this step
         self._last_liveness_check = 0.0
         self._build_publishers()
         #: faults (launcher --fault) and lockstep liveness: who the barrier waits for (sim_faults)
@@ -200,8 +211,11 @@ class WorldSimNode(Node):
         # command messages pass the acceptance rules (swarm_core.admission) before the sim uses them;
         # rejected ones are published on /swarm/rejections and so marked in the bag
         self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected,
-                                   master_timeout_s=p.master_timeout, dt=p.dt,
-                                   lost=lambda: sorted(self.faults.health.lost))
+                                   master_timeout_s=p.master_timeout if self.mode == "lockstep" else self.rt_master_timeout,
+                                   dt=p.dt, lost=lambda: sorted(self.faults.health.lost),
+                                   realtime=self.mode == "realtime")
+        #: real time: per term, the stamps (sim s) of its designation and newest plan (the failover record)
+        self._term_heard_s: dict[int, float] = {}
         self.recorder: TopicRecorder | None = None
         self._build_recorder()
         self._publish_obstacles()
@@ -236,6 +250,7 @@ class WorldSimNode(Node):
         self.resend_period = float(self.declare_parameter("resend_period", 2.0).value)
         self.executor_kind = self.declare_parameter("executor", "events").value
         self.fault_specs = str(self.declare_parameter("faults", "").value)
+        self.rt_master_timeout = float(self.declare_parameter("realtime_master_timeout", -1.0).value)
         self.swarm_key = load_swarm_key(self)
         if self.executor_kind not in EXECUTORS:
             raise ConfigError("executor", f"unknown executor '{self.executor_kind}'", f"use one of: {', '.join(EXECUTORS)}")
@@ -253,6 +268,11 @@ class WorldSimNode(Node):
         if self.record and not out_dir:
             raise ConfigError("out_dir", "is empty but record is true", "pass out_dir:=runs/my_run or record:=false")
         self.params = self.scenario.params
+        if not (self.rt_master_timeout == -1.0 or (math.isfinite(self.rt_master_timeout) and self.rt_master_timeout > 0)):
+            raise ConfigError("realtime_master_timeout", f"must be > 0 s or -1 (derived), got {self.rt_master_timeout}",
+                              "pass realtime_master_timeout:=3.0")
+        if self.rt_master_timeout == -1.0:  # the agents' timeout at this rate (the launcher passes it to both)
+            self.rt_master_timeout = realtime_margins(self.rate, self.params.dt, self.params.replan_period).master_timeout
         self.seed = int(self.scenario.seed)
         self.out_dir = out_dir
         self.bag_dir = os.path.join(out_dir, "bag") if out_dir else ""
@@ -457,6 +477,9 @@ class WorldSimNode(Node):
     def _on_region(self, _topic: str, data: bytes, _ns: int) -> None:
         msg = deserialize_message(data, VirtualRegion)  # validated by the admission (convert.msg_to_region)
         self.regions[int(msg.seq)] = (np.array([msg.center.x, msg.center.y]), float(msg.radius), int(msg.mode))
+        if int(msg.seq) >= 2 and int(msg.term) in self._term_heard_s:
+            self._term_heard_s[int(msg.term)] = master_heard_s(self._term_heard_s[int(msg.term)],
+                                                               [_stamp_s(msg.header.stamp)])
         self._try_advance()
 
     def _on_load(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -466,7 +489,17 @@ class WorldSimNode(Node):
 
     def _on_master(self, _topic: str, data: bytes, _ns: int) -> None:
         msg = deserialize_message(data, MasterDesignation)
-        self.designations[int(msg.term)] = int(msg.master_id)
+        term, stamp_s = int(msg.term), _stamp_s(msg.header.stamp)
+        old = max(self.designations, default=0)
+        if self.mode == "realtime" and term > old >= 1:  # the agents failed over: record it as lockstep does
+            self.faults.claim_seen(Term(number=old, master_id=self.designations[old], decided_step=0),
+                                   Term(number=term, master_id=int(msg.master_id), decided_step=0, reason=str(msg.reason)),
+                                   stamp_s, self._term_heard_s.get(old))
+            self.faults.publish(lambda pub, m: self._pub(pub, m, self._sim_ns()))
+            self.get_logger().warning(f"failover: term {term} names {agent_name(int(msg.master_id))} (t = {stamp_s:.2f} s): "
+                                      f"{msg.reason}")
+        self._term_heard_s[term] = stamp_s
+        self.designations[term] = int(msg.master_id)
         self._try_advance()
 
     def _on_ack(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -535,6 +568,11 @@ class WorldSimNode(Node):
         self.step_started_wall = time.monotonic()
         if self.mode == "lockstep" and self.faults.active and self._begin_fault_step(k):
             return
+        if self.mode == "realtime" and self.faults.active:
+            # no barrier to hold: the faults due now hit, their events go out (the launcher signals), and the
+            # robots they silence are carried by the object from this step on (_realtime_tick)
+            self._rt_silent = self.faults.begin_realtime(k, self.master_id if self.in_force["master"] >= 1 else -1)
+            self.faults.publish(lambda pub, msg: self._pub(pub, msg, t_ns))
         self._publish_state(t_ns)
         if self.mode == "lockstep":
             self._decide_arrival()
@@ -680,7 +718,14 @@ class WorldSimNode(Node):
                 self._finish_failed(blocked_reason(seq))
                 return
         self._decide_arrival()
-        self._advance(self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds), named)
+        velocities = self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds)
+        silent = self._rt_silent
+        if self.faults.resumed_s:  # back from a freeze: free-wheel until the agent commands from after it
+            newest = {i: (tr.t0 if (tr := self.follower.newest(i)) is not None else None) for i in self.faults.resumed_s}
+            silent = sorted(set(silent) | set(self.faults.stale_after_resume(newest)))
+        if silent:  # killed or frozen robots free-wheel, carried by the object (as in lockstep)
+            velocities = self.world.passive_velocities(velocities, silent)
+        self._advance(velocities, named)
         assert self.wall_start is not None  # set before the real-time timer starts
         behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
         if behind > 1.0:
