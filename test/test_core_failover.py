@@ -242,6 +242,9 @@ def test_a_region_is_taken_only_under_the_term_in_force():
     stale = accept_plan("region", 9, 4, "robot_4", held, 8, term=1)
     assert stale.rejected and stale.reason == "stale_term"
     ahead = accept_plan("region", 9, 4, "robot_4", held, 8, term=3)
-    assert ahead.rejected and ahead.reason == "term_gap"
+    assert ahead.deferred and ahead.reason == "term_gap"  # its designation may come second: judged again then
+    early = accept_plan("region", 9, 0, "robot_0", held, 8, term=3)  # not yet the master in force: deferred too
+    assert early.deferred and not early.rejected
+    assert accept_plan("region", 2, 4, "robot_4", None, 1, term=1).deferred  # before term 1 itself is held
     old = accept_plan("region", 9, 3, "robot_3", held, 8, term=1)  # the frozen old master, back
     assert old.rejected and old.reason == "wrong_publisher"

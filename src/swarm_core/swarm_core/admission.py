@@ -26,7 +26,9 @@ accepted so far (``held``):
 Plans (``/swarm/region``, ``/swarm/goals``, ``/swarm/load``; :func:`accept_plan`): the Phase 1 plans
 (goals, load, region seq 1) only from the central node; a Phase 2 region (seq >= 2) only from the
 master of the highest accepted term, with ``planner_id`` naming that master; seqs only grow (a seq
-at or below the last accepted one is a replay).
+at or below the last accepted one is a replay). A region planned under a term above the one held is
+not judged yet but *deferred* until that term's designation is taken (the two travel on different
+topics, so a node can read the region first).
 
 Step acks (``/swarm/step_ack``, :func:`accept_ack`): the ack's ``node`` must be its writer (the sim
 then takes it only from the planner in charge, as before), so nobody can release the lockstep
@@ -65,7 +67,8 @@ REASONS: dict[str, str] = {
     "bad_master_id": "names no agent of the swarm",
     "stale_term": "a term below the one in force",
     "conflicting_term": "the term in force, naming another agent",
-    "term_gap": "a term above 1 while no designation is held",
+    "term_gap": "a term above the designations held (a designation above 1 with none held; a plan of a term "
+                "whose designation did not arrive in time)",
     "not_successor": "does not name the successor the succession rule gives",
     "master_alive": "claims a new term while the master in force is still heard",
     "no_designation": "a Phase 2 plan before any master is designated",
@@ -80,6 +83,7 @@ class Verdict(enum.Enum):
     ACCEPT = "accept"  # it takes effect
     DUPLICATE = "duplicate"  # the same decision again (a latched re-delivery): ignored, not counted
     REJECT = "reject"  # ignored, logged, counted and marked in the bag
+    DEFER = "defer"  # ahead of the designation held: kept, and judged again once that designation is taken
 
 
 @dataclasses.dataclass(frozen=True)
@@ -97,6 +101,10 @@ class Decision:
     @property
     def rejected(self) -> bool:
         return self.verdict is Verdict.REJECT
+
+    @property
+    def deferred(self) -> bool:
+        return self.verdict is Verdict.DEFER
 
 
 ACCEPT = Decision(Verdict.ACCEPT)
@@ -198,8 +206,10 @@ def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, hel
     designation (None before any); ``last_seq``: the highest seq of this kind accepted so far (0 =
     none). ``term``: the master term a Phase 2 region says it was planned under (0 = not given); it must
     be the term in force (:func:`swarm_core.protocol.plan_term_verdict`: a lower one is an old master's,
-    a higher one is ahead of the designation this node holds). Exact re-deliveries are the caller's to
-    drop before (they are duplicates, not replays).
+    rejected; a higher one is ahead of the designation this node holds: *deferred*, ``Verdict.DEFER``
+    with reason ``term_gap``, for the caller to judge again once it holds that term's designation, which
+    travels on another topic and may arrive second; a caller that never gets it rejects the plan as
+    ``term_gap``). Exact re-deliveries are the caller's to drop before (they are duplicates, not replays).
     """
     if kind not in PLAN_KINDS:
         raise ValueError(f"unknown plan kind {kind!r}; one of {PLAN_KINDS}")
@@ -215,6 +225,11 @@ def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, hel
             return _reject("wrong_planner", f"{name} names planner {planner_id}; the Phase 1 region is the "
                            "central node's (-1)")
     else:
+        if term and (held is None or plan_term_verdict(term, held.number) == "ahead"):
+            # the designation of its term is on another topic and may come second (seen after a freeze: the
+            # resumed old master read the new master's region before the designation naming it)
+            return Decision(Verdict.DEFER, "term_gap", f"{name} planned under term {term}, above the term held "
+                            f"({held.number if held else 'none'}): kept until that designation is taken")
         if held is None:
             return _reject("no_designation", f"{name} from {publisher} before any master designation")
         master = agent_name(held.master_id)

@@ -14,6 +14,8 @@ its writer: :func:`swarm_core.admission.accept_ack`) and its handlers. For each 
    against what it has accepted so far (the highest term, the last seq of each plan kind).
 
 Accepted samples go to the handler; a sample already decided (the same bytes again) is dropped;
+a region planned under a term above the designation held is deferred (``Verdict.DEFER``) and judged
+again each time a designation is taken, or rejected as ``term_gap`` after :data:`DEFER_TIMEOUT_S`;
 a rejected one is logged once (warning) and handed to ``on_reject`` (the world sim publishes it on
 ``/swarm/rejections``, which its recorder writes). The rules are ROS-free and in
 ``swarm_core.admission``; this module only gathers their inputs.
@@ -53,6 +55,11 @@ UNKNOWN_NODE_NAME = "_NODE_NAME_UNKNOWN_"
 
 #: Wall s a sample may wait for its writer to appear in the graph before it is rejected as unknown.
 IDENTIFY_TIMEOUT_S = 2.0
+#: Wall s a deferred plan (planned under a term above the one held) waits for that term's designation
+#: before it is rejected as ``term_gap``; the designation is sent just before the plan, so it is ms behind.
+DEFER_TIMEOUT_S = 2.0
+#: Deferred plans kept at most (the oldest is rejected beyond): a flood of plans of unknown terms stays bounded.
+DEFER_MAX = 64
 #: Wall s between retries while a sample waits for its writer.
 RETRY_PERIOD_S = 0.005
 #: Master liveness timeout (sim s) when the node passes none (``Params.master_timeout``'s default).
@@ -134,6 +141,9 @@ class Admission:
         self._decided: dict[str, set[str]] = {}
         self._names: dict[bytes, str] = {}
         self._queue: deque[tuple[str, bytes, Callable[[Any], None], float]] = deque()
+        #: plans of a term above the one held (swarm_core.admission Verdict.DEFER), in arrival order:
+        #: (topic, data, deliver, publisher, digest, wall s deferred)
+        self._deferred: deque[tuple[str, bytes, Callable[[Any], None], str | None, str, float]] = deque()
         self._timer: Timer | None = None
         self.dt = float(dt)
         self._master_heard: int | None = None  # last step the master in force acked
@@ -197,7 +207,9 @@ class Admission:
                 return
             self._queue.popleft()
             self._decide(topic, data, deliver, publisher)
-        self._cancel_timer()
+        self._expire_deferred()
+        if not self._deferred:
+            self._cancel_timer()
 
     def _identify(self, topic: str, data: bytes) -> str | None:
         tap = self._taps.get(topic)
@@ -223,16 +235,51 @@ class Admission:
             return  # the same sample again (latched re-delivery): decided once
         self._decided[topic].add(digest)
         msg, number, decision = self._judge(topic, data, publisher)
+        if decision.deferred:
+            self._deferred.append((topic, data, deliver, publisher, digest, time.monotonic()))
+            while len(self._deferred) > DEFER_MAX:
+                self._settle_deferred(self._deferred.popleft(), final=True)
+            self._ensure_timer()
+            return
+        self._settle(topic, msg, number, decision, deliver, publisher, digest)
+        if decision.accepted and topic == topics.MASTER:
+            self._judge_deferred()
+
+    def _settle(self, topic: str, msg: Any, number: int, decision: rules.Decision, deliver: Callable[[Any], None],
+                publisher: str | None, digest: str) -> None:
         if decision.accepted:
             self._record(topic, msg)
             deliver(msg)
-        elif decision.rejected:
+        elif decision.rejected or decision.deferred:  # a deferred one settled for good: its term never came
             self.rejected += 1
             self.node.get_logger().warning(
                 f"rejected {topic} {_NUMBER.get(topic, 'seq')} {number} from "
                 f"{publisher or 'an unidentified writer'}: {decision.reason} ({decision.detail})")
             if self.on_reject is not None:
                 self.on_reject(topic, publisher, decision, number, digest)
+
+    def _settle_deferred(self, item: tuple[str, bytes, Callable[[Any], None], str | None, str, float],
+                         final: bool) -> bool:
+        """Judge one deferred plan again; True when it is settled (accepted or rejected). ``final``: its wait
+        is over, so a plan still ahead of the designations held is rejected (``term_gap``)."""
+        topic, data, deliver, publisher, digest, _since = item
+        msg, number, decision = self._judge(topic, data, publisher)
+        if decision.deferred and not final:
+            return False
+        self._settle(topic, msg, number, decision, deliver, publisher, digest)
+        return True
+
+    def _judge_deferred(self) -> None:
+        """A designation was taken: judge the deferred plans again, in arrival order."""
+        waiting, self._deferred = self._deferred, deque()
+        for item in waiting:
+            if not self._settle_deferred(item, final=False):
+                self._deferred.append(item)
+
+    def _expire_deferred(self) -> None:
+        now = time.monotonic()
+        while self._deferred and now - self._deferred[0][5] >= DEFER_TIMEOUT_S:
+            self._settle_deferred(self._deferred.popleft(), final=True)
 
     def _judge(self, topic: str, data: bytes, publisher: str | None) -> tuple[Any, int, rules.Decision]:
         try:
