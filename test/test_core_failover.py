@@ -248,3 +248,20 @@ def test_a_region_is_taken_only_under_the_term_in_force():
     assert accept_plan("region", 2, 4, "robot_4", None, 1, term=1).deferred  # before term 1 itself is held
     old = accept_plan("region", 9, 3, "robot_3", held, 8, term=1)  # the frozen old master, back
     assert old.rejected and old.reason == "wrong_publisher"
+
+
+def test_a_node_that_left_the_graph_is_taken_as_killed_at_the_step_under_way_or_the_next():
+    from swarm_core.swarm_health import SwarmHealth
+
+    h = SwarmHealth(5, 0.05, [], master_timeout=0.3, agent_timeout=1.0)
+    assert not h.any_fault
+    assert h.died(2, 400, under_way=400) and not h.acts(2) and h.any_fault  # it had not commanded 400: dead at once
+    ev = h.events[-1]
+    assert ev["kind"] == "fault" and ev["step"] == 400 and ev["node"] == "" and "left the graph" in ev["detail"]
+    assert ev["fault"] == {"spec": "kill:agent=2@20", "kind": "kill", "target": "robot_2", "t_s": 20.0, "step": 400,
+                           "observed": True}
+    assert h.died(4, 401) and h.acts(4)  # it had commanded step 400: dead from 401
+    assert not h.died(4, 401) and not h.died(2, 402)  # once each
+    h.begin_step(401, 4)
+    assert not h.acts(4) and [e["step"] for e in h.events] == [400, 401]
+    assert h.summary()["faults"][1]["spec"] == "kill:agent=4@20.05"

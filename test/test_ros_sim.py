@@ -237,7 +237,9 @@ def test_central_exit_fails_the_mission_naming_it():
         h.close()
 
 
-def test_agent_exit_fails_the_mission_naming_it():
+def test_an_agent_that_exits_unasked_is_taken_as_killed_not_a_dead_mission():
+    """Issue 11: an agent node that leaves the graph with no fault injected is a kill at the step under way
+    (SwarmHealth.died), so the protocol's loss rules decide; the mission does not end "node died"."""
     h = Harness(offset=64)
     try:
         sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
@@ -247,8 +249,10 @@ def test_agent_exit_fails_the_mission_naming_it():
         h.executor.remove_node(node)
         h.nodes.remove(node)
         node.destroy_node()
-        h.spin_until(lambda: sim.done, 10.0, "the sim to notice that robot_2 left")
-        assert sim.exit_code == 1 and "robot_2" in sim.failure and "node died" in sim.failure
+        h.spin_until(lambda: 2 in sim.faults.health.dead, 10.0, "the sim to notice that robot_2 left")
+        (ev,) = [e for e in sim.faults.health.events if e["kind"] == "fault"]
+        assert ev["agent"] == 2 and ev["fault"]["observed"] and "left the graph" in ev["detail"], ev
+        assert not sim.done and not sim.faults.acts(2)
     finally:
         h.close()
 

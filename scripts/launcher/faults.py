@@ -49,8 +49,8 @@ class FaultInjector:
             ev = json.loads(data)
         except ValueError:
             return
-        if ev.get("kind") != "fault":
-            return
+        if ev.get("kind") != "fault" or ev.get("fault", {}).get("observed"):
+            return  # an observed death (a node that left the graph by itself) needs no signal
         key = f"{ev['fault']['spec']}@{ev['step']}"
         if key in self._done:
             return

@@ -51,7 +51,7 @@ from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
 
 from swarm_agent.map_replica import MapReplica
@@ -178,7 +178,7 @@ class AgentNode(Node):
         self._scan_pub = None
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
-        self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), AGENT_COMMAND_QOS)
         #: real time: the command as a short trajectory the robot side follows between messages (issue 7.3)
         self._traj_pub = None if self.lockstep else self.create_publisher(
             CommandTrajectory, topics.cmd_trajectory_topic(self.agent_id), COMMAND_QOS)
@@ -619,7 +619,8 @@ class AgentNode(Node):
         is the one transport problem known to cause that.
         """
         waits = []
-        status = self._statuses[min(self._statuses)] if self._statuses else None
+        pending = [k for k in self._statuses if k > self.last_step]
+        status = self._statuses[min(pending)] if pending else None
         if status is None:
             waits.append("a /swarm/status")
         else:
@@ -629,6 +630,12 @@ class AgentNode(Node):
                                     self._regions), ("master", status.master_term, self._designations)):
                 if seq and seq not in have:
                     waits.append(f"/swarm/{name} {seq}")
+            if (self.master is not None and not self.master.active and status.master_term >= self.master.term
+                    and (self._map_points is None
+                         or self._map_stamp_ns < self._plan_stamps.get(("goals", int(status.goals_seq)), 0))):
+                waits.append(f"the {topics.MAP_POINTS} of the goals in force")
+        if self.master is not None and self.master.active:
+            waits.extend(self.master.waits())
         if self.sensing_source == "simulated" and self._sensor is None:
             waits.append(f"the {topics.OBSTACLES} map")
         if not self._cmd_gate.ready():
@@ -648,6 +655,12 @@ class AgentNode(Node):
         At most ``MAX_RESENDS`` times per step and never after the mission ended, so a finished or
         hung run is not flooded; planners ignore duplicates.
         """
+        now = time.monotonic()
+        if self.last_step >= 0 and not self._ended_logged and now - self._last_progress >= WAIT_LOG_PERIOD and \
+                now - self._last_wait_log >= WAIT_LOG_PERIOD:
+            self._last_wait_log = now  # a stalled step says what this node waits for (the sim names who stalls)
+            self.get_logger().info(f"step {self.last_step + 1} not done after {now - self._last_progress:.0f} s: "
+                                   f"{self.startup_state()}")
         if self._last_scan is None or self._scan_pub is None or self._ended_logged or self._resends >= MAX_RESENDS:
             return
         if time.monotonic() - self._last_progress >= self.resend_period:

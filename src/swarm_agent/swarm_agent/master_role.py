@@ -145,6 +145,19 @@ class MasterRole:
         self._scans.drop_below(stamp_ns)
         self.try_finish()
 
+    def waits(self) -> list[str]:
+        """What the pending lockstep step waits for (one phrase each; empty when nothing is pending)."""
+        if self._pending is None:
+            return []
+        out = []
+        if not self._ack_gate.ready():
+            out.append("the step_ack subscribers to match")
+        held = self._scans.get(self._pending[1], {})
+        missing = [j for j in self._acting if j not in held]
+        if missing:
+            out.append(f"the scans of step {self._pending[0]} from {', '.join(agent_name(j) for j in missing[:6])}")
+        return out
+
     def try_finish(self) -> None:
         """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
         if self._claim_ack is not None and self._ack_gate.ready():

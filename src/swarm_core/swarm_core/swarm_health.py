@@ -10,7 +10,8 @@ records them here as events.
 Events (``summary.json`` ``events``, and the ``/swarm/events`` topic of a ROS run) are dicts with
 ``t_s``, ``step``, ``kind`` and ``detail``; kinds: ``fault`` (injected), ``resumed``,
 ``master_silent``, ``new_master``, ``stepped_down``, ``agent_lost``, ``replan``, ``continue``,
-``safe_stop``, ``central_lost``.
+``safe_stop``, ``central_lost``. A ``fault`` that nobody injected (a node of a ROS run that left the
+graph by itself, :meth:`SwarmHealth.died`) has ``"observed": true`` in its record.
 """
 
 from __future__ import annotations
@@ -53,6 +54,8 @@ class SwarmHealth:
         self.last_cmd = {i: -1 for i in range(self.n)}
         self.planner_ack = -1  # last step the planner in charge (of the term in force) acked
         self.events: list[dict[str, Any]] = []
+        self.step = -1  # the step begun last (begin_step)
+        self._why: dict[Fault, str] = {}  # observed deaths: how each was seen
 
     # --- events -------------------------------------------------------------------------------------
     def event(self, step: int, kind: str, detail: str, **extra: Any) -> dict[str, Any]:
@@ -68,34 +71,70 @@ class SwarmHealth:
     def begin_step(self, step: int, master_id: int) -> None:
         """Apply the faults due before the data of ``step`` (the master resolved to ``master_id``) and end
         the freezes that are over."""
+        self.step = int(step)
         for i, until in sorted(self.frozen.items()):
             if until <= step:
                 del self.frozen[i]
                 state = "declared lost, it stands by" if i in self.lost else "it acts again"
                 self.event(step, "resumed", f"{agent_name(i)} resumes after its freeze; {state}", agent=i)
         while self._pending and self._pending[0].step(self.dt) <= step:
-            f = self._pending.pop(0)
-            who = f.agent_id if f.target == "agent" else (master_id if f.target == "master" else -1)
-            node = f.node_name(master_id)
-            record = {"spec": f.spec, "kind": f.kind, "target": node or None, "t_s": f.t_s, "step": int(step)}
-            if f.target == "central":
-                self.central_dead = True
-                self.event(step, "fault", f"{f.spec}: central killed", fault=record, node=node)
-                continue
-            if who < 0:
-                self.event(step, "fault", f"{f.spec}: no master in force, nothing hit", fault=record, node="")
-                continue
-            if f.kind == "kill":
-                self.dead.add(who)
-                self.frozen.pop(who, None)
-                self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who, fault=record, node=node)
-            else:
-                resume = f.resume_step(self.dt)
-                assert resume is not None
-                if who not in self.dead:
-                    self.frozen[who] = max(resume, self.frozen.get(who, resume))
-                self.event(step, "fault", f"{f.spec}: {agent_name(who)} frozen until t = {resume * self.dt:.2f} s",
-                           agent=who, fault=record, node=node, resume_step=resume)
+            self._apply(self._pending.pop(0), step, master_id)
+
+    def died(self, agent_id: int, step: int, under_way: int | None = None, why: str = "left the graph") -> bool:
+        """Agent ``agent_id``'s node left the graph and no fault did it (its process crashed, or was killed by
+        hand): from the data of ``step`` on it is taken as killed, exactly as ``kill:agent=<id>@<step dt>``
+        (the caller passes the step under way when the agent has not commanded it yet, else the next one),
+        and the liveness rules decide from there. ``under_way``: the step under way (default: the last
+        :meth:`begin_step`; a run without faults does not call it). The ``fault`` event says ``observed``
+        and names no node (nobody is to send a signal). False (nothing recorded) when it is already dead or
+        declared lost. ``why``: how its death was seen, for the event's detail."""
+        agent_id, step = int(agent_id), int(step)
+        if agent_id in self.dead or agent_id in self.lost or \
+                any(f.kind == "kill" and f.target == "agent" and f.agent_id == agent_id for f in self._pending):
+            return False
+        fault = Fault(kind="kill", target="agent", t_s=round(step * self.dt, 9), agent_id=agent_id, observed=True)
+        self.faults.append(fault)
+        self._why[fault] = why
+        now = self.step if under_way is None else int(under_way)
+        if step <= now:  # the step under way: it does not act at it
+            self.step = max(self.step, now)
+            self._apply(fault, now, -1)
+        else:
+            self._pending.append(fault)
+            self._pending.sort(key=lambda f: f.t_s)
+        return True
+
+    def _apply(self, f: Fault, step: int, master_id: int) -> None:
+        """Fault ``f`` hits at ``step`` (``master`` resolved to ``master_id``): record it, mark its target."""
+        who = f.agent_id if f.target == "agent" else (master_id if f.target == "master" else -1)
+        node = f.node_name(master_id)
+        record: dict[str, Any] = {"spec": f.spec, "kind": f.kind, "target": node or None, "t_s": f.t_s,
+                                  "step": int(step)}
+        if f.observed:
+            record["observed"] = True
+            self.dead.add(who)
+            self.frozen.pop(who, None)
+            self.event(step, "fault", f"{agent_name(who)} {self._why.get(f, 'left the graph')} (no fault injected "
+                       f"it): taken as killed at t = {step * self.dt:.2f} s", agent=who, fault=record, node="")
+            return
+        if f.target == "central":
+            self.central_dead = True
+            self.event(step, "fault", f"{f.spec}: central killed", fault=record, node=node)
+            return
+        if who < 0:
+            self.event(step, "fault", f"{f.spec}: no master in force, nothing hit", fault=record, node="")
+            return
+        if f.kind == "kill":
+            self.dead.add(who)
+            self.frozen.pop(who, None)
+            self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who, fault=record, node=node)
+        else:
+            resume = f.resume_step(self.dt)
+            assert resume is not None
+            if who not in self.dead:
+                self.frozen[who] = max(resume, self.frozen.get(who, resume))
+            self.event(step, "fault", f"{f.spec}: {agent_name(who)} frozen until t = {resume * self.dt:.2f} s",
+                       agent=who, fault=record, node=node, resume_step=resume)
 
     def acts(self, agent_id: int) -> bool:
         """Agent ``agent_id`` runs at this step: not dead, not frozen, not declared lost."""

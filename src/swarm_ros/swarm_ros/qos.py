@@ -4,6 +4,14 @@
   is replaced by the next one; in lockstep agents re-send the current step's scan while the step is
   stalled, so a dropped datagram cannot dead-lock the barrier.
 * ``COMMAND_QOS`` cmd_vel: reliable, volatile, depth 10: every command must arrive.
+  ``AGENT_COMMAND_QOS`` is the agent's own cmd_vel writer: the same, offering automatic liveliness with a
+  lease of :data:`COMMAND_LIVELINESS_LEASE_S`, so a reader learns within about a second that the agent's
+  process is gone or stopped (Fast DDS asserts it from its own C++ thread every 2/3 of the lease, whatever
+  the Python side is doing; the participant lease, 20 s by default, is what the graph would take). Any
+  reader with the default (infinite) requested lease stays compatible, but only a reader that requests
+  a finite lease is told (Fast DDS checks the reader's lease): ``LIVELINESS_WATCH_QOS`` is world_sim's
+  extra best-effort, depth-1 reader per agent that does (measured here: a SIGKILLed writer reported
+  not alive 1 s after the kill; the graph still listed it 14 s later).
 * ``STATE_QOS`` poses, odometry, status, object: reliable, volatile, depth 10.
 * ``LATCHED_QOS`` goals, regions, master designation, load, obstacles: reliable, transient local,
   depth 1, so a late joiner still receives the plan in force. ``LATCHED_SUB_QOS`` is the matching
@@ -23,7 +31,8 @@ This module is the single source of the swarm's QoS: every node imports it.
 
 from __future__ import annotations
 
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
+from rclpy.duration import Duration
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
 _RELIABLE = ReliabilityPolicy.RELIABLE
@@ -39,6 +48,14 @@ def _keep_last(depth: int, reliability: ReliabilityPolicy, durability: Durabilit
 
 SENSOR_QOS: QoSProfile = qos_profile_sensor_data
 COMMAND_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
+#: Wall s: the liveliness lease the agent's cmd_vel writer offers (AGENT_COMMAND_QOS).
+COMMAND_LIVELINESS_LEASE_S = 1.0
+AGENT_COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=_RELIABLE,
+                               durability=_VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
+                               liveliness_lease_duration=Duration(seconds=COMMAND_LIVELINESS_LEASE_S))
+LIVELINESS_WATCH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=_BEST_EFFORT,
+                                  durability=_VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
+                                  liveliness_lease_duration=Duration(seconds=COMMAND_LIVELINESS_LEASE_S))
 STATE_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
 LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)

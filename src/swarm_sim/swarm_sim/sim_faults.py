@@ -24,13 +24,17 @@ signal lands a few ms to a few hundred ms of wall time later; the robot the faul
 sim's admission accepts, with the detection delay from the moment the fault hit the old master (or,
 with no fault, from its last plan's stamp). Agent loss is not decided in real time (the killed robot
 is known from the fault; a live agent is never declared lost).
+
+A node that leaves the graph with no fault injected (its process crashed or was killed by hand) is taken
+as killed at the step under way (:meth:`died`), in lockstep and in real time, and the same rules decide
+from there: a dead master fails over, a dead agent is lost after ``agent_timeout``.
 """
 
 from __future__ import annotations
 
 import json
 import time
-from typing import Any
+from typing import Any, Callable
 
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -72,6 +76,8 @@ class SimFaults:
         self._missed = (-1, 0)
         #: real time: agent id -> sim s it resumed after a freeze (its robot waits for a command from after it)
         self.resumed_s: dict[int, float] = {}
+        #: agent id -> wall s (monotonic) its injected freeze ended (its writer's liveliness takes a moment to return)
+        self.resumed_wall: dict[int, float] = {}
 
     @property
     def active(self) -> bool:
@@ -87,12 +93,23 @@ class SimFaults:
         out = begin_fault_step(self.health, world, step, phase, self.params, term, self.claim is not None,
                                central_in_charge, self.former_masters)
         for ev in self.health.events[before:]:
+            if ev["kind"] == "resumed":
+                self.resumed_wall[int(ev["agent"])] = time.monotonic()
             if ev["kind"] == "fault" and ev.get("node"):
                 self.hold.add(f"{ev['fault']['spec']}@{ev['step']}")
                 self._hold_since = time.monotonic()
         if out.claim is not None:
             self.claim = out.claim
         return out
+
+    def died(self, agents: dict[int, str], step: int, done: Callable[[int], bool]) -> list[int]:
+        """``agents`` (id -> how its death was seen) are gone with no fault injected (:meth:`SwarmHealth.died`):
+        each is taken as killed from ``step`` (the step under way) unless its part of it is ``done`` (then from
+        ``step + 1``). The fault machinery is on from then (a run without faults is untouched until a node
+        dies). Returns the agents recorded (not those already dead or lost); their events go out with the
+        next :meth:`publish`."""
+        return [i for i, why in agents.items()
+                if self.health.died(i, step + 1 if done(i) else step, under_way=step, why=why)]
 
     def begin_realtime(self, step: int, master_id: int) -> list[int]:
         """Real time: apply the faults due at ``step`` (the master in force is ``master_id``, -1 = none) and
@@ -102,6 +119,7 @@ class SimFaults:
         for ev in self.health.events[before:]:
             if ev["kind"] == "resumed":
                 self.resumed_s[int(ev["agent"])] = float(ev["t_s"])
+                self.resumed_wall[int(ev["agent"])] = time.monotonic()
             if ev["kind"] == "resumed" and ev["agent"] in self.former_masters and ev["agent"] != master_id:
                 self.health.event(step, "stepped_down", f"{agent_name(ev['agent'])} resumed, saw the newer term "
                                   f"({agent_name(master_id)}) and stepped down", agent=ev["agent"])

@@ -41,6 +41,7 @@ Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad param
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -50,10 +51,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -81,7 +83,7 @@ from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
-from swarm_ros.qos import EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.sim_faults import SimFaults
@@ -138,6 +140,9 @@ class _Barrier:
         self.ready_since = None
 
 
+#: Wall s a cmd_vel writer stays without liveliness (after its lease ran out) before its agent is taken as dead.
+LIVELINESS_GRACE_S = 2.0
+
 class WorldSimNode(Node):
     """The world: integration, object and fragility model, mission phase, ``/clock`` and the recording.
 
@@ -188,6 +193,7 @@ class WorldSimNode(Node):
         self.plan_center: np.ndarray | None = None
         self._goals_region = -1
         self._published_step = -1
+        self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
         self._last_wait_log = 0.0
         self.last_publish_wall = time.monotonic()
         self.resends = 0
@@ -343,6 +349,13 @@ class WorldSimNode(Node):
                 cb = (lambda data, h=hook, t=topic: h(t, data, self._sim_ns())) if hook else (lambda data: None)
                 self.create_subscription(get_message(typ), topic, cb, qos, raw=True)
         self._subs = {sub.topic_name: sub for sub in self.subscriptions}
+        # each agent's cmd_vel writer offers a liveliness lease (qos.AGENT_COMMAND_QOS); a second reader that
+        # requests it (the reader's lease is the one Fast DDS checks) is how the sim learns within about a
+        # second that an agent's process is gone or stopped: the graph keeps a SIGKILLed participant ~20 s
+        for i in range(self.n):
+            self.create_subscription(TwistStamped, topics.cmd_vel_topic(i), lambda _data: None, LIVELINESS_WATCH_QOS,
+                                     raw=True, event_callbacks=SubscriptionEventCallbacks(
+                                         liveliness=functools.partial(self._on_liveliness, i)))
 
     def _admitted(self, handler: Any) -> Any:
         """A recorder hook that passes the sample through the acceptance rules before ``handler``."""
@@ -814,12 +827,17 @@ class WorldSimNode(Node):
                 return
         if now - self._last_liveness_check >= 1.0:
             self._last_liveness_check = now
-            gone = [i for i in range(self.n) if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0
-                    and i not in self.faults.health.dead and i not in self.faults.health.lost]
+            gone = {i: (f"left the graph (no publisher on {topics.cmd_vel_topic(i)})"
+                        if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0 else
+                        f"stopped asserting its {topics.cmd_vel_topic(i)} liveliness "
+                        f"({now - self._not_alive_since[i]:.1f} s past the {COMMAND_LIVELINESS_LEASE_S:g} s lease)")
+                    for i in range(self.n)
+                    if (self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0 or self._writer_gone(i, now))
+                    and i not in self.faults.health.dead and i not in self.faults.health.lost}
             if gone:
-                self._finish_failed(f"node died: {', '.join(agent_name(i) for i in gone[:8])} left the graph "
-                                    f"(no publisher on {topics.cmd_vel_topic(gone[0])})")
-                return
+                self._node_died(gone)
+                if self.done:
+                    return
             if self.expect_central and self._planner_in_charge() == CENTRAL and \
                     self.count_publishers(topics.GOALS) == 0 and not self.faults.health.central_dead:
                 self._finish_failed("central node exited: Phase 1 planning failed (see its log)")
@@ -844,6 +862,47 @@ class WorldSimNode(Node):
                 silent.append(f"{self._planner_in_charge()} (no step ack)")
             self._finish_failed(f"node died or stalled: no progress for {self.step_timeout:.0f} s at step {b.step}; "
                                 f"waiting for {', '.join(silent[:8]) or 'plans named in the ack'}")
+
+    def _on_liveliness(self, i: int, status: Any) -> None:
+        """Liveliness of agent ``i``'s cmd_vel writer changed (``status.alive_count`` writers alive now)."""
+        if int(status.alive_count) > 0:
+            if self._not_alive_since.pop(i, None) is not None:
+                self.get_logger().info(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer is alive again")
+        elif i not in self._not_alive_since:
+            self._not_alive_since[i] = time.monotonic()
+            self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
+                                      f"(lease {COMMAND_LIVELINESS_LEASE_S:g} s): its process is gone or stopped")
+
+    def _writer_gone(self, i: int, now: float) -> bool:
+        """Agent ``i``'s cmd_vel writer has not asserted its liveliness for LIVELINESS_GRACE_S past its lease and the
+        agent is not frozen by an injected fault (nor just back from one): its process is gone or stopped, though
+        the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python side
+        does not lose it)."""
+        since = self._not_alive_since.get(i)
+        if since is None or now - since < LIVELINESS_GRACE_S or i in self.faults.health.frozen:
+            return False
+        return now - self.faults.resumed_wall.get(i, -math.inf) >= 2 * LIVELINESS_GRACE_S + COMMAND_LIVELINESS_LEASE_S
+
+    def _node_died(self, gone: dict[int, str]) -> None:
+        """Agents whose nodes left the graph with no fault injected: taken as killed (SimFaults.died) at the step
+        under way (lockstep: the next one for an agent whose part of it is in, its command and, if it is the
+        planner in charge, its ack; real time: the next step),
+        the barrier stops waiting for them, and the protocol decides from there as for an injected kill."""
+        b = self.barrier
+        lockstep = self.mode == "lockstep"
+        step = max(0, b.step if lockstep else int(self.world.step_index) + 1)
+        acker = self.faults.ack_from(self._planner_in_charge())
+
+        def done(i: int) -> bool:  # its part of the step under way is in: its command, and its ack if it acks
+            return lockstep and not np.isnan(b.cmds[i, 0]) and not (acker == agent_name(i) and b.ack is None)
+
+        for i in self.faults.died(gone, step, done):
+            k = step + 1 if done(i) else step
+            self.get_logger().warning(f"{agent_name(i)} {gone[i]} and no fault injected it: taken as killed from "
+                                      f"step {k} (t = {k * self.params.dt:.2f} s)")
+        self.faults.publish(lambda pub, msg: self._pub(pub, msg, step * self.dt_ns))
+        if lockstep:
+            self._try_advance()
 
     def _finish_failed(self, reason: str, publish: bool = True) -> None:
         self._finish(MissionPhase.FAILED, reason, publish)

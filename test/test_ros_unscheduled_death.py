@@ -1,0 +1,113 @@
+"""A death nobody injected (issue 11's opening example): the master's process SIGKILLed by hand.
+
+No ``--fault`` is given. During Phase 2 the test itself SIGKILLs the process of the master in force
+(``--agents-per-process 1``: exactly that robot). The world sim sees its cmd_vel writer stop asserting
+its liveliness (``swarm_ros.qos.AGENT_COMMAND_QOS``; the graph would take ~20 s), takes it
+as ``kill:agent=<id>`` at the step under way (``swarm_core.swarm_health.SwarmHealth.died``), and from
+there the protocol decides as for an injected kill: the successor claims term 2 after
+``master_timeout`` and the mission arrives. The run then agrees with the headless runner given that
+same fault (``kill:agent=<id>@<t>``, t read from the run's own fault event): outcome, terms, events,
+failover, times to 1e-9.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import sys
+import time
+from pathlib import Path
+
+from launcher_harness import ROOT, child_pids, kill_group, pid_alive, start_launcher
+
+sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+
+from swarm_core.faults import parse_faults  # noqa: E402
+from swarm_core.mission import HeadlessMission  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+
+N = 6
+SETS = {"target": [40, 40]}
+
+
+def _wait_for(cond, timeout: float, what: str):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = cond()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def _agent_pids(pids: list[int]) -> dict[int, int]:
+    """agent id -> PID of its process (``-p agent_id:=<i>`` on its command line)."""
+    out = {}
+    for pid in pids:
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        for arg in cmd:
+            m = re.fullmatch(rb"agent_id:=(\d+)", arg)
+            if m:
+                out[int(m.group(1))] = pid
+    return out
+
+
+def _master(log_dir: Path) -> int | None:
+    for path in sorted(log_dir.glob("robot_*.log")):
+        if "designated master, term 1" in path.read_text(errors="replace"):
+            return int(path.stem.split("_")[1])
+    return None
+
+
+def test_master_sigkilled_by_hand_fails_over_and_arrives_as_headless_with_that_kill(tmp_path):
+    from ros_harness import domain_id
+
+    out = tmp_path / "run"
+    args = ["--scenario", "open_field", "--agents", str(N), "--seed", "1", "--rate", "0", "--agents-per-process",
+            "1", "--out", str(out), "--domain-id", str(domain_id(71)), "--set", "target=[40, 40]"]
+    proc, err = start_launcher(args, tmp_path / "stderr.txt")
+    try:
+        stderr = tmp_path / "stderr.txt"
+        text = _wait_for(lambda: (t := stderr.read_text(errors="replace")) and "(PIDs " in t and t, 240,
+                         "the launcher's PID line")
+        pids = _agent_pids(child_pids(text))
+        assert sorted(pids) == list(range(N)), text[-2000:]
+        master = _wait_for(lambda: _master(out / "logs"), 300, "the master's designation")
+        time.sleep(1.0)  # some Phase 2 steps (lockstep: wall time only sets how many)
+        os.kill(pids[master], signal.SIGKILL)
+        code = proc.wait(timeout=900)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text(errors="replace")
+    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    import json
+
+    ros = json.loads((out / "summary.json").read_text())
+    assert code == 0, text[-3000:]
+    (fault,) = ros["faults"]
+    assert fault["observed"] and fault["kind"] == "kill" and fault["target"] == f"robot_{master}"
+    assert ros["reached_target"] and ros["master_term"] == 2 and ros["object_intact"]
+    kinds = [e["kind"] for e in ros["events"]]
+    assert kinds[:3] == ["fault", "master_silent", "new_master"], kinds
+    assert "no fault injected it" in ros["events"][0]["detail"]
+
+    # the headless runner, given the same kill at the step the sim took it
+    scen = load_scenario("open_field", n_agents=N, seed=1, overrides=SETS)
+    spec = f"kill:agent={master}@{fault['t_s']:g}"
+    head = HeadlessMission(scen, seed=1, faults=parse_faults([spec], N)).run().summary
+    for key in ("reached_target", "object_broken", "failure_reason", "collisions", "steps", "master_id",
+                "master_term", "regions", "failovers", "agents_lost"):
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    for key in ("phase1_time_s", "sim_time_s", "total_time_s"):
+        assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
+    for key in ("max_strain", "min_clearance"):
+        assert math.isclose(ros[key], head[key], rel_tol=1e-9, abs_tol=1e-12), (key, ros[key], head[key])
+    (hf,) = head["faults"]
+    assert {k: v for k, v in fault.items() if k != "observed"} == {**hf, "spec": spec}
+    assert [(e["kind"], e["step"]) for e in ros["events"]] == [(e["kind"], e["step"]) for e in head["events"]]
