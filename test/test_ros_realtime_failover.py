@@ -66,3 +66,34 @@ def test_master_sigkilled_mid_phase_2_in_real_time_fails_over_to_term_2_and_arri
     kinds = [e["kind"] for e in summary["events"]]
     assert kinds[:3] == ["fault", "master_silent", "new_master"], kinds
     assert summary["rejected"] == {}, summary["rejected"]
+
+
+def test_master_frozen_5_s_in_real_time_steps_down_on_resuming_and_the_object_stays_intact(tmp_path: Path) -> None:
+    """``freeze:master@38+5``: term 2 takes over while the master is stopped; on resuming, the old master finds
+    itself silent past the timeout, takes the queued designation before it plans again and steps down
+    (before, it planned once more under term 1, its robot drove to that plan and the object broke)."""
+    out = tmp_path / "run"
+    args = ["--scenario", "open_field", "--agents", "6", "--seed", "1", "--rate", "1", "--agents-per-process", "1",
+            "--set", "target=[40, 40]", "--fault", f"freeze:master@{KILL_AT_S:g}+5", "--out", str(out),
+            "--domain-id", str(_domain(54))]
+    proc, err = start_launcher(args, tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=900)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text(errors="replace")
+    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    assert "Traceback" not in text, text[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    print(f"\nreal-time freeze (load {os.getloadavg()[0]:.1f}): code {code}, reason {summary.get('failure_reason')!r}, "
+          f"events {[(e['kind'], e['t_s']) for e in summary.get('events', [])]}, max strain {summary.get('max_strain')}")
+    assert code == 0, (summary.get("failure_reason"), text[-3000:])
+    assert summary["reached_target"] and summary["object_intact"] and summary["master_term"] == 2
+    kinds = [e["kind"] for e in summary["events"]]
+    assert kinds == ["fault", "master_silent", "new_master", "resumed", "stepped_down"], kinds
+    assert [fo["term"] for fo in summary["failovers"]] == [2]  # one master per term
+    victim = summary["faults"][0]["target"]
+    log = (out / "logs" / f"{victim}.log").read_text(errors="replace")
+    assert "master role ends (designation term 2" in log  # it stepped down (before or while re-syncing)
+    assert "planning again" not in log  # it did not plan under term 1 after resuming

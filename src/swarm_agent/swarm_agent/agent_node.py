@@ -26,6 +26,7 @@ axes stay parallel to ``world`` (heading beta constant).
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
@@ -202,6 +203,8 @@ class AgentNode(Node):
         self._last_drain = -float("inf")
         self._started_wall = time.monotonic()
         self._last_wait_log = self._started_wall
+        self._resync_since_ns: int | None = None  # real time: a master back from a silence, re-syncing since (ns)
+        self._resynced_s = -math.inf  # real time: when its last re-sync ended (sim s)
         if self.lockstep:
             self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
             self._startup_timer = self.create_timer(STARTUP_PERIOD, self._startup_tick,
@@ -705,9 +708,36 @@ class AgentNode(Node):
         if self.master is not None and self.master.active:
             if scan is not None:
                 self.master.add_own_scan(scan)
-            if self._designation_settled(stamp_ns):
+            if self._designation_settled(stamp_ns) and self._master_may_plan(stamp_ns):
                 self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
         self._maybe_claim_realtime(stamp_ns, status)
+
+    def _master_may_plan(self, stamp_ns: int) -> bool:
+        """Real time: a master that has itself been silent for the master timeout (the rule the others judge it
+        by, :func:`swarm_core.protocol.master_timeout` on the stamps of its designation and plans: it was frozen
+        or starved) may have been replaced while it was away. It takes every queued designation first, and
+        plans again only after 2 plan latencies of sample time without seeing a newer term (it steps down at
+        once when it does). Without this, a master resumed after a freeze planned once more under its old term
+        before it read the successor's designation, and its own robot drove to that plan (62 mm, broken)."""
+        assert self.master is not None
+        heard = self.admission.master_heard_at_s
+        if self._resync_since_ns is None:
+            if heard is None or not master_timeout(max(heard, self._resynced_s), stamp_ns * 1e-9,
+                                                   self.rt_master_timeout):
+                return True
+            self._resync_since_ns = stamp_ns
+            self.get_logger().warning(f"master (term {self.master.term}) silent since t = {heard:.2f} s (now "
+                                      f"{stamp_ns * 1e-9:.2f} s): taking queued designations before planning again")
+        self.take_queued_latched()
+        if not self.master.active:
+            self._resync_since_ns = None
+            return False
+        if stamp_ns - self._resync_since_ns < 2 * self.plan_latency_ns:
+            return False
+        self._resync_since_ns = None
+        self._resynced_s = stamp_ns * 1e-9  # heard as of now: its next plan follows
+        self.get_logger().info(f"master (term {self.master.term}): no newer term seen; planning again")
+        return True
 
     def _designation_settled(self, stamp_ns: int) -> bool:
         """Real time: True once the master's designation is 2 plan latencies old on the sample clock.
