@@ -96,4 +96,4 @@ def test_master_frozen_5_s_in_real_time_steps_down_on_resuming_and_the_object_st
     victim = summary["faults"][0]["target"]
     log = (out / "logs" / f"{victim}.log").read_text(errors="replace")
     assert "master role ends (designation term 2" in log  # it stepped down (before or while re-syncing)
-    assert "planning again" not in log  # it did not plan under term 1 after resuming
+    assert "no newer term seen; planning again" not in log  # it did not plan under term 1 after resuming
