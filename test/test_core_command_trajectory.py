@@ -35,6 +35,16 @@ def test_trajectory_sample_in_force_is_zero_order_hold_from_its_stamp():
         CommandTrajectory(0.0, 0.0, v)
 
 
+def test_a_robot_whose_trajectory_ran_out_is_named_so_the_sim_lets_it_free_wheel():
+    f = TrajectoryFollower(2)
+    assert f.ended(0.0) == []  # no trajectory yet: not "ended" (the fallback drives it)
+    f.offer(0, CommandTrajectory(1.0, 0.05, np.ones((4, 2))))  # samples over [1.00, 1.20)
+    f.offer(1, CommandTrajectory(1.0, 0.05, np.ones((40, 2))))
+    assert f.ended(1.15) == [] and f.ended(1.20) == [0] and f.ended(3.00) == [0, 1]
+    f.offer(0, CommandTrajectory(1.25, 0.05, np.ones((4, 2))))  # a newer command: it drives again
+    assert f.ended(1.30) == []
+
+
 def test_follower_runs_the_newest_trajectory_and_ignores_old_or_repeated_stamps():
     f = TrajectoryFollower(2)
     fallback = np.array([[9.0, 9.0], [7.0, 7.0]])

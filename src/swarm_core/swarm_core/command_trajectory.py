@@ -253,6 +253,19 @@ class TrajectoryFollower:
                 return traj
         return None
 
+    def ended(self, t: float) -> list[int]:
+        """The robots whose trajectory in force at ``t`` s has run out (its agent sent nothing newer for a whole
+        horizon: dead, stopped, or starved that long). world_sim lets them free-wheel (carried by the object,
+        :meth:`WorldModel.passive_velocities`, as a silent robot in lockstep) instead of driving the last
+        sample on: measured, a SIGKILLed master's robot held its last sample and tore the object (17 mm)
+        before its death was detected."""
+        out = []
+        for i in range(self.n):
+            traj = self.in_force(i, t)
+            if traj is not None and traj.index_at(t) >= traj.horizon:
+                out.append(i)
+        return out
+
     def velocities(self, t: float, fallback: np.ndarray) -> np.ndarray:
         """``(n, 2)`` m/s over the period starting at ``t`` s; ``fallback`` ``(n, 2)`` for robots without one."""
         out = np.array(fallback, dtype=np.float64, copy=True).reshape(self.n, 2)

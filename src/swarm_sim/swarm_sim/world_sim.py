@@ -732,7 +732,7 @@ class WorldSimNode(Node):
                 return
         self._decide_arrival()
         velocities = self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds)
-        silent = self._rt_silent
+        silent = sorted(set(self._rt_silent) | set(self.follower.ended(self.world.step_index * self.dt_ns * 1e-9)))
         if self.faults.resumed_s:  # back from a freeze: free-wheel until the agent commands from after it
             newest = {i: (tr.t0 if (tr := self.follower.newest(i)) is not None else None) for i in self.faults.resumed_s}
             silent = sorted(set(silent) | set(self.faults.stale_after_resume(newest)))
