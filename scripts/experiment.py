@@ -279,19 +279,72 @@ def figures(rows: list[dict], strategies: list[str], agents: list[int], out: str
     return paths
 
 
+def _main_ros(specs: list[dict], args: argparse.Namespace, wall0: float) -> int:
+    """``--ros``: every spec headless and through ROS lockstep (:mod:`experiment_ros`); 0 when all agree, 1 if not."""
+    import experiment_ros  # noqa: PLC0415
+
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    print(f"experiment.py --ros: {len(specs)} runs, each headless then through scripts/launch_swarm.py --rate 0 "
+          "(one at a time)", file=sys.stderr)
+    signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        from pathlib import Path  # noqa: PLC0415
+
+        rows, text = experiment_ros.run(specs, Path(out), args.domain_id)
+    except KeyboardInterrupt:
+        print("\nexperiment.py --ros: interrupted; the launcher stopped every node", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - wall0
+    header = f"# Headless vs ROS lockstep\n\n{len(rows)} runs, wall {wall:.0f} s\n\n"
+    with open(os.path.join(out, "ros_check.md"), "w", encoding="utf-8") as fh:
+        fh.write(header + text)
+    with open(os.path.join(out, "ros_check.json"), "w", encoding="utf-8") as fh:
+        json.dump(rows, fh, indent=1)
+    print(header + text)
+    bad = sum(not r["agree"] for r in rows)
+    print(f"wrote {os.path.join(out, 'ros_check.md')}, ros_check.json; {len(rows) - bad}/{len(rows)} agree; "
+          f"wall time {wall:.1f} s")
+    return 0 if bad == 0 else 1
+
+
+def failure_kinds(rows: list[dict]) -> list[tuple[str, int]]:
+    """The distinct failure kinds (reason text up to its first ':' or the outcome) and how often, most first."""
+    counts: dict[str, int] = {}
+    for r in rows:
+        if r["outcome"] == "arrived":
+            continue
+        kind = (r["failure_reason"] or r["outcome"] or "?").split(":")[0].strip()
+        counts[kind] = counts.get(kind, 0) + 1
+    return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = _Parser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--strategies", default=",".join(STRATEGIES))
-    ap.add_argument("--agents", default="3,7,10", help="comma-separated N values")
-    ap.add_argument("--seeds", default="10", help="number of seeds (1..K) per cell")
-    ap.add_argument("--scenarios", default="nonconvex_hexagon,narrow_corners")
+    ap.add_argument("--strategies", help=f"comma-separated (default {','.join(STRATEGIES)}; --ros: proposed)")
+    ap.add_argument("--agents", help="comma-separated N values (default 3,7,10; --ros: 4)")
+    ap.add_argument("--seeds", help="number of seeds (1..K) per cell (default 10; --ros: 1)")
+    ap.add_argument("--scenarios", help="comma-separated (default nonconvex_hexagon,narrow_corners; --ros: open_field)")
     ap.add_argument("--worlds", type=int, default=0, help="sweep the random worlds random:1..K instead")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="parameter override for every run (repeatable), e.g. --set msg_latency=0.02")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=os.path.join("runs", "experiment"))
-    ap.add_argument("--quick", action="store_true", help="one seed, N = 3, nonconvex_hexagon")
+    ap.add_argument("--quick", action="store_true",
+                    help="one seed, N = 3, nonconvex_hexagon (with --worlds K: N = 3 over the K worlds)")
+    ap.add_argument("--ros", action="store_true",
+                    help="fly the chosen runs headless and through ROS lockstep, one at a time, and compare")
+    ap.add_argument("--domain-id", type=int, help="--ros: ROS_DOMAIN_ID for the launcher (default: its own choice)")
     args = ap.parse_args(argv)
+    defaults = {"strategies": ",".join(STRATEGIES), "agents": "3,7,10", "seeds": "10",
+                "scenarios": "nonconvex_hexagon,narrow_corners"}
+    if args.ros:
+        from experiment_ros import ROS_DEFAULTS  # noqa: PLC0415
+
+        defaults = ROS_DEFAULTS
+    for key, value in defaults.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     wall0 = time.perf_counter()
     try:
         from simulate import parse_set  # noqa: PLC0415
@@ -319,13 +372,19 @@ def main(argv: list[str] | None = None) -> int:
 
         for scen in (scenarios if not args.worlds else scenarios[:1]):  # fail early on a bad name or --set
             load_scenario(scen, n_agents=agents[0], overrides=dict(overrides, strategy=strategies[0]))
+        specs = [{"strategy": st, "scenario": sc, "agents": n, "seed": sd, "overrides": overrides}
+                 for sc in scenarios for n in agents for sd in seeds for st in strategies]
+        if args.ros:
+            import experiment_ros  # noqa: PLC0415
+
+            experiment_ros.check_supported(specs)  # the nodes' own refusal, before anything starts
     except ConfigError as exc:
         print(f"experiment.py: {exc}", file=sys.stderr)
         return 2
+    if args.ros:
+        return _main_ros(specs, args, wall0)
     run_dir = os.path.join(args.out, "runs")
     os.makedirs(run_dir, exist_ok=True)
-    specs = [{"strategy": st, "scenario": sc, "agents": n, "seed": sd, "overrides": overrides}
-             for sc in scenarios for n in agents for sd in seeds for st in strategies]
     rows, todo = [], []
     for spec in specs:
         path = os.path.join(run_dir, run_key(spec) + ".json")
@@ -362,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
         text = table2([dict(r, scenario="random worlds") for r in rows], strategies, agents, ["random worlds"])
         fails = [r for r in rows if r["outcome"] != "arrived"]
         text += f"\n### failures over {args.worlds} random worlds ({len(fails)})\n\n"
+        kinds = failure_kinds(rows)
+        if kinds:
+            text += "By kind: " + "; ".join(f"{k} ({c})" for k, c in kinds) + "\n\n"
         text += "".join(f"- {r['strategy']} {r['scenario']} N={r['agents']}: {r['failure_reason']}\n" for r in fails)
     else:
         text = table2(rows, strategies, agents, scenarios)

@@ -152,3 +152,55 @@ def test_experiment_quick_writes_the_table_csv_and_figure(tmp_path):
     assert (out / "time_vs_n.png").stat().st_size > 1000
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)  # resumable: nothing re-run
     assert again.returncode == 0 and "3 runs (3 already done)" in again.stderr
+
+
+def _experiment(args, timeout=600):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    return subprocess.run([sys.executable, str(root / "scripts" / "experiment.py"), *args],
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def test_experiment_worlds_quick_reports_the_success_rate_per_strategy(tmp_path):
+    """``--worlds 2 --quick``: N = 3 over random:1 and random:2, one row a world and strategy, all arrive."""
+    import csv
+
+    out = tmp_path / "w"
+    proc = _experiment(["--worlds", "2", "--quick", "--strategies", "proposed,decentralized", "--out", str(out),
+                        "--jobs", "2"])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "[experiment] |" in proc.stderr and "4/4" in proc.stderr  # the progress line
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert sorted((r["scenario"], r["strategy"]) for r in rows) == [
+        ("random:1", "decentralized"), ("random:1", "proposed"), ("random:2", "decentralized"), ("random:2", "proposed")]
+    assert all(r["agents"] == "3" and r["outcome"] == "arrived" and r["failure_reason"] == "" for r in rows), rows
+    assert {r["seed"] for r in rows} == {"1", "2"}  # each world flown with its own seed
+    table = (out / "table2.md").read_text()
+    assert "failures over 2 random worlds (0)" in table and "| proposed (ours) | " in table and " 2/2" in table
+    assert (out / "success_random.png").stat().st_size > 1000
+
+
+def test_experiment_worlds_lists_every_failure_with_its_reason(tmp_path):
+    """A sweep whose runs all fail (max_time 20 s) lists each failure with its reason and their kinds."""
+    out = tmp_path / "w"
+    proc = _experiment(["--worlds", "2", "--quick", "--strategies", "proposed", "--set", "max_time=20",
+                        "--out", str(out), "--jobs", "2"])
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    table = (out / "table2.md").read_text()
+    assert "failures over 2 random worlds (2)" in table and "By kind: timeout (2)" in table
+    for world in (1, 2):
+        assert f"- proposed random:{world} N=3: timeout: not arrived after 20.0 s" in table
+    assert "(0/2 ok)" in table  # no successful run: no time, success 0/2
+
+
+def test_experiment_ros_refuses_a_strategy_the_nodes_do_not_run(tmp_path):
+    """``--ros`` with a headless-only baseline: the nodes' ConfigError, exit 2, nothing started or written."""
+    out = tmp_path / "r"
+    proc = _experiment(["--ros", "--strategies", "decentralized", "--out", str(out)], timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip().splitlines()[-1]
+    assert "strategy" in line and "decentralized" in line and "headless only" in line and "Fix:" in line
+    assert "Traceback" not in proc.stderr and not out.exists()
