@@ -204,3 +204,15 @@ def test_experiment_ros_refuses_a_strategy_the_nodes_do_not_run(tmp_path):
     line = proc.stderr.strip().splitlines()[-1]
     assert "strategy" in line and "decentralized" in line and "headless only" in line and "Fix:" in line
     assert "Traceback" not in proc.stderr and not out.exists()
+
+
+@pytest.mark.parametrize("strategy, owner", [("proposed", "the master's"), ("centralized", "the central node's"),
+                                             ("decentralized", "the agreed")])
+def test_a_blocked_region_is_named_after_whoever_planned_it(strategy, owner):
+    """random:19, N = 3 (README "Random worlds"): an obstacle edge first sensed 7.8 m from the circle's centre,
+    inside r_c, so the fitter stops safely at region 41 in every strategy; the reason names the planner."""
+    s = load_scenario("random:19", n_agents=3, overrides={"strategy": strategy})
+    m = HeadlessMission(s, record_every=50).run().summary
+    assert not m["reached_target"] and not m["object_broken"] and m["collisions"] == 0
+    assert m["failure_reason"] == (f"no free circle: {owner} region seq 41 is blocked "
+                                   "(Assumption 2 failed: no free circle of radius r_c ahead)")

@@ -264,7 +264,7 @@ class HeadlessMission:
                     regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
                                         region_mode_code(new_region.mode), k))
                     if schedule.region_blocked(new_region.mode):
-                        phase, failure = MissionPhase.FAILED, blocked_reason(new_region.seq)
+                        phase, failure = MissionPhase.FAILED, blocked_reason(new_region.seq, self.params.strategy)
                         break
                     next_plan_step = schedule.next_plan_step(k, decision.delay)
                     pending.append((k + 1 + decision.delay, "region", decision))

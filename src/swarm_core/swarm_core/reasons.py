@@ -23,12 +23,18 @@ def collision_reason(obstacle_agents: Iterable[int], agent_pairs: Iterable[tuple
     return f"collision: agents {list(pairs[0])} touched at t = {t:.2f} s"
 
 
-def blocked_reason(seq: int) -> str:
-    """The master's region ``seq`` has mode ``blocked``: the fitter found no free circle ahead (Assumption 2).
+#: Whose Phase 2 region a blocked one is, per coordination strategy (README "Baselines").
+REGION_OWNER = {"proposed": "the master's", "centralized": "the central node's", "decentralized": "the agreed"}
 
-    The sim sees only the region's mode, not the fitter's own words, so the text names the region.
+
+def blocked_reason(seq: int, strategy: str = "proposed") -> str:
+    """The Phase 2 region ``seq`` has mode ``blocked``: the fitter found no free circle ahead (Assumption 2).
+
+    The sim sees only the region's mode, not the fitter's own words, so the text names the region and
+    who planned it: the master (``proposed``), the central node (``centralized``) or the swarm's
+    consensus (``decentralized``).
     """
-    return (f"no free circle: the master's region seq {int(seq)} is blocked "
+    return (f"no free circle: {REGION_OWNER.get(strategy, 'the')} region seq {int(seq)} is blocked "
             "(Assumption 2 failed: no free circle of radius r_c ahead)")
 
 
