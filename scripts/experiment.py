@@ -4,7 +4,7 @@
     scripts/experiment.py [--strategies proposed,centralized,decentralized] [--agents 3,7,10]
                           [--seeds 10] [--scenarios nonconvex_hexagon,narrow_corners]
                           [--worlds 100] [--set msg_latency=0.02 ...] [--jobs 2] [--out runs/experiment]
-                          [--quick]
+                          [--quick] [--ros [--domain-id D]]
 
 Every run is a :class:`swarm_core.mission.HeadlessMission` with ``strategy`` set (README
 "Baselines"); runs go to worker processes (``--jobs``, default all cores) and each finished run is
@@ -23,8 +23,18 @@ and prints the table and the wall time. Times are sim seconds:
   has converged on its goals; ``phase1_goal_error_convergence_s`` of summary.json);
 * ``total_time_s``: mission time until the object's centre is within ``arrival_tol`` of T.
 
-``--quick``: one seed, N = 3, nonconvex_hexagon, every strategy (a test calls it).
-Exit status 0 when every run finished (successful or not), 2 on bad input.
+The ``--worlds`` table ends with every failure (strategy, world, N, reason) and the distinct kinds of
+failure (the reason up to its first ':') with their counts.
+
+``--quick``: one seed, N = 3, nonconvex_hexagon, every strategy (a test calls it); with ``--worlds K``:
+N = 3 over the K worlds.
+
+``--ros``: the chosen runs (default: proposed, N = 4, open_field, seed 1) flown one at a time
+headless and through ``scripts/launch_swarm.py`` in lockstep, compared (outcome, reason, steps,
+times to 1e-9 s; :mod:`experiment_ros`), table printed and written to ``<out>/ros_check.md`` (+
+``ros_check.json``). A strategy the ROS nodes do not run is refused with their ConfigError (exit 2).
+Exit status 0 when every run finished (successful or not; with ``--ros``: and every run agreed, else 1),
+2 on bad input, 130 when interrupted.
 """
 
 from __future__ import annotations

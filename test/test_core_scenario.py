@@ -255,6 +255,17 @@ def test_random_worlds_have_a_path_and_are_seeded(seed):
     assert load_scenario(f"random:{seed}").starts.tolist() == s.starts.tolist()
 
 
+def test_random_world_name_fixes_the_world_and_seed_only_the_mission():
+    """``random:<w>`` with a seed is world w with that mission seed (starts), never world <seed>."""
+    w19 = load_scenario("random:19")
+    w19s1 = load_scenario("random:19", seed=1)
+    assert w19s1.name == "random_19" and w19s1.seed == 1 and w19.seed == 19
+    assert [o.tolist() for o in w19s1.obstacles] == [o.tolist() for o in w19.obstacles]
+    assert [o.tolist() for o in w19s1.obstacles] != [o.tolist() for o in load_scenario("random:1").obstacles]
+    assert w19s1.starts.tolist() != w19.starts.tolist()
+    assert load_scenario("random", seed=4).name == "random_4"  # bare "random": the world of the seed
+
+
 def test_random_name_malformed():
     with pytest.raises(ConfigError):
         load_scenario("random:x")

@@ -88,8 +88,10 @@ def load_scenario(name_or_path: str, n_agents: int | None = None, seed: int | No
         tail = name_or_path.partition(":")[2]
         if tail and not tail.isdigit():
             raise ConfigError("scenario", f"'{name_or_path}' is not random:<seed>", "write e.g. random:7")
+        # random:<w> names the world; ``seed`` is then the mission seed (start positions, master
+        # choice), as for a built-in scenario. Bare "random": the world of ``seed`` (0 if None).
         world_seed = int(tail) if tail else (0 if seed is None else int(seed))
-        return random_scenario(world_seed if seed is None else int(seed), n_agents=n_agents, overrides=overrides)
+        return random_scenario(world_seed, n_agents=n_agents, overrides=overrides, mission_seed=seed if tail else None)
     text, where = _read_source(name_or_path)
     try:
         data = yaml.safe_load(text)
@@ -107,17 +109,19 @@ def load_scenario(name_or_path: str, n_agents: int | None = None, seed: int | No
 
 
 def random_scenario(seed: int, n_agents: int | None = None, overrides: Mapping[str, Any] | None = None,
-                    **kwargs: Any) -> Scenario:
+                    mission_seed: int | None = None, **kwargs: Any) -> Scenario:
     """A validated scenario of :func:`swarm_core.worldgen.random_world` (path-checked, Assumption 2).
 
-    ``kwargs`` go to ``random_world``. A draw whose path check fails is redrawn (up to 8 draws,
-    seeds ``seed * 1000 + attempt``); the scenario keeps ``seed`` as its seed.
+    ``seed``: the world's. ``kwargs`` go to ``random_world``. A draw whose path check fails is
+    redrawn (up to 8 draws, seeds ``seed * 1000 + attempt``). The scenario's seed (start positions,
+    master choice) is ``mission_seed``, or the world's ``seed`` when None.
     """
     for attempt in range(8):
         data = random_world(seed if attempt == 0 else seed * 1000 + attempt, **kwargs)
         data["seed"] = int(seed)
         try:
-            return scenario_from_dict(data, where=f"random:{seed}", n_agents=n_agents, overrides=overrides)
+            return scenario_from_dict(data, where=f"random:{seed}", n_agents=n_agents, seed=mission_seed,
+                                      overrides=overrides)
         except ConfigError as exc:
             if not exc.field.endswith(": path"):
                 raise
