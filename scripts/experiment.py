@@ -26,6 +26,8 @@ and prints the table and the wall time. Times are sim seconds:
 The ``--worlds`` table ends with every failure (strategy, world, N, reason) and the distinct kinds of
 failure (the reason up to its first ':') with their counts.
 
+``--seeds world``: one run per scenario with the scenario's own seed (``random:19``: 19) instead of 1..K.
+
 ``--quick``: one seed, N = 3, nonconvex_hexagon, every strategy (a test calls it); with ``--worlds K``:
 N = 3 over the K worlds.
 
@@ -333,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = _Parser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--strategies", help=f"comma-separated (default {','.join(STRATEGIES)}; --ros: proposed)")
     ap.add_argument("--agents", help="comma-separated N values (default 3,7,10; --ros: 4)")
-    ap.add_argument("--seeds", help="number of seeds (1..K) per cell (default 10; --ros: 1)")
+    ap.add_argument("--seeds", help="number of seeds (1..K) per cell (default 10; --ros: 1), or 'world': each scenario's own seed")
     ap.add_argument("--scenarios", help="comma-separated (default nonconvex_hexagon,narrow_corners; --ros: open_field)")
     ap.add_argument("--worlds", type=int, default=0, help="sweep the random worlds random:1..K instead")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
@@ -367,7 +369,8 @@ def main(argv: list[str] | None = None) -> int:
             if s not in STRATEGIES:
                 raise ConfigError("--strategies", f"unknown strategy '{s}'", f"use some of: {', '.join(STRATEGIES)}")
         agents = [3] if args.quick else _ints(args.agents, "--agents")
-        n_seeds = 1 if args.quick else _ints(args.seeds, "--seeds")[0]
+        own_seed = args.seeds.strip() == "world"  # each scenario's own seed (a random world's: its number)
+        n_seeds = 1 if args.quick or own_seed else _ints(args.seeds, "--seeds")[0]
         if args.worlds < 0:
             raise ConfigError("--worlds", f"must be >= 0, got {args.worlds}", "pass e.g. --worlds 100")
         if args.jobs < 1:
@@ -377,7 +380,7 @@ def main(argv: list[str] | None = None) -> int:
             seeds: list = ["world"]
         else:
             scenarios = ["nonconvex_hexagon"] if args.quick else [s.strip() for s in args.scenarios.split(",") if s.strip()]
-            seeds = list(range(1, n_seeds + 1))
+            seeds = ["world"] if own_seed and not args.quick else list(range(1, n_seeds + 1))
         from swarm_core.scenario import load_scenario  # noqa: PLC0415
 
         for scen in (scenarios if not args.worlds else scenarios[:1]):  # fail early on a bad name or --set
