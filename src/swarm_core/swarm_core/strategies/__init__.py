@@ -41,7 +41,7 @@ def check_ros_supported(params: Params) -> None:
         raise ConfigError("strategy", f"'{params.strategy}' runs headless only; the ROS nodes implement "
                           f"{', '.join(ROS_STRATEGIES)}",
                           f"run it with scripts/simulate.py --set strategy={params.strategy} or "
-                          "scripts/experiment.py, or drop the setting for ROS")
+                          "scripts/experiment.py (headless, without --ros), or drop the setting for ROS")
     if params.msg_latency != 0:
         raise ConfigError("msg_latency", f"{params.msg_latency} s is a headless model; a ROS run has its real network",
                           "drop msg_latency for ROS runs (use it with scripts/simulate.py or scripts/experiment.py)")
