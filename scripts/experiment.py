@@ -4,7 +4,7 @@
     scripts/experiment.py [--strategies proposed,centralized,decentralized] [--agents 3,7,10]
                           [--seeds 10] [--scenarios nonconvex_hexagon,narrow_corners]
                           [--worlds 100] [--set msg_latency=0.02 ...] [--jobs 2] [--out runs/experiment]
-                          [--quick]
+                          [--quick] [--ros [--domain-id D]]
 
 Every run is a :class:`swarm_core.mission.HeadlessMission` with ``strategy`` set (README
 "Baselines"); runs go to worker processes (``--jobs``, default all cores) and each finished run is
@@ -23,8 +23,20 @@ and prints the table and the wall time. Times are sim seconds:
   has converged on its goals; ``phase1_goal_error_convergence_s`` of summary.json);
 * ``total_time_s``: mission time until the object's centre is within ``arrival_tol`` of T.
 
-``--quick``: one seed, N = 3, nonconvex_hexagon, every strategy (a test calls it).
-Exit status 0 when every run finished (successful or not), 2 on bad input.
+The ``--worlds`` table ends with every failure (strategy, world, N, reason) and the distinct kinds of
+failure (the reason up to its first ':') with their counts.
+
+``--seeds world``: one run per scenario with the scenario's own seed (``random:19``: 19) instead of 1..K.
+
+``--quick``: one seed, N = 3, nonconvex_hexagon, every strategy (a test calls it); with ``--worlds K``:
+N = 3 over the K worlds.
+
+``--ros``: the chosen runs (default: proposed, N = 4, open_field, seed 1) flown one at a time
+headless and through ``scripts/launch_swarm.py`` in lockstep, compared (outcome, reason, steps,
+times to 1e-9 s; :mod:`experiment_ros`), table printed and written to ``<out>/ros_check.md`` (+
+``ros_check.json``). A strategy the ROS nodes do not run is refused with their ConfigError (exit 2).
+Exit status 0 when every run finished (successful or not; with ``--ros``: and every run agreed, else 1),
+2 on bad input, 130 when interrupted.
 """
 
 from __future__ import annotations
@@ -279,19 +291,72 @@ def figures(rows: list[dict], strategies: list[str], agents: list[int], out: str
     return paths
 
 
+def _main_ros(specs: list[dict], args: argparse.Namespace, wall0: float) -> int:
+    """``--ros``: every spec headless and through ROS lockstep (:mod:`experiment_ros`); 0 when all agree, 1 if not."""
+    import experiment_ros  # noqa: PLC0415
+
+    out = os.path.abspath(args.out)
+    os.makedirs(out, exist_ok=True)
+    print(f"experiment.py --ros: {len(specs)} runs, each headless then through scripts/launch_swarm.py --rate 0 "
+          "(one at a time)", file=sys.stderr)
+    signal.signal(signal.SIGTERM, _sigterm)
+    try:
+        from pathlib import Path  # noqa: PLC0415
+
+        rows, text = experiment_ros.run(specs, Path(out), args.domain_id)
+    except KeyboardInterrupt:
+        print("\nexperiment.py --ros: interrupted; the launcher stopped every node", file=sys.stderr)
+        return 130
+    wall = time.perf_counter() - wall0
+    header = f"# Headless vs ROS lockstep\n\n{len(rows)} runs, wall {wall:.0f} s\n\n"
+    with open(os.path.join(out, "ros_check.md"), "w", encoding="utf-8") as fh:
+        fh.write(header + text)
+    with open(os.path.join(out, "ros_check.json"), "w", encoding="utf-8") as fh:
+        json.dump(rows, fh, indent=1)
+    print(header + text)
+    bad = sum(not r["agree"] for r in rows)
+    print(f"wrote {os.path.join(out, 'ros_check.md')}, ros_check.json; {len(rows) - bad}/{len(rows)} agree; "
+          f"wall time {wall:.1f} s")
+    return 0 if bad == 0 else 1
+
+
+def failure_kinds(rows: list[dict]) -> list[tuple[str, int]]:
+    """The distinct failure kinds (reason text up to its first ':' or the outcome) and how often, most first."""
+    counts: dict[str, int] = {}
+    for r in rows:
+        if r["outcome"] == "arrived":
+            continue
+        kind = (r["failure_reason"] or r["outcome"] or "?").split(":")[0].strip()
+        counts[kind] = counts.get(kind, 0) + 1
+    return sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = _Parser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--strategies", default=",".join(STRATEGIES))
-    ap.add_argument("--agents", default="3,7,10", help="comma-separated N values")
-    ap.add_argument("--seeds", default="10", help="number of seeds (1..K) per cell")
-    ap.add_argument("--scenarios", default="nonconvex_hexagon,narrow_corners")
+    ap.add_argument("--strategies", help=f"comma-separated (default {','.join(STRATEGIES)}; --ros: proposed)")
+    ap.add_argument("--agents", help="comma-separated N values (default 3,7,10; --ros: 4)")
+    ap.add_argument("--seeds", help="number of seeds (1..K) per cell (default 10; --ros: 1), or 'world': each scenario's own seed")
+    ap.add_argument("--scenarios", help="comma-separated (default nonconvex_hexagon,narrow_corners; --ros: open_field)")
     ap.add_argument("--worlds", type=int, default=0, help="sweep the random worlds random:1..K instead")
     ap.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                     help="parameter override for every run (repeatable), e.g. --set msg_latency=0.02")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=os.path.join("runs", "experiment"))
-    ap.add_argument("--quick", action="store_true", help="one seed, N = 3, nonconvex_hexagon")
+    ap.add_argument("--quick", action="store_true",
+                    help="one seed, N = 3, nonconvex_hexagon (with --worlds K: N = 3 over the K worlds)")
+    ap.add_argument("--ros", action="store_true",
+                    help="fly the chosen runs headless and through ROS lockstep, one at a time, and compare")
+    ap.add_argument("--domain-id", type=int, help="--ros: ROS_DOMAIN_ID for the launcher (default: its own choice)")
     args = ap.parse_args(argv)
+    defaults = {"strategies": ",".join(STRATEGIES), "agents": "3,7,10", "seeds": "10",
+                "scenarios": "nonconvex_hexagon,narrow_corners"}
+    if args.ros:
+        from experiment_ros import ROS_DEFAULTS  # noqa: PLC0415
+
+        defaults = ROS_DEFAULTS
+    for key, value in defaults.items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
     wall0 = time.perf_counter()
     try:
         from simulate import parse_set  # noqa: PLC0415
@@ -304,7 +369,8 @@ def main(argv: list[str] | None = None) -> int:
             if s not in STRATEGIES:
                 raise ConfigError("--strategies", f"unknown strategy '{s}'", f"use some of: {', '.join(STRATEGIES)}")
         agents = [3] if args.quick else _ints(args.agents, "--agents")
-        n_seeds = 1 if args.quick else _ints(args.seeds, "--seeds")[0]
+        own_seed = args.seeds.strip() == "world"  # each scenario's own seed (a random world's: its number)
+        n_seeds = 1 if args.quick or own_seed else _ints(args.seeds, "--seeds")[0]
         if args.worlds < 0:
             raise ConfigError("--worlds", f"must be >= 0, got {args.worlds}", "pass e.g. --worlds 100")
         if args.jobs < 1:
@@ -314,18 +380,24 @@ def main(argv: list[str] | None = None) -> int:
             seeds: list = ["world"]
         else:
             scenarios = ["nonconvex_hexagon"] if args.quick else [s.strip() for s in args.scenarios.split(",") if s.strip()]
-            seeds = list(range(1, n_seeds + 1))
+            seeds = ["world"] if own_seed and not args.quick else list(range(1, n_seeds + 1))
         from swarm_core.scenario import load_scenario  # noqa: PLC0415
 
         for scen in (scenarios if not args.worlds else scenarios[:1]):  # fail early on a bad name or --set
             load_scenario(scen, n_agents=agents[0], overrides=dict(overrides, strategy=strategies[0]))
+        specs = [{"strategy": st, "scenario": sc, "agents": n, "seed": sd, "overrides": overrides}
+                 for sc in scenarios for n in agents for sd in seeds for st in strategies]
+        if args.ros:
+            import experiment_ros  # noqa: PLC0415
+
+            experiment_ros.check_supported(specs)  # the nodes' own refusal, before anything starts
     except ConfigError as exc:
         print(f"experiment.py: {exc}", file=sys.stderr)
         return 2
+    if args.ros:
+        return _main_ros(specs, args, wall0)
     run_dir = os.path.join(args.out, "runs")
     os.makedirs(run_dir, exist_ok=True)
-    specs = [{"strategy": st, "scenario": sc, "agents": n, "seed": sd, "overrides": overrides}
-             for sc in scenarios for n in agents for sd in seeds for st in strategies]
     rows, todo = [], []
     for spec in specs:
         path = os.path.join(run_dir, run_key(spec) + ".json")
@@ -362,6 +434,9 @@ def main(argv: list[str] | None = None) -> int:
         text = table2([dict(r, scenario="random worlds") for r in rows], strategies, agents, ["random worlds"])
         fails = [r for r in rows if r["outcome"] != "arrived"]
         text += f"\n### failures over {args.worlds} random worlds ({len(fails)})\n\n"
+        kinds = failure_kinds(rows)
+        if kinds:
+            text += "By kind: " + "; ".join(f"{k} ({c})" for k, c in kinds) + "\n\n"
         text += "".join(f"- {r['strategy']} {r['scenario']} N={r['agents']}: {r['failure_reason']}\n" for r in fails)
     else:
         text = table2(rows, strategies, agents, scenarios)
