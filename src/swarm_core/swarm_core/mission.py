@@ -102,8 +102,7 @@ class HeadlessMission:
 
             model = None
             if self.network is not None:
-                spec = self.network if self.network.seed else self.network.with_seed(self.seed)
-                model = NetworkModel(spec)
+                model = NetworkModel(self.network.seeded(self.seed))
             return run_timed(self, model, progress=progress, on_step=on_step)
         wall0 = time.perf_counter()
         s, p = self.scenario, self.params

@@ -37,13 +37,14 @@ from swarm_core.errors import NoFreeCircle
 from swarm_core.mission_result import MissionResult
 from swarm_core.network.links import HeadlessLinks
 from swarm_core.network.model import NetworkModel, plan_key
+from swarm_core.network.spec import NetworkSpec
 from swarm_core.params import Params
 from swarm_core.pose_view import PoseView
 from swarm_core.protocol import CentralAction, Phase1Schedule, Schedule, distance_to_target, first_term, phase_in_force
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands,
                               batch_commands_views)
-from swarm_core.timed_plan import MasterPath, PlanTiming, plan_timing
+from swarm_core.timed_plan import Knots, MasterPath, PlanTiming, plan_timing
 from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan, RegionResult, agent_name, region_mode_code
 
 MOCAP = "mocap"  # the pose source's link name
@@ -60,12 +61,174 @@ def split_scans(positions: np.ndarray, ranges: np.ndarray, beta: float, max_rang
 
 def timing_for(params: Params, network: NetworkModel | None) -> PlanTiming:
     """The plans' lead and knots for ``params`` and the network (:func:`swarm_core.timed_plan.plan_timing`)."""
-    if network is None or not network.enabled:
+    return timing_for_spec(params, network.spec if network is not None else None)
+
+
+def timing_for_spec(params: Params, spec: NetworkSpec | None) -> PlanTiming:
+    """:func:`timing_for` from the spec alone (what a ROS node knows: its ``network`` parameter)."""
+    if spec is None or not spec.enabled:
         return plan_timing(params)
-    spec = network.spec
     plan, region = spec.link("plan"), spec.link("region")
     return plan_timing(params, spec.delay_bound("plan", "region"), region.loss,
                        plan.retransmit if plan.loss > 0 else 0.0)
+
+
+def confirm_bound_of(spec: NetworkSpec | None) -> float:
+    """The delay (s) after a plan's decision from which an agent's scan confirms that the plan reached it
+    (:meth:`swarm_core.timed_plan.MasterPath.confirm`): the region class's delay bound."""
+    return spec.delay_bound("region") if spec is not None else 0.0
+
+
+def pose_degraded(spec: NetworkSpec | None) -> bool:
+    """True when agents see the others through delayed pose samples (:class:`~swarm_core.pose_view.PoseView`)
+    instead of the step's exact poses: the pose class is degraded or an outage is set."""
+    return spec is not None and spec.enabled and (spec.link("pose").degraded or bool(spec.outages))
+
+
+class TimedAgent:
+    """What one agent holds under timed plans and does with it (one home for the headless runner and
+    the ROS agent node): the plans and samples that reached it, its goal at its own time, its view.
+
+    ``receive`` takes one delivered message ``(kind, value)`` as :class:`~swarm_core.network.links.HeadlessLinks`
+    hands it: ``("plan", ("goals", (effect t s, Phase1Plan)))``, ``("plan", ("master", (effect t s, term,
+    master id)))``, ``("plan", ("map_points", (K, 2) m))``, ``("region", RegionResult with path)``,
+    ``("pose", (stamp s, (N, 2) m))``. Scans are the master's (:class:`TimedMaster`).
+    """
+
+    def __init__(self, agent_id: int, params: Params, brain: AgentBrain | None = None) -> None:
+        self.agent_id = int(agent_id)
+        self.brain = brain if brain is not None else AgentBrain(agent_id, params)
+        self.pending_goals: tuple[float, Phase1Plan] | None = None
+        self.goals_applied = False
+        self.designation: tuple[float, int, int] | None = None  # (effect time s, term, master id), if it names me
+        self.map_points: np.ndarray | None = None
+        self.pose_view = PoseView()
+
+    def receive(self, kind: str, value: Any) -> None:
+        """One delivered message (class docstring); duplicates and late old plans change nothing."""
+        if kind == "plan":
+            what, payload = value
+            if what == "goals":
+                self.pending_goals = self.pending_goals or payload
+            elif what == "master" and self.agent_id == payload[2]:
+                self.designation = payload
+            elif what == "map_points":
+                self.map_points = payload
+        elif kind == "region":
+            self.brain.hold_path(value.seq, value.path)
+        elif kind == "pose":
+            self.pose_view.hold(value[0], value[1])
+
+    def advance(self, t: float) -> None:
+        """At the agent's time ``t`` (s): the goals take effect once their time has come, then the goal
+        follows the circle path (:meth:`AgentBrain.advance_to`)."""
+        held = self.pending_goals
+        if not self.goals_applied and held is not None and t >= held[0] - 1e-9:
+            g = held[1]
+            self.brain.set_goal(g.goals[self.agent_id], center=g.center)
+            self.goals_applied = True
+        self.brain.advance_to(t)
+
+    def view(self, t: float, own: np.ndarray, transporting: bool, starts: np.ndarray) -> np.ndarray:
+        """The ``(N, 2)`` positions (m) this agent commands Eq. 1 against at ``t``: the others' last
+        samples brought to ``t`` (rigidly by its own displacement once it follows a Phase 2 path in
+        TRANSPORTING, else by the samples' velocity), ``starts`` before any sample; its own row ``own``."""
+        i = self.agent_id
+        path = self.brain.path
+        rigid = path is not None and path.newest_seq > 0 and transporting
+        v = self.pose_view.at(t, (i, own) if rigid else None)
+        out = np.array(starts, dtype=np.float64) if v is None else v
+        out[i] = own
+        return out
+
+    def master_due(self, t: float) -> bool:
+        """True once this agent holds its designation as master, its time has come and it holds the
+        central node's map points: it takes up the role (:class:`TimedMaster`) at ``t``."""
+        d = self.designation
+        return d is not None and t >= d[0] - 1e-9 and self.map_points is not None
+
+
+@dataclasses.dataclass
+class MasterDecision:
+    """What the master did at one step: ``action`` "arrived" | "hold" | "plan" | "none"; ``region`` the
+    timed plan (with its path knots) when it planned."""
+
+    action: str
+    region: RegionResult | None = None
+
+
+class TimedMaster:
+    """The master's side of timed plans (one home for the headless runner and the ROS master role):
+    the scans that reached it, who was heard from when, the announced path, the hold rule.
+
+    ``first_region``: the Phase 1 circle (seq 1) planning starts from; ``origin`` its centre;
+    ``map_points`` ``(K, 2)`` m the central node's obstacle points; ``first_step`` the step it took up the role.
+    """
+
+    def __init__(self, params: Params, first_region: RegionResult, bounds: np.ndarray | None, agent_id: int,
+                 map_points: np.ndarray, timing: PlanTiming, confirm_bound: float, first_step: int) -> None:
+        self.params = params
+        self.agent_id = int(agent_id)
+        self.planner = MasterPlanner(params, first_region, bounds=bounds, agent_id=agent_id)
+        self.planner.fitter.add_points(map_points)
+        self.path = MasterPath(first_region.center, timing.knots)
+        self.lead = timing.lead
+        self.period = params.replan_every * params.dt
+        self.confirm_bound = float(confirm_bound)
+        self.first_step = int(first_step)
+        self.scans: dict[int, tuple[int, np.ndarray]] = {}  # agent -> (stamp step, world points) newest not yet used
+        self.heard: dict[int, float] = {}  # agent -> stamp (s) of its newest scan held
+        self.last_plan_dec: float | None = None
+
+    @property
+    def region(self) -> RegionResult:
+        """The master's newest region (the Phase 1 circle before its first plan)."""
+        return self.planner.region
+
+    def receive_scan(self, agent: int, stamp_step: int, points: np.ndarray) -> None:
+        """Agent ``agent``'s scan of step ``stamp_step`` as world points (placed with the pose of its stamp)."""
+        if agent not in self.scans or stamp_step > self.scans[agent][0]:
+            self.scans[agent] = (int(stamp_step), points)
+        self.heard[agent] = max(self.heard.get(agent, -math.inf), stamp_step * self.params.dt)
+
+    def heard_since(self, n: int, t: float) -> float:
+        """The oldest of the other agents' newest scan stamps (s); ``t`` alone in the swarm."""
+        return min((self.heard.get(j, -math.inf) for j in range(n) if j != self.agent_id), default=t)
+
+    def confirm(self, n: int, t: float) -> list[tuple[int, Knots]]:
+        """Plans newly confirmed at ``t`` (:meth:`MasterPath.confirm`): its own robot follows only these."""
+        return self.path.confirm(self.heard_since(n, t), self.confirm_bound, t)
+
+    def step(self, k: int, t: float, n: int, schedule: Schedule, arrived: bool, own_points: np.ndarray) -> MasterDecision:
+        """Step ``k`` (t s) in TRANSPORTING: ``arrived`` (the arrival rule holds) ends planning; on a
+        re-plan step the master holds while an agent is silent since its last plan, else (after a hold:
+        from the last confirmed centre) fits the next circle from the scans it holds and its own
+        ``own_points`` and announces its segment ``lead`` s ahead."""
+        if arrived:
+            return MasterDecision("arrived")
+        if not schedule.is_replan_step(k, self.first_step):
+            return MasterDecision("none")
+        if not MasterPath.links_up(self.heard_since(n, t), self.last_plan_dec):
+            self.path.holding = True  # an agent has not been heard from since the last plan: hold
+            return MasterDecision("hold")
+        if self.path.holding:  # links are back: plan again from the last confirmed centre
+            self.planner.region = dataclasses.replace(self.planner.region, center=self.path.rewind())
+            self.path.holding = False
+        self.last_plan_dec = t
+        pts = np.vstack([self.scans[j][1] for j in sorted(self.scans)] + [own_points])
+        self.scans = {}
+        new = self.planner.plan(pts)
+        knots = self.path.add(new.seq, new.center, t, t + self.lead, self.period)
+        return MasterDecision("plan", RegionResult(center=new.center, radius=new.radius, seq=new.seq, mode=new.mode,
+                                                   path=knots))
+
+
+def central_fused(scans: dict[int, list[np.ndarray]], n: int) -> np.ndarray | None:
+    """The central node's Phase 1 input under timed plans: every scan (world points) that reached it,
+    agent by agent in arrival order, once it holds at least one of each of the ``n`` agents; else None."""
+    if len(scans) < n or any(not scans.get(j) for j in range(n)):
+        return None
+    return np.vstack([pts for j in range(n) for pts in scans[j]]) if n else np.zeros((0, 2))
 
 
 def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
@@ -77,27 +240,16 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
     names = [agent_name(i) for i in range(n)]
     world = WorldModel(s, mission.seed)
     central = CentralPlanner(s, mission.seed)
-    brains = [AgentBrain(i, p) for i in range(n)]
+    agents = [TimedAgent(i, p) for i in range(n)]
+    brains = [a.brain for a in agents]
     links = HeadlessLinks(network)
+    spec = network.spec if network is not None else None
     schedule, phase1 = Schedule.of(p), Phase1Schedule.of(p)
     timing = timing_for(p, network)
-    lead = timing.lead
-    period = p.replan_every * p.dt
-    pose_net = network is not None and (network.spec.link("pose").degraded or bool(network.spec.outages))
-    # agent-side state
-    pending_goals: list[tuple[float, Phase1Plan] | None] = [None] * n
-    goals_applied = [False] * n
-    designation: tuple[float, int, int] | None = None  # (effect time, term, master id) held by the master
-    map_points_held: list[np.ndarray | None] = [None] * n
-    pose_views = [PoseView() for _ in range(n)]  # each agent's stamped samples of /swarm/poses
+    pose_net = pose_degraded(spec)
     central_scans: dict[int, list[np.ndarray]] = {}
-    master_scans: dict[int, tuple[int, np.ndarray]] = {}  # agent -> (stamp step, points) newest not yet used
-    master: MasterPlanner | None = None
-    master_path: MasterPath | None = None
-    heard: dict[int, float] = {}  # agent -> stamp (s) of its newest scan the master holds
-    last_plan_dec: float | None = None
-    confirm_bound = network.spec.delay_bound("region") if network is not None else 0.0
-    master_id, master_first = -1, -1
+    master: TimedMaster | None = None
+    master_id = -1
     # world-side state (the sim's status), as in the step-timed runner
     phase, failure = MissionPhase.PLANNING, ""
     plan: Phase1Plan | None = None
@@ -141,44 +293,28 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
         # 1. deliveries that reached each receiver by t
         for i in range(n):
             for kind, value in links.take(names[i], t):
-                if kind == "plan":
-                    what, payload = value
-                    if what == "goals":
-                        pending_goals[i] = pending_goals[i] or payload
-                    elif what == "master" and i == payload[2]:
-                        designation = payload
-                    elif what == "map_points":
-                        map_points_held[i] = payload
-                elif kind == "region":
-                    brains[i].hold_path(value.seq, value.path)
-                elif kind == "pose":
-                    pose_views[i].hold(value[0], value[1])
-                elif kind == "scan" and master is not None and i == master_id:
-                    _, j, stamp, pts = value
-                    if j not in master_scans or stamp > master_scans[j][0]:
-                        master_scans[j] = (stamp, pts)
-                    heard[j] = max(heard.get(j, -math.inf), stamp * p.dt)
+                if kind == "scan":
+                    if master is not None and i == master_id:
+                        _, j, stamp, pts = value
+                        master.receive_scan(j, stamp, pts)
+                else:
+                    agents[i].receive(kind, value)
         for kind, value in links.take(CENTRAL, t):
             if kind == "scan":
                 central_scans.setdefault(value[1], []).append(value[2])
-        for i in range(n):
-            held_goals = pending_goals[i]
-            if not goals_applied[i] and held_goals is not None and t >= held_goals[0] - 1e-9:
-                g = held_goals[1]
-                brains[i].set_goal(g.goals[i], center=g.center)
-                goals_applied[i] = True
-            brains[i].advance_to(t)
-        if any(goals_applied) and plan is not None:
+        for a in agents:
+            a.advance(t)
+        if any(a.goals_applied for a in agents) and plan is not None:
             world.goals = np.array([b.goal if b.goal is not None else plan.goals[b.agent_id] for b in brains])
         # the master agent takes up its role once the designation is in force and it holds the map points
-        held_points = map_points_held[designation[2]] if designation is not None else None
-        if master is None and designation is not None and t >= designation[0] - 1e-9 and held_points is not None \
-                and plan is not None:
-            master_id = designation[2]
-            master = MasterPlanner(p, central.first_region(), bounds=s.bounds, agent_id=master_id)
-            master.fitter.add_points(held_points)
-            master_path = MasterPath(plan.center, timing.knots)
-            master_first = k
+        if master is None and plan is not None:
+            for a in agents:
+                if a.master_due(t):
+                    assert a.map_points is not None and a.designation is not None
+                    master_id = a.designation[2]
+                    master = TimedMaster(p, central.first_region(), s.bounds, master_id, a.map_points, timing,
+                                         confirm_bound_of(spec), k)
+                    break
         # 2. sense at p(t_k); scans and poses go out over the links
         ranges, points = world.sense()
         positions = world.positions
@@ -191,20 +327,16 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
         links.send("pose", MOCAP, names, k, t, (t, positions.copy()))
         # 3. Eq. 1 commands: each agent with its own view of the others (own row: odometry, exact)
         if pose_net:
-            views = np.empty((n, n, 2))
-            for i in range(n):
-                path = brains[i].path
-                rigid = path is not None and path.newest_seq > 0 and phase == MissionPhase.TRANSPORTING
-                view = pose_views[i].at(t, (i, positions[i]) if rigid else None)
-                views[i] = s.starts if view is None else view
-                views[i, i] = positions[i]
+            transporting = phase == MissionPhase.TRANSPORTING
+            views = np.stack([a.view(t, positions[a.agent_id], transporting, s.starts) for a in agents]) \
+                if n else np.empty((0, 0, 2))
             v = batch_commands_views(brains, views)
         else:
             v = batch_commands(brains, positions)
         # 4. decisions: central (Phase 1), then the master
         action = phase1.action(k)
-        if action is CentralAction.PLAN and len(central_scans) == n:
-            fused = np.vstack([pts for j in range(n) for pts in central_scans[j]]) if n else np.zeros((0, 2))
+        fused = central_fused(central_scans, n) if action is CentralAction.PLAN else None
+        if fused is not None:
             try:
                 plan = central.plan(positions, fused)
             except NoFreeCircle as exc:
@@ -228,35 +360,23 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
             links.send("plan", CENTRAL, names, plan_key("master", term.number), t,
                        ("master", (t + timing.oneshot_lead, term.number, term.master_id)))
             world_pending.append(("master", term.number))
-        if master is not None and master_path is not None:
-            heard_since = min((heard.get(j, -math.inf) for j in range(n) if j != master_id), default=t)
-            for seq, knots in master_path.confirm(heard_since, confirm_bound, t):
+        if master is not None:
+            for seq, knots in master.confirm(n, t):
                 brains[master_id].hold_path(seq, knots)  # its own robot follows confirmed plans only
-        if master is not None and master_path is not None and phase == MissionPhase.TRANSPORTING:
+        if master is not None and phase == MissionPhase.TRANSPORTING:
             st = world.object_status()
-            mode = master.region.mode
-            if schedule.arrived(mode, distance_to_target(s.target, st.center, None, positions)):
+            arrived = schedule.arrived(master.region.mode, distance_to_target(s.target, st.center, None, positions))
+            decision = master.step(k, t, n, schedule, arrived, per_agent[master_id])
+            if decision.action == "arrived":
                 t_arrived = world.t
                 world_pending.append(("arrived", True))
-            elif schedule.is_replan_step(k, master_first) and not MasterPath.links_up(heard_since, last_plan_dec):
-                master_path.holding = True  # an agent has not been heard from since the last plan: hold
-            elif schedule.is_replan_step(k, master_first):
-                if master_path.holding:  # links are back: plan again from the last confirmed centre
-                    master.region = dataclasses.replace(master.region, center=master_path.rewind())
-                    master_path.holding = False
-                last_plan_dec = t
-                pts = np.vstack([master_scans[j][1] for j in sorted(master_scans)] + [per_agent[master_id]])
-                master_scans = {}
-                new_region = master.plan(pts)
-                mode_counts[new_region.mode] = mode_counts.get(new_region.mode, 0) + 1
-                regions_log.append((new_region.seq, new_region.center[0], new_region.center[1],
-                                    region_mode_code(new_region.mode), k))
-                if schedule.region_blocked(new_region.mode):
-                    phase, failure = MissionPhase.FAILED, blocked_reason(new_region.seq)
+            elif decision.region is not None:
+                timed = decision.region
+                mode_counts[timed.mode] = mode_counts.get(timed.mode, 0) + 1
+                regions_log.append((timed.seq, timed.center[0], timed.center[1], region_mode_code(timed.mode), k))
+                if schedule.region_blocked(timed.mode):
+                    phase, failure = MissionPhase.FAILED, blocked_reason(timed.seq)
                     break
-                knots = master_path.add(new_region.seq, new_region.center, t, t + lead, period)
-                timed = RegionResult(center=new_region.center, radius=new_region.radius, seq=new_region.seq,
-                                     mode=new_region.mode, path=knots)
                 region = timed
                 others = [names[j] for j in range(n) if j != master_id]
                 links.send("region", names[master_id], others, timed.seq, t, timed)
@@ -296,7 +416,7 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
     summary = mission._summary(world, phase, failure, plan, master_id, t_formed, transport_start_step, t_arrived,
                                mode_counts, wall, trajectories)
     summary["plan_timing"] = "timed"
-    summary["plan_lead_s"] = lead
+    summary["plan_lead_s"] = timing.lead
     summary["plan_knots"] = timing.knots
     summary["network"] = {"spec": network.spec.to_dict() if network is not None else None,
                           "counts": links.counts()}

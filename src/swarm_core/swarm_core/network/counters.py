@@ -52,6 +52,18 @@ class NetworkCounters:
             c.delay_sum += o.delay_sum
             c.delay_max = max(c.delay_max, o.delay_max)
 
+    def to_raw(self) -> dict[str, dict[str, float]]:
+        """The raw sums per class (what :meth:`from_raw` reads back): one node's report for the run's total."""
+        return {name: dataclasses.asdict(c) for name, c in sorted(self.classes.items())}
+
+    @classmethod
+    def from_raw(cls, raw: dict[str, Any]) -> "NetworkCounters":
+        out = cls()
+        fields = {f.name for f in dataclasses.fields(ClassCounts)}
+        for name, values in raw.items():
+            out.classes[name] = ClassCounts(**{k: v for k, v in dict(values).items() if k in fields})
+        return out
+
     def to_dict(self) -> dict[str, Any]:
         """``{class: {sent, lost, delayed, retransmitted, mean_delay_s, max_delay_s}, "total": {...}}``."""
         out = {name: c.to_dict() for name, c in sorted(self.classes.items())}

@@ -103,6 +103,11 @@ class NetworkSpec:
     def with_seed(self, seed: int) -> "NetworkSpec":
         return dataclasses.replace(self, seed=int(seed))
 
+    def seeded(self, mission_seed: int) -> "NetworkSpec":
+        """The spec a run uses: its own ``seed`` when set (non-zero), else the mission seed (headless
+        runner and every ROS node alike, so they draw the same fates)."""
+        return self if self.seed else self.with_seed(mission_seed)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (summary.json ``network.spec``, ROS parameter)."""
         return {"seed": self.seed, "local_exempt": self.local_exempt, "outages": [list(o) for o in self.outages],
