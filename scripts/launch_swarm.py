@@ -65,7 +65,7 @@ import launch_standalone  # noqa: E402  (--robots standalone: no world_sim, the 
 
 EXIT_OK, EXIT_FAILED, EXIT_CONFIG, EXIT_INTERRUPTED = 0, 1, 2, 130
 CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown",
-               "swarm_key", "robots", "faults"}
+               "swarm_key", "robots", "faults", "net"}
 WORLD_SIM_KEYS = set(launch_defaults.WORLD_SIM)
 SHUTDOWN_KEYS = set(launch_defaults.SHUTDOWN)
 
@@ -92,6 +92,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--fault", dest="faults", action="append", default=[], metavar="SPEC",
                     help="inject a fault at a sim time (repeatable; lockstep): kill:agent=3@60, kill:master@80, "
                          "freeze:master@40+2, kill:central@5 (SIGKILL / SIGSTOP+SIGCONT to that process)")
+    ap.add_argument("--net", metavar="SPEC",
+                    help="network model between the robots (lockstep; the headless runner's parser, "
+                         "swarm_core.network.parse_net), e.g. loss=0.1,delay=0.05,jitter=0.02; flies timed plans")
     ap.add_argument("--no-progress", action="store_true", help="do not show progress")
     add_topology_arguments(ap)  # --hosts, --discovery (scripts/launcher/topology.py)
     return ap.parse_args(argv)
@@ -150,6 +153,12 @@ def load_config(args: argparse.Namespace) -> dict[str, Any]:
         load_key(cfg["swarm_key"], field="--swarm-key")  # a missing or short key file fails before any node starts
     cfg.setdefault("robots", "sim")
     cfg["faults"] = [str(f) for f in (cfg.get("faults") or [])] + list(args.faults)
+    if args.net is not None:
+        cfg["net"] = args.net
+    cfg["net"] = str(cfg.get("net") or "")
+    from swarm_core.network import parse_net  # noqa: PLC0415
+    if parse_net(cfg["net"]).enabled:  # a bad spec is a ConfigError naming the field (NetworkConfigError)
+        overrides["plan_timing"] = "timed"  # the network runs the timed-plan protocol, as in the headless runner
     checks = (("agents", int, lambda v: v >= 0, "pass --agents 10 (0 = the scenario's N)"),
               ("seed", int, lambda v: v >= -1, "pass --seed 0 (-1 = the scenario's seed)"),
               ("rate", (int, float), lambda v: math.isfinite(v) and v >= 0, "pass --rate 0 (lockstep) or e.g. --rate 1"),
@@ -444,6 +453,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
     for key in WORLD_SIM_KEYS:
         if key in ws:
             sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])
+    if cfg.get("net"):  # every node applies the model to what it receives (swarm_ros.net_filter)
+        mission.update(network=cfg["net"], net_report_dir=str(out / "net"))
     agents = {**mission, "lockstep": lockstep}
     if not lockstep:  # plans and command trajectories cover a wall-clock margin (swarm_core.realtime_margins)
         margins = realtime_margins(float(cfg["rate"]), scenario.params.dt)
@@ -475,6 +486,16 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
     return cmds
 
 
+def network_summary(net: str, seed: int, report_dir: Path) -> dict[str, Any]:
+    """summary.json ``network``: the spec (seeded as the nodes seed it) and every node's counts summed
+    (each node writes its receive-side counts when it ends, :mod:`swarm_ros.net_filter`)."""
+    from swarm_ros.net_filter import merge_reports, spec_from_parameter  # noqa: PLC0415
+
+    spec = spec_from_parameter(net, seed)
+    counts, receivers = merge_reports(report_dir.glob("*.json")) if report_dir.is_dir() else ({}, [])
+    return {"spec": spec.to_dict() if spec is not None else None, "counts": counts, "receivers": receivers}
+
+
 def write_summary(out: Path, summary: dict[str, Any]) -> Path:
     path = out / "summary.json"
     tmp = path.with_suffix(".json.tmp")
@@ -496,8 +517,11 @@ def run(argv: list[str] | None = None) -> int:
         from swarm_core.strategies import check_ros_supported  # noqa: PLC0415
         check_ros_supported(scenario.params)
         from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
-        check_ros_timing(scenario.params)
         standalone = cfg["robots"] == "standalone"
+        check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
+        if cfg["net"] and (standalone or cfg["faults"]):
+            raise ConfigError("--net", "the network model runs in lockstep with world_sim and without faults so far",
+                              "drop --robots standalone / --fault, or --net")
         if cfg["faults"]:
             from swarm_core.faults import parse_faults  # noqa: PLC0415
             parse_faults(cfg["faults"], scenario.n_agents)
@@ -671,6 +695,8 @@ def run(argv: list[str] | None = None) -> int:
     summary["robots"] = cfg["robots"]
     summary["world_sim_exit_code" if not standalone else "monitor_exit_code"] = sim_code
     summary["bag"] = str(out / "bag")
+    if cfg["net"]:
+        summary["network"] = network_summary(cfg["net"], scenario.seed, out / "net")
     if shm_watch.found:
         summary["dds_shm_deleted_in_use"] = shm_watch.found
     spath = write_summary(out, summary)

@@ -179,11 +179,12 @@ def test_batched_views_equal_one_agent_at_a_time():
         assert np.array_equal(batched[i], eq1_velocity(views[i], goals[i][None], p, rows=[i])[0])
 
 
-def test_ros_nodes_refuse_timed_plans_instead_of_ignoring_them():
+def test_ros_nodes_refuse_timed_plans_in_real_time_instead_of_ignoring_them():
     from swarm_core.errors import ConfigError
     from swarm_core.timed_plan import check_ros_timing
 
     check_ros_timing(Params())
+    check_ros_timing(Params(plan_timing="timed"), lockstep=True)  # ROS lockstep flies timed plans (--net)
     with pytest.raises(ConfigError, match="plan_timing") as err:
-        check_ros_timing(Params(plan_timing="timed"))
-    assert "headless" in str(err.value) and "Fix:" in str(err.value)
+        check_ros_timing(Params(plan_timing="timed"), lockstep=False)
+    assert "lockstep" in str(err.value) and "Fix:" in str(err.value)

@@ -40,15 +40,18 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.command_trajectory import extrapolate_regions, predict_commands
 from swarm_core.errors import ConfigError
+from swarm_core.mission_timed import MOCAP, TimedAgent, TimedMaster, confirm_bound_of, pose_degraded, timing_for_spec
+from swarm_core.network.model import plan_key
 from swarm_core.protocol import Planner, expected_master, planner_in_charge, silent
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
-from swarm_core.vocabulary import MissionPhase, RegionResult, agent_name
+from swarm_core.vocabulary import CENTRAL, MissionPhase, RegionResult, agent_name
 from swarm_msgs.msg import CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
+from swarm_ros.net_filter import NetFilter, spec_from_parameter
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
@@ -125,6 +128,25 @@ class AgentNode(Node):
         self.cmd_horizon = int(horizon)
 
         self.brain = AgentBrain(self.agent_id, self.params)
+        #: timed plans (plan_timing "timed", always with a network model): swarm_core.mission_timed's rules;
+        #: the network model on what this agent receives (swarm_ros.net_filter), counted per class
+        self.timed = self.params.plan_timing == "timed"
+        if self.timed and not self.lockstep:
+            raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
+                              "run with lockstep:=true (launcher: --rate 0) or leave plan_timing: step")
+        spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
+        if spec is not None and not self.timed:
+            raise ConfigError("network", "the network model runs the timed-plan protocol",
+                              "also pass overrides plan_timing: timed (scripts/launch_swarm.py --net does)")
+        self.net_report_dir = str(self.declare_parameter("net_report_dir", "").value)
+        self.net = NetFilter(agent_name(self.agent_id), spec, self.params.dt, self.lockstep)
+        self.timing = timing_for_spec(self.params, spec)
+        self._confirm_bound = confirm_bound_of(spec)
+        self._pose_net = pose_degraded(spec)
+        self.tagent = TimedAgent(self.agent_id, self.params, brain=self.brain)
+        self.tmaster: TimedMaster | None = None
+        self._master_scans: StepCache = StepCache(64)  # timed master: stamp ns -> {agent: scan} not yet offered
+        self._prev_scan: LaserScan | None = None
         #: command messages pass the acceptance rules first (swarm_core.admission; rejections are logged)
         self.swarm_key = load_swarm_key(self)
         self._lost: list[int] = []  # agents declared lost (the status's lost_agents)
@@ -213,6 +235,10 @@ class AgentNode(Node):
 
     def destroy_node(self) -> None:
         self.admission.destroy()
+        try:
+            self.net.write_report(self.net_report_dir)
+        except OSError as exc:
+            print(f"agent_node: could not write the network counts: {exc}", file=sys.stderr)
         super().destroy_node()
 
     def _on_odom(self, msg: Odometry) -> None:
@@ -278,7 +304,11 @@ class AgentNode(Node):
             self.get_logger().error(f"ignoring /swarm/goals seq {msg.seq}: {exc}")
             return
         self._goal_plans.put(int(msg.seq), plan)
-        self._plan_stamps[("goals", int(msg.seq))] = convert.stamp_to_ns(msg.header.stamp)
+        stamp = convert.stamp_to_ns(msg.header.stamp)
+        self._plan_stamps[("goals", int(msg.seq))] = stamp
+        if self.timed:
+            effect = self._sent_at(stamp) + self.timing.oneshot_lead
+            self.net.receive("plan", CENTRAL, plan_key("goals", int(msg.seq)), stamp, ("plan", ("goals", (effect, plan))))
         self._try_step()
 
     def _on_region(self, msg: VirtualRegion) -> None:
@@ -288,6 +318,11 @@ class AgentNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring /swarm/region: {exc}")
             return
+        if self.timed and int(msg.planner_id) >= 0 and int(msg.planner_id) != self.agent_id:
+            # timed plans: the master's plan over its link (its own robot follows confirmed plans only; the
+            # central node's Phase 1 circle is the world's bookkeeping, its goals carry the centre)
+            self.net.receive("region", agent_name(int(msg.planner_id)), int(msg.seq),
+                             self._plan_stamps[("region", int(msg.seq))], ("region", self._regions[int(msg.seq)]))
         for old in [q for q in self._regions if q < self._applied_region_seq - 1]:
             del self._regions[old]  # applied already; keep the one in force, the one before it and newer ones
             self._plan_stamps.pop(("region", old), None)
@@ -295,6 +330,11 @@ class AgentNode(Node):
 
     def _on_master(self, msg: MasterDesignation) -> None:
         self._designations[int(msg.term)] = msg
+        if self.timed:
+            stamp = convert.stamp_to_ns(msg.header.stamp)
+            effect = self._sent_at(stamp) + self.timing.oneshot_lead
+            self.net.receive("plan", CENTRAL, plan_key("master", int(msg.term)), stamp,
+                             ("plan", ("master", (effect, int(msg.term), int(msg.master_id)))))
         newest = max(self._designations)
         if msg.term == newest:
             self._update_master_role(msg)
@@ -308,6 +348,9 @@ class AgentNode(Node):
             return
         self.replica.base = self._map_points
         self._map_stamp_ns = convert.stamp_to_ns(msg.header.stamp)
+        if self.timed:
+            self.net.receive("plan", CENTRAL, plan_key("map_points", 1), self._map_stamp_ns,
+                             ("plan", ("map_points", self._map_points.copy())))
         self._try_step()
 
     def _on_map_delta(self, msg: PointCloud2) -> None:
@@ -450,9 +493,26 @@ class AgentNode(Node):
 
     # --- lockstep -------------------------------------------------------------------------------
 
+    def _sent_at(self, stamp_ns: int) -> float:
+        """Sim time (s) of the step stamped ``stamp_ns``, computed as the headless runner's ``k dt``."""
+        return self.net.send_step(stamp_ns) * self.params.dt
+
+    def _ready_timed(self, status: MissionStatus) -> bool:
+        """Timed plans: every message stamped before this step that the model may hand over now has been
+        received over DDS: the map points sent with the goals, and (master) every other agent's last scan."""
+        if status.goals_seq and self._map_points is None:
+            return False
+        if self.tmaster is not None and int(status.step) - 1 >= self.tmaster.first_step:
+            prev = self._master_scans.get((int(status.step) - 1) * self.net.dt_ns, {})
+            if any(j not in prev for j in range(self.n_agents) if j != self.agent_id):
+                return False
+        return True
+
     def _ready(self, status: MissionStatus) -> bool:
         stamp = convert.stamp_to_ns(status.header.stamp)
         if stamp not in self._poses:
+            return False
+        if self.timed and not self._ready_timed(status):
             return False
         if status.goals_seq and status.goals_seq not in self._goal_plans:
             return False
@@ -460,7 +520,7 @@ class AgentNode(Node):
             return False
         if status.master_term and status.master_term not in self._designations:
             return False
-        if (self.master is not None and not self.master.active and status.master_term >= self.master.term
+        if (not self.timed and self.master is not None and not self.master.active and status.master_term >= self.master.term
                 and (self._map_points is None
                      or self._map_stamp_ns < self._plan_stamps.get(("goals", int(status.goals_seq)), 0))):
             return False  # the master starts from the map of the Phase 1 plan in force (a re-plan sends a new one)
@@ -484,6 +544,9 @@ class AgentNode(Node):
             self._do_step(step, status)
 
     def _do_step(self, step: int, status: MissionStatus) -> None:
+        if self.timed:
+            self._do_step_timed(step, status)
+            return
         stamp_ns = convert.stamp_to_ns(status.header.stamp)
         positions = self._poses[stamp_ns]
         self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
@@ -503,6 +566,93 @@ class AgentNode(Node):
         if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _do_step_timed(self, step: int, status: MissionStatus) -> None:
+        """Lockstep step k under timed plans, in :func:`swarm_core.mission_timed.run_timed`'s order: what the
+        model hands over by t_k, the goal at t_k, the master role once due, sense, Eq. 1 against the
+        agent's view, then (master) confirm, hold or plan, and ack."""
+        stamp_ns = convert.stamp_to_ns(status.header.stamp)
+        t = step * self.params.dt
+        positions = self._poses[stamp_ns]
+        ended = int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED)
+        self._applied_term = int(status.master_term)
+        self._offer_master_scans(step)
+        for kind, value in self.net.step(step):
+            if kind == "scan":
+                if self.tmaster is not None:
+                    j, stamp_step, points = value
+                    self.tmaster.receive_scan(j, stamp_step, points)
+            else:
+                self.tagent.receive(kind, value)
+        if not ended:
+            self.tagent.advance(t)
+            if self.tmaster is None and self.master is not None and self.tagent.master_due(t):
+                self._take_up_timed_master(step)
+        scan = self._sense(positions, stamp_ns)
+        view = positions
+        if self._pose_net:
+            view = self.tagent.view(t, positions[self.agent_id], int(status.phase) == MissionPhase.TRANSPORTING,
+                                    self.scenario.starts)
+        self._command(view, stamp_ns)
+        if not ended:
+            # the pose source's sample of this step reaches the agent over its link (handed over from step k+1)
+            self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, positions.copy())))
+        self.last_step = step
+        self.steps_done += 1
+        self._prev_scan, self._last_scan = self._last_scan, scan
+        self._resends = 0
+        self._last_progress = time.monotonic()
+        if self.master is not None and not ended and int(status.master_term) == self.master.term:
+            if self.tmaster is not None:
+                self._timed_master_step(step, stamp_ns, t, positions, scan, status)
+            self.master.timed_ack(step, stamp_ns)
+        if ended and not self._ended_logged:
+            self._ended_logged = True
+            self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _take_up_timed_master(self, step: int) -> None:
+        """Timed plans: the designation held names this agent, its time has come, it holds the map points."""
+        assert self.master is not None and self.tagent.map_points is not None
+        held = self.tagent.pending_goals
+        plan = held[1] if held is not None else self._goal_plans[max(self._goal_plans)]
+        self.tmaster = TimedMaster(self.params, plan.region(), self.scenario.bounds, self.agent_id,
+                                   self.tagent.map_points, self.timing, self._confirm_bound, step)
+        self.get_logger().info(f"master (term {self.master.term}) takes up timed plans at step {step}, lead "
+                               f"{self.timing.lead:.3f} s, {self.timing.segments_ahead} segments ahead")
+
+    def on_master_scan(self, agent_id: int, scan: Any) -> None:
+        """Timed plans: another agent's scan reached the master role over DDS (offered to the model at the next step)."""
+        self._master_scans.slot(convert.scan_stamp_ns(scan))[agent_id] = scan
+        self._try_step()
+
+    def _offer_master_scans(self, step: int) -> None:
+        """Offer the scans stamped before ``step`` (from the step the role was taken up) to the model, each
+        placed with the pose of its own stamp (the headless runner's world points of that step)."""
+        if self.tmaster is None:
+            return
+        first = self.tmaster.first_step
+        for stamp in sorted(q for q in self._master_scans if q < step * self.net.dt_ns):
+            k = self.net.send_step(stamp)
+            scans = self._master_scans.pop(stamp)
+            if k < first or stamp not in self._poses:
+                continue
+            pos = self._poses[stamp]
+            for j in sorted(scans):
+                points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
+                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, k, points)))
+
+    def _timed_master_step(self, step: int, stamp_ns: int, t: float, positions: np.ndarray, scan: Any,
+                           status: MissionStatus) -> None:
+        assert self.tmaster is not None and self.master is not None
+        for seq, knots in self.tmaster.confirm(self.n_agents, t):
+            self.brain.hold_path(seq, knots)  # its own robot follows confirmed plans only
+        if int(status.phase) != MissionPhase.TRANSPORTING:
+            return
+        arrived = self.master.schedule.arrived(self.tmaster.region.mode, float(status.distance_to_target))
+        own = convert.scan_to_world_points(scan, positions[self.agent_id], self.own_scan_topic)
+        decision = self.tmaster.step(step, t, self.n_agents, self.master.schedule, arrived, own)
+        if decision.region is not None:
+            self.master.publish_timed(decision.region, convert.ns_to_stamp(stamp_ns))
 
     def _maybe_claim(self, step: int, stamp_ns: int, status: MissionStatus) -> None:
         """Failover (lockstep): the master in force has missed ``planner_missed`` acks; once that is
@@ -613,6 +763,8 @@ class AgentNode(Node):
         if self._last_scan is None or self._scan_pub is None or self._ended_logged or self._resends >= MAX_RESENDS:
             return
         if time.monotonic() - self._last_progress >= self.resend_period:
+            if self.timed and self._prev_scan is not None:
+                self._scan_pub.publish(self._prev_scan)  # timed plans: the planners wait for the step before's
             self._scan_pub.publish(self._last_scan)
             self._resends += 1
             self._last_progress = time.monotonic()

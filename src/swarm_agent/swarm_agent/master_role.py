@@ -63,6 +63,7 @@ class MasterRole:
         self._delta_pub = node.create_publisher(PointCloud2, topics.MAP_DELTA, MAP_DELTA_QOS)
         self._acting: list[int] = list(range(self.n_agents))  # the agents whose scans the step fuses
         self._claim_ack: tuple[int, int] | None = None  # (step, stamp ns): a successor's ack of its claim step
+        self._timed_acks: list[tuple[int, int]] = []  # timed plans: (step, stamp ns) to ack once the writer matched
         self._ack_pub = node.create_publisher(StepAck, topics.STEP_ACK, ACK_QOS)
         # the ack is volatile: hold the first one until our writer has matched the sim's reader
         self._ack_gate = MatchGate(node, self._ack_pub)
@@ -112,7 +113,27 @@ class MasterRole:
         except ConfigError as exc:
             self.node.get_logger().error(f"ignoring {topics.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
             return
+        if self.params.plan_timing == "timed":
+            self.node.on_master_scan(agent_id, scan)  # type: ignore[attr-defined]  # the agent node's model filter
+            return
         self.add_scan(agent_id, scan)
+
+    # --- timed plans (lockstep) -----------------------------------------------------------------
+
+    def timed_ack(self, step: int, stamp_ns: int) -> None:
+        """Timed plans: ack step ``step`` (the agent node did the master's work of the step,
+        :class:`swarm_core.mission_timed.TimedMaster`), once the ack writer has matched the sim's reader."""
+        self._timed_acks.append((int(step), int(stamp_ns)))
+        self.try_finish()
+
+    def publish_timed(self, region: RegionResult, stamp) -> None:
+        """Timed plans: publish the master's plan ``region`` (seq, centre, mode and its path knots)."""
+        if region.seq <= self.region_seq:
+            raise RuntimeError(f"TimedMaster returned seq {region.seq} after {self.region_seq}")
+        self._region_pub.publish(sign_message(convert.region_to_msg(region, stamp, self.agent_id, self.term),
+                                              topics.REGION, self.key))
+        self.region_seq = region.seq
+        self.last_region = region
 
     def add_scan(self, agent_id: int, msg: "LaserScan | convert.ScanData") -> None:
         """Store agent ``agent_id``'s scan under its stamp; finish the pending step when complete."""
@@ -146,6 +167,9 @@ class MasterRole:
 
     def try_finish(self) -> None:
         """When all N scans of the pending step are held: plan (on schedule), publish, ack."""
+        while self._timed_acks and self._ack_gate.ready():
+            step, stamp_ns = self._timed_acks.pop(0)
+            self._ack(step, convert.ns_to_stamp(stamp_ns))
         if self._claim_ack is not None and self._ack_gate.ready():
             step, stamp_ns = self._claim_ack
             self._claim_ack = None

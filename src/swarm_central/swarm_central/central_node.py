@@ -47,6 +47,7 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.mission_faults import replan_goals
+from swarm_core.mission_timed import central_fused, timing_for_spec
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, agent_loss_decision, first_term,
                                  live_master_choice, planner_in_charge)
 from swarm_core.roles import CentralPlanner
@@ -57,6 +58,7 @@ from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, Obj
 from swarm_ros import convert, topics
 from swarm_ros.admission import load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
+from swarm_ros.net_filter import NetFilter, spec_from_parameter
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
@@ -80,6 +82,20 @@ class CentralNode(Node):
         self.n_agents = self.scenario.n_agents
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
         self.planner = CentralPlanner(self.scenario, self.scenario.seed)
+        #: timed plans (with the network model, swarm_ros.net_filter): Phase 1 from the scans that reached it
+        self.timed = self.params.plan_timing == "timed"
+        if self.timed and not self.lockstep:
+            raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
+                              "run with lockstep:=true (launcher: --rate 0) or leave plan_timing: step")
+        spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
+        if spec is not None and not self.timed:
+            raise ConfigError("network", "the network model runs the timed-plan protocol",
+                              "also pass overrides plan_timing: timed (scripts/launch_swarm.py --net does)")
+        self.net_report_dir = str(self.declare_parameter("net_report_dir", "").value)
+        self.net = NetFilter(CENTRAL, spec, self.params.dt, self.lockstep)
+        self.timing = timing_for_spec(self.params, spec)
+        self._delivered: dict[int, list[np.ndarray]] = {}  # timed: agent -> world points of each scan handed over
+        self._raw_scans: StepCache = StepCache(64)  # timed: stamp ns -> {agent: scan} not yet offered to the model
 
         #: the decision steps (plan at 0, load at k_c, designate at k_d) and what has been decided
         self.schedule = Phase1Schedule.of(self.params)
@@ -151,7 +167,10 @@ class CentralNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"ignoring {topics.scan_topic(agent_id)}: {exc}", throttle_duration_sec=5.0)
             return
-        self._scans.slot(convert.scan_stamp_ns(msg))[agent_id] = msg
+        if self.timed:
+            self._raw_scans.slot(convert.scan_stamp_ns(msg))[agent_id] = msg
+        else:
+            self._scans.slot(convert.scan_stamp_ns(msg))[agent_id] = msg
         self._try_step()
 
     def _on_poses(self, data: bytes) -> None:
@@ -196,6 +215,11 @@ class CentralNode(Node):
                 continue
             if stamp_ns not in self._poses:
                 return
+            if self.timed:
+                if not self._timed_step(step, stamp_ns):
+                    return
+                self._held_ack = (step, stamp_ns)
+                continue
             lost = {int(a) for a in status.lost_agents}
             replan = self._replan_due(step, status, lost)
             if replan:  # the step-k scans of the agents that act (the headless runner's rows)
@@ -215,6 +239,47 @@ class CentralNode(Node):
             if self.exit_code:
                 return
             self._held_ack = (step, stamp_ns)  # acked at the top of the loop once the writer has matched
+
+    def _scans_sent_to_me(self, k: int) -> bool:
+        """Timed plans: the agents send their scan of step ``k`` to this node until it has planned (that step included)."""
+        return self.schedule.plan_step is None or k <= self.schedule.plan_step
+
+    def _timed_step(self, step: int, stamp_ns: int) -> bool:
+        """Timed plans, step k (:func:`swarm_core.mission_timed.run_timed`): the scans of step k-1 must have
+        reached this node over DDS (False: wait); they go to the model, each placed with the pose of its own
+        stamp; the Phase 1 decision uses what the model has handed over by t_k."""
+        prev = (step - 1) * self.net.dt_ns
+        if step >= 1 and self._scans_sent_to_me(step - 1):
+            held = self._raw_scans.get(prev, {})
+            if any(i not in held for i in range(self.n_agents)):
+                return False
+        for stamp in sorted(q for q in self._raw_scans if q < stamp_ns):
+            k = self.net.send_step(stamp)
+            scans = self._raw_scans.pop(stamp)
+            if not self._scans_sent_to_me(k) or stamp not in self._poses:
+                continue
+            pos = self._poses[stamp]
+            for j in sorted(scans):
+                points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
+                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, points)))
+        for _kind, (j, points) in self.net.step(step):
+            self._delivered.setdefault(j, []).append(points)
+        positions = self._poses[stamp_ns]
+        if self.schedule.action(step) is CentralAction.PLAN:
+            fused = central_fused(self._delivered, self.n_agents)
+            if fused is not None:
+                self._plan(positions, fused, convert.ns_to_stamp(stamp_ns), step)
+                self._delivered.clear()
+        else:
+            self._decide(step, stamp_ns, positions)
+        return not self.exit_code
+
+    def destroy_node(self) -> None:
+        try:
+            self.net.write_report(self.net_report_dir)
+        except OSError as exc:
+            print(f"central_node: could not write the network counts: {exc}", file=sys.stderr)
+        super().destroy_node()
 
     def _decide(self, step: int, stamp_ns: int, positions: np.ndarray) -> None:
         """The Phase 1 decision of step k (:meth:`Phase1Schedule.action`); it takes effect at step k+1."""

@@ -177,12 +177,14 @@ class MasterPath:
         return self.end()
 
 
-def check_ros_timing(params: Params) -> None:
-    """The ROS nodes run the step-timed protocol only (timed plans are headless so far): a
-    ConfigError naming ``plan_timing`` for anything else, instead of silently running step timing."""
-    if params.plan_timing != "step":
-        raise ConfigError("overrides.plan_timing", f"'{params.plan_timing}' runs only in the headless runner so far",
-                          "use scripts/simulate.py (--net, --set plan_timing=timed) or leave plan_timing: step for ROS")
+def check_ros_timing(params: Params, lockstep: bool = True) -> None:
+    """The ROS nodes run timed plans in lockstep only (real time: step timing): a ConfigError naming
+    ``plan_timing`` for timed plans in real time, instead of silently running step timing."""
+    if params.plan_timing not in ("step", "timed"):
+        raise ConfigError("overrides.plan_timing", f"unknown plan timing '{params.plan_timing}'", "use step or timed")
+    if params.plan_timing == "timed" and not lockstep:
+        raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
+                          "use --rate 0 (lockstep), or scripts/simulate.py for the headless runner")
 
 
 def _interp(knots: list[tuple[float, float, float]], t: float, default: tuple[float, float]) -> np.ndarray:

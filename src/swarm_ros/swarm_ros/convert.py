@@ -317,6 +317,7 @@ def region_to_msg(region: RegionResult, stamp: Time, planner_id: int, term: int 
     msg.mode = REGION_MODE_CODES[region.mode]
     msg.planner_id = int(planner_id)
     msg.term = int(term)
+    msg.path = [float(v) for knot in region.path for v in knot]  # timed plans: knots (t s, x m, y m), flat
     return msg
 
 
@@ -326,8 +327,15 @@ def msg_to_region(msg: VirtualRegion) -> RegionResult:
         raise ConfigError("/swarm/region.mode", f"unknown mode {msg.mode}", "use a VirtualRegion.MODE_* constant")
     if msg.seq < 1:
         raise ConfigError("/swarm/region.seq", f"must be >= 1, got {msg.seq}", "number regions from 1")
+    flat = [float(v) for v in msg.path]
+    if len(flat) % 3 or not all(math.isfinite(v) for v in flat):
+        raise ConfigError("/swarm/region.path", f"expected finite (t, x, y) triples, got {len(flat)} numbers",
+                          "publish the knots flat: t0, x0, y0, t1, x1, y1, ...")
+    knots = tuple((flat[i], flat[i + 1], flat[i + 2]) for i in range(0, len(flat), 3))
+    if any(b[0] < a[0] for a, b in zip(knots, knots[1:])):
+        raise ConfigError("/swarm/region.path", "knot times decrease", "publish the knots in time order")
     return RegionResult(center=_finite_xy(msg.center.x, msg.center.y, "/swarm/region.center"),
-                        radius=float(msg.radius), seq=int(msg.seq), mode=REGION_MODE_NAMES[msg.mode])
+                        radius=float(msg.radius), seq=int(msg.seq), mode=REGION_MODE_NAMES[msg.mode], path=knots)
 
 
 # --- designation, load, obstacles ------------------------------------------------------------------

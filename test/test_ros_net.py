@@ -1,0 +1,166 @@
+"""The network model in the ROS nodes (issue 7): the receive-side filter and a full lockstep run.
+
+* :class:`swarm_ros.net_filter.NetFilter` (unit, no ROS): in lockstep it hands over exactly what the
+  headless runner's :class:`~swarm_core.network.links.HeadlessLinks` hands over, at the same step
+  and in the same order, with the same counts; duplicates are offered once; robot-local links are
+  exempt; in real time it releases by the clock; the per-node reports add up in ``merge_reports``;
+  a bad ``network`` parameter is a ConfigError naming the field.
+* ``scripts/launch_swarm.py --net loss=0.1,delay=0.05,jitter=0.02`` (open_field, N = 4, lockstep,
+  seed 1) arrives with the object intact and agrees with ``HeadlessMission(network=...)``: the
+  same step count and total time (1e-9 s), master, regions, and the same network counts per class
+  (the nodes count on receipt what the headless runner counts on sending); a bad ``--net`` exits 2
+  with one line naming the field and starts nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+for _p in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", Path(__file__).resolve().parent):
+    if str(_p) not in sys.path:
+        sys.path.insert(0, str(_p))
+
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.network import NetworkModel, parse_net  # noqa: E402
+from swarm_core.network.links import HeadlessLinks  # noqa: E402
+from swarm_ros.net_filter import NetFilter, merge_reports, spec_from_parameter  # noqa: E402
+
+NET = "loss=0.1,delay=0.05,jitter=0.02"
+DT = 0.05
+DT_NS = 50_000_000
+
+
+def _headless_deliveries(spec, receiver: str, sender: str, steps: int, topic_class: str = "pose"):
+    links = HeadlessLinks(NetworkModel(spec))
+    got = {}
+    for k in range(steps):
+        got[k] = [item for _, item in links.take(receiver, k * DT)]
+        links.send(topic_class, sender, [receiver], k, k * DT, ("m", k))
+    return got, links.counts()
+
+
+def test_lockstep_filter_hands_over_what_the_headless_links_do_at_the_same_step():
+    spec = parse_net(NET + ",seed=3")
+    head, head_counts = _headless_deliveries(spec, "robot_1", "mocap", 400)
+    f = NetFilter("robot_1", spec, DT, lockstep=True)
+    ros = {}
+    for k in range(400):
+        ros[k] = f.step(k)
+        assert f.receive("pose", "mocap", k, k * DT_NS, ("m", k))
+        assert not f.receive("pose", "mocap", k, k * DT_NS, ("m", k))  # a re-sent copy is offered once
+    assert ros == head
+    f.step(400)  # the node handles one more step (the final status): the last sample is counted there
+    assert f.counts() == head_counts
+    c = head_counts["pose"]
+    assert 0 < c["lost"] < c["sent"] and c["delayed"] == c["sent"] - c["lost"]  # the model did something
+    late = [k for k in range(400) if head[k] and head[k][0][1] < k - 1]
+    assert late, "some samples arrive more than one step late"
+
+
+def test_reliable_plans_are_resent_and_reordered_scans_come_out_in_arrival_order():
+    spec = parse_net("loss=0.5,delay=0.1,jitter=0.1,seed=5")
+    for cls in ("plan", "scan"):
+        head, head_counts = _headless_deliveries(spec, "central", "robot_2", 200, cls)
+        f = NetFilter("central", spec, DT)
+        ros = {}
+        for k in range(200):
+            ros[k] = f.step(k)
+            f.receive(cls, "robot_2", k, k * DT_NS, ("m", k))
+        f.step(200)
+        assert ros == head and f.counts() == head_counts
+    flat = [m[1] for k in range(200) for m in ros[k]]
+    assert flat != sorted(flat), "jitter of 0.1 s reorders scans 0.05 s apart"
+    assert head_counts["scan"]["lost"] > 0
+
+
+def test_local_links_are_exempt_and_a_perfect_network_passes_everything_at_once():
+    spec = spec_from_parameter(NET, 1)
+    f = NetFilter("robot_0", spec, DT)
+    f.receive("region", "robot_0", 2, 0, "own plan")
+    assert f.step(1) == ["own plan"] and f.counts()["total"]["sent"] == 0  # not a link between robots
+    off = NetFilter("robot_0", spec_from_parameter("", 1), DT)
+    assert not off.enabled
+    off.receive("pose", "mocap", 0, 0, "a")
+    assert off.step(0) == ["a"] and off.counts() == {}
+
+
+def test_real_time_filter_releases_by_the_clock():
+    spec = parse_net("delay=0.2,seed=1")
+    f = NetFilter("robot_0", spec, DT, lockstep=False)
+    f.receive("pose", "mocap", 7, 1_000_000_000, "sample")
+    assert f.take(1.1) == []
+    assert f.take(1.2) == ["sample"]
+
+
+def test_reports_add_up_and_a_bad_spec_names_its_field(tmp_path):
+    spec = spec_from_parameter(NET, 1)
+    assert spec is not None and spec.seed == 1
+    assert spec_from_parameter(NET + ",seed=9", 1).seed == 9  # the spec's own seed wins, as headless
+    total = 0
+    for name in ("central", "robot_0", "robot_1"):
+        f = NetFilter(name, spec, DT)
+        for k in range(50):
+            f.receive("scan", "robot_3", k, k * DT_NS, k)
+        f.step(60)
+        f.write_report(str(tmp_path))
+        total += f.counts()["total"]["sent"]
+    counts, names = merge_reports(tmp_path.glob("*.json"))
+    assert names == ["central", "robot_0", "robot_1"] and counts["total"]["sent"] == total == 150
+    with pytest.raises(ConfigError, match="network delay"):
+        spec_from_parameter("loss=0.1,delay=fast", 1)
+
+
+# --- the full system -----------------------------------------------------------------------------
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_lockstep_run_with_net_arrives_and_agrees_with_headless(tmp_path):
+    from launcher_harness import child_pids, kill_group, pid_alive, start_launcher
+    from ros_harness import domain_id
+    from swarm_core.mission import HeadlessMission
+    from swarm_core.scenario import load_scenario
+
+    out = tmp_path / "run"
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
+                                "--net", NET, "--out", str(out), "--domain-id", str(domain_id(83)), "--no-progress"],
+                               tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=900)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text()
+    assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
+    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    ros = json.loads((out / "summary.json").read_text())
+    assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
+
+    s = load_scenario("open_field", n_agents=4, seed=1)
+    head = HeadlessMission(s, seed=1, network=parse_net(NET)).run().summary
+    for key in ("reached_target", "object_broken", "steps", "master_id", "regions"):
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    for key in ("phase1_time_s", "phase2_time_s", "total_time_s"):
+        assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
+    assert math.isclose(ros["max_strain"], head["max_strain"], rel_tol=1e-6, abs_tol=1e-9)
+    net = ros["network"]
+    assert net["spec"] == head["network"]["spec"]
+    assert sorted(net["receivers"]) == ["central", "robot_0", "robot_1", "robot_2", "robot_3"]
+    for cls, c in head["network"]["counts"].items():
+        for key in ("sent", "lost", "delayed", "retransmitted"):
+            assert net["counts"][cls][key] == c[key], (cls, key, net["counts"][cls][key], c[key])
+        assert math.isclose(net["counts"][cls]["max_delay_s"], c["max_delay_s"], abs_tol=1e-12)
+
+
+def test_a_bad_net_spec_exits_2_with_one_line_naming_the_field(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "launch_swarm.py"), "--net", "loss=2",
+                        "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "--net.loss" in lines[0] and "Fix:" in lines[0], r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "x").exists()
