@@ -240,6 +240,16 @@ class Region:
     phase: int
     mode: str
     planner_id: int
+    #: timed plans: the circle path's knots ((t s, x m, y m), ...) the message carried; () in step timing
+    path: tuple[tuple[float, float, float], ...] = ()
+
+
+def _knots(flat: Any) -> tuple[tuple[float, float, float], ...]:
+    """VirtualRegion.path (flat t, x, y, ...) as knots; () for none or a malformed one (an old bag has none)."""
+    v = [float(x) for x in flat]
+    if not v or len(v) % 3:
+        return ()
+    return tuple((v[i], v[i + 1], v[i + 2]) for i in range(0, len(v), 3))
 
 
 def region_shift(plan_center: np.ndarray, region: "Region | None") -> np.ndarray:
@@ -585,7 +595,7 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
             run.regions.append(Region(
                 t=stamp_of(msg, log_t), seq=seq, center=_xy(msg.center), radius=float(msg.radius),
                 phase=int(msg.phase), mode=region_mode_name(mode),
-                planner_id=int(msg.planner_id)))
+                planner_id=int(msg.planner_id), path=_knots(getattr(msg, "path", ()))))
         elif topic == "/swarm/master":
             run.masters.append(Designation(stamp_of(msg, log_t), int(msg.master_id), int(msg.term),
                                            int(msg.seed), str(msg.reason)))

@@ -38,6 +38,8 @@ from typing import Any
 
 import numpy as np
 
+from swarm_core.timed_plan import CirclePath
+
 from swarm_core.results.report_data import (ARRIVED, FAILED, FORMING, REPORT_TOPICS, TRANSPORTING, RunData, open_bag,
                                             region_shift, run_data_from_messages)
 from swarm_core.swarm_health import summary_from_events
@@ -144,11 +146,23 @@ def _formation_errors_phase2(run: RunData, steps: np.ndarray, dt: float | None,
     for i, s in enumerate(steps):
         last[int(s)] = i  # the last status of a step (a failure may repeat a step's stamp)
     pairs: list[tuple[np.ndarray, np.ndarray]] = []  # (p(t_{k+1}), Omega(k)) per TRANSPORTING step k
+    timed = any(r.path for r in run.regions)  # timed plans: Omega_i(t) = Omega_i^0 + C(t) - O_c (timed_plan.py)
+    paths: dict[int, CirclePath] = {}
+    held: dict[int, int] = {}
     for k, i in sorted(last.items()):
         if run.phase[i] != TRANSPORTING or (k + 1) not in pose_step:
             continue
         plan = plans.get(int(run.goals_seq[i]))
         if plan is None:
+            continue
+        if timed:
+            # the circle path of every plan named so far (what each agent holds when none was lost too late)
+            path = paths.setdefault(plan.seq, CirclePath(plan.center))
+            for seq in range(held.get(plan.seq, 1) + 1, int(run.region_seq[i]) + 1):
+                if seq in regions and regions[seq].path:
+                    path.hold(seq, regions[seq].path)
+            held[plan.seq] = max(held.get(plan.seq, 1), int(run.region_seq[i]))
+            pairs.append((run.positions[pose_step[k + 1]], plan.goals + path.offset_at(k * dt)))
             continue
         shift = region_shift(plan.center, regions.get(int(run.region_seq[i])))
         pairs.append((run.positions[pose_step[k + 1]], plan.goals + shift))
