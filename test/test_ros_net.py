@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -115,6 +116,34 @@ def test_reports_add_up_and_a_bad_spec_names_its_field(tmp_path):
     assert names == ["central", "robot_0", "robot_1"] and counts["total"]["sent"] == total == 150
     with pytest.raises(ConfigError, match="network delay"):
         spec_from_parameter("loss=0.1,delay=fast", 1)
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_a_region_carries_its_path_knots_exactly_and_an_empty_path_still_decodes_from_a_bag():
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_typestore
+    from rosbags.typesys.msg import get_types_from_msg
+    from swarm_core.results.bagio import MessageDefinitionResolver
+    from swarm_core.vocabulary import RegionResult
+    from swarm_ros import convert
+
+    knots = ((12.35, 1.0 / 3.0, -2.5), (12.85, 0.1 + 0.2, -2.25))
+    region = RegionResult(center=np.array([0.3, -2.25]), radius=0.5, seq=7, mode="direct", path=knots)
+    back = convert.msg_to_region(convert.region_to_msg(region, convert.ns_to_stamp(0), 2, 1))
+    assert back.path == knots and back.seq == 7  # float64 on the wire: bit-exact
+    text = MessageDefinitionResolver().full_text("swarm_msgs/msg/VirtualRegion")
+    store, types = get_typestore(Stores.EMPTY), {}
+    first, *deps = text.split("=" * 80 + "\n")
+    types.update(get_types_from_msg(first, "swarm_msgs/msg/VirtualRegion"))
+    for part in deps:
+        head, _, body = part.partition("\n")
+        types.update(get_types_from_msg(body, head.split("MSG: ")[1]))
+    store.register(types)
+    for path in (knots, ()):
+        msg = convert.region_to_msg(dataclasses.replace(region, path=path), convert.ns_to_stamp(0), 2, 1)
+        decoded = store.deserialize_cdr(serialize_message(msg), "swarm_msgs/msg/VirtualRegion")
+        assert len(decoded.path) == len(path)
 
 
 # --- the full system -----------------------------------------------------------------------------

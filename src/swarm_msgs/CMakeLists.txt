@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ObjectLoad.msg"
   "msg/Rejection.msg"
   "msg/CommandTrajectory.msg"
+  "msg/PathKnot.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

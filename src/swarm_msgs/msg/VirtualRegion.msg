@@ -20,8 +20,7 @@ uint8 phase                 # PHASE_1 or PHASE_2
 uint8 mode                  # MODE_* above
 int32 planner_id            # agent id of the master that fitted it, -1 for the central node
 uint32 term                 # the master term it was planned under (0: the central node's Phase 1 circle)
-float64[] path              # timed plans (plan_timing "timed"): the circle path's last knots, flat
-                            # t0, x0, y0, t1, x1, y1, ... (t sim s, x/y metres in "world"); the centre
-                            # moves linearly between knots (swarm_core/timed_plan.py); empty in step timing
+PathKnot[] path             # timed plans (plan_timing "timed"): the circle path's last knots, in time
+                            # order (swarm_core/timed_plan.py); empty in step timing
 uint8[] signature           # HMAC-SHA256 (32 bytes) of the other fields (canonical form), when the swarm signs
                             # (swarm_key_file; swarm_core/signing.py); empty when it does not

@@ -29,7 +29,7 @@ from swarm_core.errors import ConfigError
 from swarm_core.sensing import scan_points
 from swarm_core.vocabulary import REGION_MODES, Phase1Plan, RegionResult, region_mode_code, segment_counts_of
 from swarm_msgs.msg import CommandTrajectory as CommandTrajectoryMsg
-from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, VirtualRegion
+from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, PathKnot, VirtualRegion
 
 from swarm_ros.cdr import CDR_ORIGIN, align, read_header
 from swarm_ros.topics import WORLD_FRAME, base_link_frame, scan_topic
@@ -317,7 +317,7 @@ def region_to_msg(region: RegionResult, stamp: Time, planner_id: int, term: int 
     msg.mode = REGION_MODE_CODES[region.mode]
     msg.planner_id = int(planner_id)
     msg.term = int(term)
-    msg.path = [float(v) for knot in region.path for v in knot]  # timed plans: knots (t s, x m, y m), flat
+    msg.path = [PathKnot(t=float(t), x=float(x), y=float(y)) for t, x, y in region.path]  # timed plans
     return msg
 
 
@@ -327,11 +327,9 @@ def msg_to_region(msg: VirtualRegion) -> RegionResult:
         raise ConfigError("/swarm/region.mode", f"unknown mode {msg.mode}", "use a VirtualRegion.MODE_* constant")
     if msg.seq < 1:
         raise ConfigError("/swarm/region.seq", f"must be >= 1, got {msg.seq}", "number regions from 1")
-    flat = [float(v) for v in msg.path]
-    if len(flat) % 3 or not all(math.isfinite(v) for v in flat):
-        raise ConfigError("/swarm/region.path", f"expected finite (t, x, y) triples, got {len(flat)} numbers",
-                          "publish the knots flat: t0, x0, y0, t1, x1, y1, ...")
-    knots = tuple((flat[i], flat[i + 1], flat[i + 2]) for i in range(0, len(flat), 3))
+    knots = tuple((float(k.t), float(k.x), float(k.y)) for k in msg.path)
+    if not all(math.isfinite(v) for knot in knots for v in knot):
+        raise ConfigError("/swarm/region.path", "a knot is not finite", "publish finite (t s, x m, y m) knots")
     if any(b[0] < a[0] for a, b in zip(knots, knots[1:])):
         raise ConfigError("/swarm/region.path", "knot times decrease", "publish the knots in time order")
     return RegionResult(center=_finite_xy(msg.center.x, msg.center.y, "/swarm/region.center"),

@@ -244,12 +244,9 @@ class Region:
     path: tuple[tuple[float, float, float], ...] = ()
 
 
-def _knots(flat: Any) -> tuple[tuple[float, float, float], ...]:
-    """VirtualRegion.path (flat t, x, y, ...) as knots; () for none or a malformed one (an old bag has none)."""
-    v = [float(x) for x in flat]
-    if not v or len(v) % 3:
-        return ()
-    return tuple((v[i], v[i + 1], v[i + 2]) for i in range(0, len(v), 3))
+def _knots(path: Any) -> tuple[tuple[float, float, float], ...]:
+    """VirtualRegion.path (swarm_msgs/PathKnot t, x, y) as knots; () for none (an old bag has no path)."""
+    return tuple((float(k.t), float(k.x), float(k.y)) for k in path)
 
 
 def region_shift(plan_center: np.ndarray, region: "Region | None") -> np.ndarray:
