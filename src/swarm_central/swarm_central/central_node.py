@@ -68,8 +68,10 @@ class CentralNode(Node):
     """Phase 1 central controller: first circle, goals, loading, master designation.
 
     Parameters: the mission ones (``scenario``, ``n_agents``, ``seed``, ``overrides``, see
-    :mod:`swarm_ros.node_common`), ``lockstep`` (bool, default true); ``use_sim_time`` defaults
-    to true.
+    :mod:`swarm_ros.node_common`), ``lockstep`` (bool, default true), ``network`` and
+    ``net_report_dir`` (the agent's: the network model on the scans it receives, its counts file);
+    ``use_sim_time`` defaults to true. Under timed plans (``plan_timing: timed``, with ``--net``) it
+    plans from the scans the model has handed over (:func:`swarm_core.mission_timed.central_fused`).
     """
 
     def __init__(self, **kwargs) -> None:
