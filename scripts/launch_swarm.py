@@ -520,7 +520,7 @@ def run(argv: list[str] | None = None) -> int:
         standalone = cfg["robots"] == "standalone"
         check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
         if cfg["net"] and (standalone or cfg["faults"]):
-            raise ConfigError("--net", "the network model runs in lockstep with world_sim and without faults so far",
+            raise ConfigError("--net", "the network model runs with world_sim and without faults so far",
                               "drop --robots standalone / --fault, or --net")
         if cfg["faults"]:
             from swarm_core.faults import parse_faults  # noqa: PLC0415

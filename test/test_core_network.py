@@ -179,12 +179,15 @@ def test_batched_views_equal_one_agent_at_a_time():
         assert np.array_equal(batched[i], eq1_velocity(views[i], goals[i][None], p, rows=[i])[0])
 
 
-def test_ros_nodes_refuse_timed_plans_in_real_time_instead_of_ignoring_them():
+def test_ros_nodes_run_both_plan_timings_and_refuse_an_unknown_one():
+    import types
+
     from swarm_core.errors import ConfigError
     from swarm_core.timed_plan import check_ros_timing
 
-    check_ros_timing(Params())
-    check_ros_timing(Params(plan_timing="timed"), lockstep=True)  # ROS lockstep flies timed plans (--net)
+    for lockstep in (True, False):  # ROS lockstep and real time fly timed plans (--net) as well as step timing
+        check_ros_timing(Params(), lockstep=lockstep)
+        check_ros_timing(Params(plan_timing="timed"), lockstep=lockstep)
     with pytest.raises(ConfigError, match="plan_timing") as err:
-        check_ros_timing(Params(plan_timing="timed"), lockstep=False)
-    assert "lockstep" in str(err.value) and "Fix:" in str(err.value)
+        check_ros_timing(types.SimpleNamespace(plan_timing="someday"))  # type: ignore[arg-type]
+    assert "Fix:" in str(err.value)

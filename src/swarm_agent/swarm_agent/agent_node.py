@@ -134,9 +134,6 @@ class AgentNode(Node):
         #: timed plans (plan_timing "timed", always with a network model): swarm_core.mission_timed's rules;
         #: the network model on what this agent receives (swarm_ros.net_filter), counted per class
         self.timed = self.params.plan_timing == "timed"
-        if self.timed and not self.lockstep:
-            raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
-                              "run with lockstep:=true (launcher: --rate 0) or leave plan_timing: step")
         spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
         if spec is not None and not self.timed:
             raise ConfigError("network", "the network model runs the timed-plan protocol",
@@ -785,6 +782,9 @@ class AgentNode(Node):
         if self._last_tick_ns is not None and stamp_ns - self._last_tick_ns < self._min_tick_ns:
             return
         self._last_tick_ns = stamp_ns
+        if self.timed:
+            self._control_tick_timed(stamp_ns)
+            return
         positions = self._poses[stamp_ns].copy()
         odom_ns = max((q for q in self._odoms if q <= stamp_ns), default=None)
         if odom_ns is not None:
@@ -811,6 +811,69 @@ class AgentNode(Node):
                 self.master.add_own_scan(scan)
             if self._designation_settled(stamp_ns):
                 self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
+
+    def _own_row(self, positions: np.ndarray, stamp_ns: int) -> np.ndarray:
+        """Real time: ``positions`` with the own row from the newest odometry not after the sample (see
+        :meth:`_control_tick`)."""
+        odom_ns = max((q for q in self._odoms if q <= stamp_ns), default=None)
+        if odom_ns is not None:
+            pos, vel = self._odoms[odom_ns]
+            positions[self.agent_id] = pos + vel * min((stamp_ns - odom_ns) * 1e-9, ODOM_LEAD_MAX_S)
+        return positions
+
+    def _control_tick_timed(self, stamp_ns: int) -> None:
+        """Real time under timed plans: what the model has handed over by the sample's time, the goal at
+        that time, the master role once due, sense, Eq. 1 against the agent's view (with a command
+        trajectory whose samples follow the circle path, :meth:`AgentBrain.advance_to`), then the master's
+        confirm / hold / plan by its clock (:meth:`TimedMaster.replan_due`)."""
+        t = self._sent_at(stamp_ns)
+        step = self.net.send_step(stamp_ns)
+        positions = self._own_row(self._poses[stamp_ns].copy(), stamp_ns)
+        status = self._statuses[max(self._statuses)] if self._statuses else None
+        self._applied_term = max(self._designations, default=0)
+        self._offer_master_scans(step + 1)
+        for kind, value in self.net.take(t):
+            if kind == "scan":
+                if self.tmaster is not None:
+                    j, stamp_step, points = value
+                    self.tmaster.receive_scan(j, stamp_step, points)
+            else:
+                self.tagent.receive(kind, value)
+        self.tagent.advance(t)
+        if self.tmaster is None and self.master is not None and self.tagent.master_due(t):
+            self._take_up_timed_master(step)
+        scan = None
+        if self.sensing_source == "topic" or self._sensor is not None:
+            scan = self._sense(positions, stamp_ns)
+        transporting = status is not None and int(status.phase) == MissionPhase.TRANSPORTING
+        view = self.tagent.view(t, positions[self.agent_id], transporting, self.scenario.starts) \
+            if self._pose_net else positions
+        v = self.brain.command(view)
+        stamp = convert.ns_to_stamp(stamp_ns)
+        cmd = TwistStamped(header=convert.header(stamp))
+        cmd.twist.linear.x, cmd.twist.linear.y = float(v[0]), float(v[1])
+        self._cmd_pub.publish(cmd)
+        if self._traj_pub is not None:
+            dt = self.params.dt
+            follow = [(t + j * dt, lambda b, tt=t + j * dt: b.advance_to(tt)) for j in range(1, self.cmd_horizon)]
+            samples = predict_commands(self.brain, view, v, dt, self.cmd_horizon, t0=t, pending=follow)
+            self._traj_pub.publish(convert.trajectory_to_msg(samples, stamp, dt))
+        self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, self._poses[stamp_ns].copy())))
+        self.steps_done += 1
+        if self.tmaster is None or self.master is None or scan is None or status is None:
+            return
+        for seq, knots in self.tmaster.confirm(self.n_agents, t):
+            self.brain.hold_path(seq, knots)
+        if not transporting:
+            return
+        if self.tmaster.last_plan_dec is None and not (self.master.region_writer_ready()
+                                                        and self._designation_settled(stamp_ns)):
+            return  # the first plan of the term waits until every agent can take it (see _designation_settled)
+        arrived = self.master.schedule.arrived(self.tmaster.region.mode, float(status.distance_to_target))
+        own = convert.scan_to_world_points(scan, positions[self.agent_id], self.own_scan_topic)
+        decision = self.tmaster.step(step, t, self.n_agents, None, arrived, own)
+        if decision.region is not None:
+            self.master.publish_timed(decision.region, stamp)
 
     def _designation_settled(self, stamp_ns: int) -> bool:
         """Real time: True once the master's designation is 2 plan latencies old on the sample clock.

@@ -126,6 +126,10 @@ class MasterRole:
         self._timed_acks.append((int(step), int(stamp_ns)))
         self.try_finish()
 
+    def region_writer_ready(self) -> bool:
+        """Real time: True once the role's ``/swarm/region`` writer has matched every reader (first plan)."""
+        return self._region_gate.ready()
+
     def publish_timed(self, region: RegionResult, stamp) -> None:
         """Timed plans: publish the master's plan ``region`` (seq, centre, mode and its path knots)."""
         if region.seq <= self.region_seq:

@@ -86,9 +86,6 @@ class CentralNode(Node):
         self.planner = CentralPlanner(self.scenario, self.scenario.seed)
         #: timed plans (with the network model, swarm_ros.net_filter): Phase 1 from the scans that reached it
         self.timed = self.params.plan_timing == "timed"
-        if self.timed and not self.lockstep:
-            raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
-                              "run with lockstep:=true (launcher: --rate 0) or leave plan_timing: step")
         spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
         if spec is not None and not self.timed:
             raise ConfigError("network", "the network model runs the timed-plan protocol",
@@ -433,6 +430,23 @@ class CentralNode(Node):
         now = self.get_clock().now()
         step = int(self._statuses[max(self._statuses)].step) if self._statuses else 0
         action = self.schedule.action(step, now_ns=now.nanoseconds)
+        if self.timed and action is CentralAction.PLAN:
+            # timed plans: the scans the model has handed over by now, each placed with the pose of its stamp
+            for stamp in sorted(q for q in self._raw_scans if q <= stamp_ns):
+                scans = self._raw_scans.pop(stamp)
+                pos = self._poses.get(stamp)
+                if pos is None:
+                    continue
+                for j in sorted(scans):
+                    points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
+                    self.net.receive("scan", agent_name(j), self.net.send_step(stamp), stamp, ("scan", (j, points)))
+            for _kind, (j, points) in self.net.take(now.nanoseconds * 1e-9):
+                self._delivered.setdefault(j, []).append(points)
+            fused = central_fused(self._delivered, self.n_agents)
+            if fused is not None:
+                self._plan(positions, fused, now.to_msg(), step)
+                self._delivered.clear()
+            return
         if action is CentralAction.PLAN:
             latest: dict[int, convert.ScanData] = {}
             for s in sorted(self._scans):

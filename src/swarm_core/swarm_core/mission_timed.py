@@ -199,14 +199,22 @@ class TimedMaster:
         """Plans newly confirmed at ``t`` (:meth:`MasterPath.confirm`): its own robot follows only these."""
         return self.path.confirm(self.heard_since(n, t), self.confirm_bound, t)
 
-    def step(self, k: int, t: float, n: int, schedule: Schedule, arrived: bool, own_points: np.ndarray) -> MasterDecision:
+    def replan_due(self, t: float) -> bool:
+        """Real time: a re-plan is due at ``t`` (s, node clock) once ``replan_period`` has passed since the
+        last plan decision (at once for the first); lockstep uses the schedule's steps instead."""
+        return self.last_plan_dec is None or t >= self.last_plan_dec + self.period - 1e-9
+
+    def step(self, k: int, t: float, n: int, schedule: Schedule | None, arrived: bool,
+             own_points: np.ndarray) -> MasterDecision:
         """Step ``k`` (t s) in TRANSPORTING: ``arrived`` (the arrival rule holds) ends planning; on a
         re-plan step the master holds while an agent is silent since its last plan, else (after a hold:
         from the last confirmed centre) fits the next circle from the scans it holds and its own
-        ``own_points`` and announces its segment ``lead`` s ahead."""
+        ``own_points`` and announces its segment ``lead`` s ahead. ``schedule`` None (real time): the
+        re-plan is due by the clock (:meth:`replan_due`)."""
         if arrived:
             return MasterDecision("arrived")
-        if not schedule.is_replan_step(k, self.first_step):
+        due = self.replan_due(t) if schedule is None else schedule.is_replan_step(k, self.first_step)
+        if not due:
             return MasterDecision("none")
         if not MasterPath.links_up(self.heard_since(n, t), self.last_plan_dec):
             self.path.holding = True  # an agent has not been heard from since the last plan: hold

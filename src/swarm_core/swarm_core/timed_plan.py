@@ -178,13 +178,10 @@ class MasterPath:
 
 
 def check_ros_timing(params: Params, lockstep: bool = True) -> None:
-    """The ROS nodes run timed plans in lockstep only (real time: step timing): a ConfigError naming
-    ``plan_timing`` for timed plans in real time, instead of silently running step timing."""
+    """The plan timings the ROS nodes run (lockstep and real time): a ConfigError naming ``plan_timing``
+    for an unknown one."""
     if params.plan_timing not in ("step", "timed"):
         raise ConfigError("overrides.plan_timing", f"unknown plan timing '{params.plan_timing}'", "use step or timed")
-    if params.plan_timing == "timed" and not lockstep:
-        raise ConfigError("overrides.plan_timing", "timed plans (and --net) run in ROS lockstep only so far",
-                          "use --rate 0 (lockstep), or scripts/simulate.py for the headless runner")
 
 
 def _interp(knots: list[tuple[float, float, float]], t: float, default: tuple[float, float]) -> np.ndarray:
