@@ -93,7 +93,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                     help="inject a fault at a sim time (repeatable; lockstep): kill:agent=3@60, kill:master@80, "
                          "freeze:master@40+2, kill:central@5 (SIGKILL / SIGSTOP+SIGCONT to that process)")
     ap.add_argument("--net", metavar="SPEC",
-                    help="network model between the robots (lockstep; the headless runner's parser, "
+                    help="network model between the robots (the headless runner's parser, "
                          "swarm_core.network.parse_net), e.g. loss=0.1,delay=0.05,jitter=0.02; flies timed plans")
     ap.add_argument("--no-progress", action="store_true", help="do not show progress")
     add_topology_arguments(ap)  # --hosts, --discovery (scripts/launcher/topology.py)

@@ -83,7 +83,7 @@ class AgentNode(Node):
     time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent),
     ``cmd_horizon`` (int samples, default 20: the real-time command trajectory's length), ``network``
     (string, a ``--net`` spec, default "" = perfect: the model applied to what the agent receives,
-    :mod:`swarm_ros.net_filter`; needs ``plan_timing: timed`` and lockstep), ``net_report_dir`` (string:
+    :mod:`swarm_ros.net_filter`; needs ``plan_timing: timed``), ``net_report_dir`` (string:
     where the node writes its network counts when it ends, "" = nowhere), ``executor``
     ("events" | "single_threaded", see
     :func:`~swarm_ros.node_common.make_executor`). ``use_sim_time`` defaults to true.
