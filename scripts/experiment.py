@@ -303,7 +303,7 @@ def _main_ros(specs: list[dict], args: argparse.Namespace, wall0: float) -> int:
     try:
         from pathlib import Path  # noqa: PLC0415
 
-        rows, text = experiment_ros.run(specs, Path(out), args.domain_id)
+        rows, text = experiment_ros.run(specs, Path(out), args.domain_id, run_key)
     except KeyboardInterrupt:
         print("\nexperiment.py --ros: interrupted; the launcher stopped every node", file=sys.stderr)
         return 130

@@ -26,7 +26,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -138,10 +138,10 @@ def _fmt(v: Any) -> str:
     return "-" if v is None else f"{v:.2f}"
 
 
-def run(specs: list[dict], out: Path, domain_id: int | None, timeout_s: float = 3600.0) -> tuple[list[dict], str]:
-    """Fly every spec headless then through ROS; (rows, the markdown table). Progress on stderr."""
-    from experiment import run_key  # noqa: PLC0415
-
+def run(specs: list[dict], out: Path, domain_id: int | None, run_key: Callable[[dict], str],
+        timeout_s: float = 3600.0) -> tuple[list[dict], str]:
+    """Fly every spec headless then through ROS; (rows, the markdown table). Progress on stderr.
+    ``run_key``: a run's file name (``experiment.run_key``, passed in so this module does not import its caller)."""
     rows = []
     t0 = time.perf_counter()
     for i, spec in enumerate(specs, 1):
