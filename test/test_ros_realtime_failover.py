@@ -31,11 +31,11 @@ def _domain(offset: int) -> int:
     return domain_id(offset)
 
 
-def test_master_sigkilled_mid_phase_2_in_real_time_fails_over_to_term_2_and_arrives_intact(tmp_path: Path) -> None:
+def _fly(tmp_path: Path, fault: str, offset: int) -> tuple[int, dict, str, Path]:
+    """open_field N = 6 at rate 1 with ``fault``; (exit code, summary, launcher stderr, output dir)."""
     out = tmp_path / "run"
     args = ["--scenario", "open_field", "--agents", "6", "--seed", "1", "--rate", "1", "--agents-per-process", "1",
-            "--set", "target=[40, 40]", "--fault", f"kill:master@{KILL_AT_S:g}", "--out", str(out),
-            "--domain-id", str(_domain(53))]
+            "--set", "target=[40, 40]", "--fault", fault, "--out", str(out), "--domain-id", str(_domain(offset))]
     proc, err = start_launcher(args, tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=900)
@@ -45,7 +45,11 @@ def test_master_sigkilled_mid_phase_2_in_real_time_fails_over_to_term_2_and_arri
     text = (tmp_path / "stderr.txt").read_text(errors="replace")
     assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
     assert "Traceback" not in text, text[-3000:]
-    summary = json.loads((out / "summary.json").read_text())
+    return code, json.loads((out / "summary.json").read_text()), text, out
+
+
+def test_master_sigkilled_mid_phase_2_in_real_time_fails_over_to_term_2_and_arrives_intact(tmp_path: Path) -> None:
+    code, summary, text, _out = _fly(tmp_path, f"kill:master@{KILL_AT_S:g}", 53)
     print(f"\nreal-time failover (load {os.getloadavg()[0]:.1f}): code {code}, "
           f"reason {summary.get('failure_reason')!r}, failovers {summary.get('failovers')}, "
           f"total {summary.get('total_time_s')} s, max strain {summary.get('max_strain')}, "
@@ -72,20 +76,7 @@ def test_master_frozen_5_s_in_real_time_steps_down_on_resuming_and_the_object_st
     """``freeze:master@38+5``: term 2 takes over while the master is stopped; on resuming, the old master finds
     itself silent past the timeout, takes the queued designation before it plans again and steps down
     (before, it planned once more under term 1, its robot drove to that plan and the object broke)."""
-    out = tmp_path / "run"
-    args = ["--scenario", "open_field", "--agents", "6", "--seed", "1", "--rate", "1", "--agents-per-process", "1",
-            "--set", "target=[40, 40]", "--fault", f"freeze:master@{KILL_AT_S:g}+5", "--out", str(out),
-            "--domain-id", str(_domain(54))]
-    proc, err = start_launcher(args, tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=900)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text(errors="replace")
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
-    assert "Traceback" not in text, text[-3000:]
-    summary = json.loads((out / "summary.json").read_text())
+    code, summary, text, out = _fly(tmp_path, f"freeze:master@{KILL_AT_S:g}+5", 54)
     print(f"\nreal-time freeze (load {os.getloadavg()[0]:.1f}): code {code}, reason {summary.get('failure_reason')!r}, "
           f"events {[(e['kind'], e['t_s']) for e in summary.get('events', [])]}, max strain {summary.get('max_strain')}")
     assert code == 0, (summary.get("failure_reason"), text[-3000:])

@@ -29,7 +29,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 import rclpy
@@ -53,7 +53,7 @@ from swarm_msgs.msg import CommandTrajectory, GoalAssignment, MasterDesignation,
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
-from swarm_ros.net_filter import NetFilter, spec_from_parameter
+from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
@@ -147,12 +147,8 @@ class AgentNode(Node):
         #: timed plans (plan_timing "timed", always with a network model): swarm_core.mission_timed's rules;
         #: the network model on what this agent receives (swarm_ros.net_filter), counted per class
         self.timed = self.params.plan_timing == "timed"
-        spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
-        if spec is not None and not self.timed:
-            raise ConfigError("network", "the network model runs the timed-plan protocol",
-                              "also pass overrides plan_timing: timed (scripts/launch_swarm.py --net does)")
-        self.net_report_dir = str(self.declare_parameter("net_report_dir", "").value)
-        self.net = NetFilter(agent_name(self.agent_id), spec, self.params.dt, self.lockstep)
+        spec, self.net, self.net_report_dir = declare_network(self, agent_name(self.agent_id), self.timed,
+                                                              int(self.scenario.seed), self.params.dt, self.lockstep)
         self.timing = timing_for_spec(self.params, spec)
         self._confirm_bound = confirm_bound_of(spec)
         self._pose_net = pose_degraded(spec)
@@ -595,13 +591,7 @@ class AgentNode(Node):
         ended = int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED)
         self._applied_term = int(status.master_term)
         self._offer_master_scans(step)
-        for kind, value in self.net.step(step):
-            if kind == "scan":
-                if self.tmaster is not None:
-                    j, stamp_step, points = value
-                    self.tmaster.receive_scan(j, stamp_step, points)
-            else:
-                self.tagent.receive(kind, value)
+        self._take_released(self.net.step(step))
         if not ended:
             self.tagent.advance(t)
             if self.tmaster is None and self.master is not None and self.tagent.master_due(t):
@@ -894,6 +884,17 @@ class AgentNode(Node):
         self.get_logger().info(f"master (term {self.master.term}): no newer term seen; planning again")
         return True
 
+    def _take_released(self, released: Iterable[tuple[str, Any]]) -> None:
+        """Hand what the network model released to the timed roles: scans to the master role (if any), the
+        rest (plans, poses) to the timed agent."""
+        for kind, value in released:
+            if kind == "scan":
+                if self.tmaster is not None:
+                    j, stamp_step, points = value
+                    self.tmaster.receive_scan(j, stamp_step, points)
+            else:
+                self.tagent.receive(kind, value)
+
     def _own_row(self, positions: np.ndarray, stamp_ns: int) -> np.ndarray:
         """Real time: ``positions`` with the own row from the newest odometry not after the sample (see
         :meth:`_control_tick`)."""
@@ -914,13 +915,7 @@ class AgentNode(Node):
         status = self._statuses[max(self._statuses)] if self._statuses else None
         self._applied_term = max(self._designations, default=0)
         self._offer_master_scans(step + 1)
-        for kind, value in self.net.take(t):
-            if kind == "scan":
-                if self.tmaster is not None:
-                    j, stamp_step, points = value
-                    self.tmaster.receive_scan(j, stamp_step, points)
-            else:
-                self.tagent.receive(kind, value)
+        self._take_released(self.net.take(t))
         self.tagent.advance(t)
         if self.tmaster is None and self.master is not None and self.tagent.master_due(t):
             self._take_up_timed_master(step)

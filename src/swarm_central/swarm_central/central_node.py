@@ -58,7 +58,7 @@ from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, Obj
 from swarm_ros import convert, topics
 from swarm_ros.admission import load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
-from swarm_ros.net_filter import NetFilter, spec_from_parameter
+from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
@@ -86,12 +86,8 @@ class CentralNode(Node):
         self.planner = CentralPlanner(self.scenario, self.scenario.seed)
         #: timed plans (with the network model, swarm_ros.net_filter): Phase 1 from the scans that reached it
         self.timed = self.params.plan_timing == "timed"
-        spec = spec_from_parameter(str(self.declare_parameter("network", "").value), int(self.scenario.seed))
-        if spec is not None and not self.timed:
-            raise ConfigError("network", "the network model runs the timed-plan protocol",
-                              "also pass overrides plan_timing: timed (scripts/launch_swarm.py --net does)")
-        self.net_report_dir = str(self.declare_parameter("net_report_dir", "").value)
-        self.net = NetFilter(CENTRAL, spec, self.params.dt, self.lockstep)
+        spec, self.net, self.net_report_dir = declare_network(self, CENTRAL, self.timed, int(self.scenario.seed),
+                                                              self.params.dt, self.lockstep)
         self.timing = timing_for_spec(self.params, spec)
         self._delivered: dict[int, list[np.ndarray]] = {}  # timed: agent -> world points of each scan handed over
         self._raw_scans: StepCache = StepCache(64)  # timed: stamp ns -> {agent: scan} not yet offered to the model

@@ -51,6 +51,22 @@ def spec_from_parameter(text: str, mission_seed: int) -> NetworkSpec | None:
     return spec.seeded(mission_seed) if spec.enabled else None
 
 
+def declare_network(node: Any, receiver: str, timed: bool, mission_seed: int, dt: float,
+                    lockstep: bool) -> tuple[NetworkSpec | None, NetFilter, str]:
+    """Declare a node's ``network`` (a ``--net`` spec, "" = perfect) and ``net_report_dir`` (where it writes
+    its counts when it ends, "" = nowhere) parameters; (the seeded spec or None, the receiver's filter,
+    the report dir). ``timed``: the node runs timed plans (``plan_timing: timed``), which the model needs:
+    a ConfigError otherwise. ``node`` is the rclpy node (its ``declare_parameter``)."""
+    from swarm_core.errors import ConfigError  # noqa: PLC0415
+
+    spec = spec_from_parameter(str(node.declare_parameter("network", "").value), int(mission_seed))
+    if spec is not None and not timed:
+        raise ConfigError("network", "the network model runs the timed-plan protocol",
+                          "also pass overrides plan_timing: timed (scripts/launch_swarm.py --net does)")
+    report_dir = str(node.declare_parameter("net_report_dir", "").value)
+    return spec, NetFilter(receiver, spec, dt, lockstep), report_dir
+
+
 class NetFilter:
     """What one receiver (``"central"``, ``"robot_<i>"``) lets through of what reached it over DDS.
 
