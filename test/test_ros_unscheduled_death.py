@@ -78,7 +78,9 @@ def test_master_sigkilled_by_hand_fails_over_and_arrives_as_headless_with_that_k
         pids = _agent_pids(child_pids(text))
         assert sorted(pids) == list(range(N)), text[-2000:]
         master = _wait_for(lambda: _master(out / "logs"), 300, "the master's designation")
-        time.sleep(1.0)  # some Phase 2 steps (lockstep: wall time only sets how many)
+        log = out / "logs" / f"robot_{master}.log"
+        _wait_for(lambda: "(term 1) active from step" in log.read_text(errors="replace"), 120,
+                  "the master role to start (Phase 2)")
         os.kill(pids[master], signal.SIGKILL)
         code = proc.wait(timeout=900)
     finally:

@@ -222,6 +222,7 @@ class AgentNode(Node):
         self._started_wall = time.monotonic()
         self._last_wait_log = self._started_wall
         self._resync_since_ns: int | None = None  # real time: a master back from a silence, re-syncing since (ns)
+        self._away_until_ns = -1  # real time: back from being away itself, it only takes queued plans until (ns)
         self._resynced_s = -math.inf  # real time: when its last re-sync ended (sim s)
         if self.lockstep:
             self.create_timer(self.resend_period / 2.0, self._resend, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -825,9 +826,11 @@ class AgentNode(Node):
         """
         if self._last_tick_ns is not None and stamp_ns - self._last_tick_ns < self._min_tick_ns:
             return
-        self._last_tick_ns = stamp_ns
+        prev_ns, self._last_tick_ns = self._last_tick_ns, stamp_ns
         if self.timed:
             self._control_tick_timed(stamp_ns)
+            return
+        if self._back_from_away(prev_ns, stamp_ns):
             return
         positions = self._poses[stamp_ns].copy()
         odom_ns = max((q for q in self._odoms if q <= stamp_ns), default=None)
@@ -856,6 +859,25 @@ class AgentNode(Node):
             if self._designation_settled(stamp_ns) and self._master_may_plan(stamp_ns):
                 self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
         self._maybe_claim_realtime(stamp_ns, status)
+
+    def _back_from_away(self, prev_ns: int | None, stamp_ns: int) -> bool:
+        """Real time: True while this agent re-syncs after being away itself. Between the pose sample it acted on
+        last (``prev_ns``) and this one it was stopped or starved for the master timeout or more (the rule the
+        others judge a master by, :func:`swarm_core.protocol.master_timeout`), so a new term may have been
+        claimed meanwhile and its designation and regions may still be queued. For 2 plan latencies of sample
+        time it then takes every queued latched sample and does nothing else: no command from its stale view
+        (world_sim lets its robot free-wheel with the object until a command from after its return,
+        ``SimFaults.stale_after_resume``), no plan, no claim. Measured before: the master resumed after
+        ``freeze:master@38+5`` drove its robot 0.6 s to its 5-s-old goal before it took the term-2
+        designation (62 mm, broken; 1 run of 5)."""
+        if prev_ns is not None and master_timeout(prev_ns * 1e-9, stamp_ns * 1e-9, self.rt_master_timeout):
+            self._away_until_ns = stamp_ns + 2 * self.plan_latency_ns
+            self.get_logger().warning(f"away from t = {prev_ns * 1e-9:.2f} s to {stamp_ns * 1e-9:.2f} s: taking "
+                                      f"the queued plans before acting again (until {self._away_until_ns * 1e-9:.2f} s)")
+        if stamp_ns >= self._away_until_ns:
+            return False
+        self.take_queued_latched()
+        return True
 
     def _master_may_plan(self, stamp_ns: int) -> bool:
         """Real time: a master that has itself been silent for the master timeout (the rule the others judge it
