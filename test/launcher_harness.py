@@ -46,6 +46,19 @@ def kill_group(proc: subprocess.Popen) -> None:
         proc.wait(timeout=10)
 
 
+def finish_launcher(proc: subprocess.Popen, err: IO[bytes], stderr_path: Path, timeout: float = 900) -> tuple[int, str]:
+    """Wait up to ``timeout`` s for the launcher ``proc`` of :func:`start_launcher`, then clean up (:func:`kill_group`,
+    close ``err``); (its exit code, its stderr text). Fails when a node it started is still alive."""
+    try:
+        code = proc.wait(timeout=timeout)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = stderr_path.read_text(errors="replace")
+    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    return code, text
+
+
 def child_pids(stderr_text: str) -> list[int]:
     """The node PIDs the launcher printed ("(PIDs 1, 2, ...)") in its stderr."""
     m = re.search(r"\(PIDs ([0-9, ]+)\)", stderr_text)

@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from launcher_harness import ROOT, child_pids, kill_group, pid_alive, start_launcher
+from launcher_harness import ROOT, finish_launcher, start_launcher
 
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 
@@ -50,13 +50,7 @@ def _fly(tmp_path: Path, n: int, faults: list[str], sets: list[str], offset: int
     for s in sets:
         args += ["--set", s]
     proc, err = start_launcher(args, tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=900)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text(errors="replace")
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt")
     summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").is_file() else {}
     return code, summary, text
 

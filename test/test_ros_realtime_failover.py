@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from launcher_harness import child_pids, kill_group, pid_alive, start_launcher
+from launcher_harness import finish_launcher, start_launcher
 
 KILL_AT_S = 38.0
 TIMEOUT_S = 3.0  # realtime_master_timeout at rate 1 (plan latency 1 s): 2 x 1.0 + 1.0
@@ -37,13 +37,7 @@ def _fly(tmp_path: Path, fault: str, offset: int) -> tuple[int, dict, str, Path]
     args = ["--scenario", "open_field", "--agents", "6", "--seed", "1", "--rate", "1", "--agents-per-process", "1",
             "--set", "target=[40, 40]", "--fault", fault, "--out", str(out), "--domain-id", str(_domain(offset))]
     proc, err = start_launcher(args, tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=900)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text(errors="replace")
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt")
     assert "Traceback" not in text, text[-3000:]
     return code, json.loads((out / "summary.json").read_text()), text, out
 

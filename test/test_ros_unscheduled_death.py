@@ -12,6 +12,7 @@ failover, times to 1e-9.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -20,7 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from launcher_harness import ROOT, child_pids, kill_group, pid_alive, start_launcher
+from launcher_harness import ROOT, child_pids, finish_launcher, kill_group, start_launcher
 
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 
@@ -82,14 +83,11 @@ def test_master_sigkilled_by_hand_fails_over_and_arrives_as_headless_with_that_k
         _wait_for(lambda: "(term 1) active from step" in log.read_text(errors="replace"), 120,
                   "the master role to start (Phase 2)")
         os.kill(pids[master], signal.SIGKILL)
-        code = proc.wait(timeout=900)
-    finally:
-        kill_group(proc)
+    except BaseException:
+        kill_group(proc)  # a failed wait above: end the run at once
         err.close()
-    text = (tmp_path / "stderr.txt").read_text(errors="replace")
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
-    import json
-
+        raise
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt")
     ros = json.loads((out / "summary.json").read_text())
     assert code == 0, text[-3000:]
     (fault,) = ros["faults"]

@@ -36,14 +36,15 @@ _FIX = "write kind:target@t[+duration], e.g. kill:agent=3@60, kill:master@80, fr
 class Fault:
     """One fault: ``kind`` kill | freeze, ``target`` ``"master"``, ``"central"`` or ``"agent"`` with
     ``agent_id``, at sim time ``t_s`` s, for ``duration_s`` s (freeze only; 0 for a kill). ``observed``:
-    not injected but seen (a node that left the graph by itself, :meth:`SwarmHealth.died`)."""
+    "" for an injected fault, else how a death nobody injected was seen (a node that left the graph by
+    itself, :meth:`SwarmHealth.died`)."""
 
     kind: str
     target: str
     t_s: float
     duration_s: float = 0.0
     agent_id: int = -1
-    observed: bool = False
+    observed: str = ""
 
     @property
     def spec(self) -> str:

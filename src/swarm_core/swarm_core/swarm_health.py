@@ -55,7 +55,6 @@ class SwarmHealth:
         self.planner_ack = -1  # last step the planner in charge (of the term in force) acked
         self.events: list[dict[str, Any]] = []
         self.step = -1  # the step begun last (begin_step)
-        self._why: dict[Fault, str] = {}  # observed deaths: how each was seen
 
     # --- events -------------------------------------------------------------------------------------
     def event(self, step: int, kind: str, detail: str, **extra: Any) -> dict[str, Any]:
@@ -92,9 +91,8 @@ class SwarmHealth:
         if agent_id in self.dead or agent_id in self.lost or \
                 any(f.kind == "kill" and f.target == "agent" and f.agent_id == agent_id for f in self._pending):
             return False
-        fault = Fault(kind="kill", target="agent", t_s=round(step * self.dt, 9), agent_id=agent_id, observed=True)
+        fault = Fault(kind="kill", target="agent", t_s=round(step * self.dt, 9), agent_id=agent_id, observed=why)
         self.faults.append(fault)
-        self._why[fault] = why
         now = self.step if under_way is None else int(under_way)
         if step <= now:  # the step under way: it does not act at it
             self.step = max(self.step, now)
@@ -110,13 +108,6 @@ class SwarmHealth:
         node = f.node_name(master_id)
         record: dict[str, Any] = {"spec": f.spec, "kind": f.kind, "target": node or None, "t_s": f.t_s,
                                   "step": int(step)}
-        if f.observed:
-            record["observed"] = True
-            self.dead.add(who)
-            self.frozen.pop(who, None)
-            self.event(step, "fault", f"{agent_name(who)} {self._why.get(f, 'left the graph')} (no fault injected "
-                       f"it): taken as killed at t = {step * self.dt:.2f} s", agent=who, fault=record, node="")
-            return
         if f.target == "central":
             self.central_dead = True
             self.event(step, "fault", f"{f.spec}: central killed", fault=record, node=node)
@@ -127,7 +118,12 @@ class SwarmHealth:
         if f.kind == "kill":
             self.dead.add(who)
             self.frozen.pop(who, None)
-            self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who, fault=record, node=node)
+            if f.observed:  # nobody injected it: nothing for the launcher to signal (no node)
+                record["observed"] = True
+                self.event(step, "fault", f"{agent_name(who)} {f.observed} (no fault injected it): taken as killed "
+                           f"at t = {step * self.dt:.2f} s", agent=who, fault=record, node="")
+            else:
+                self.event(step, "fault", f"{f.spec}: {agent_name(who)} killed", agent=who, fault=record, node=node)
         else:
             resume = f.resume_step(self.dt)
             assert resume is not None

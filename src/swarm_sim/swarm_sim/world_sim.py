@@ -731,8 +731,9 @@ class WorldSimNode(Node):
                 self._finish_failed(blocked_reason(seq))
                 return
         self._decide_arrival()
-        velocities = self.follower.velocities(self.world.step_index * self.dt_ns * 1e-9, self.latest_cmds)
-        silent = sorted(set(self._rt_silent) | set(self.follower.ended(self.world.step_index * self.dt_ns * 1e-9)))
+        t_s = self.world.step_index * self.dt_ns * 1e-9
+        velocities = self.follower.velocities(t_s, self.latest_cmds)
+        silent = sorted(set(self._rt_silent) | set(self.follower.ended(t_s)))
         if self.faults.resumed_s:  # back from a freeze: free-wheel until the agent commands from after it
             newest = {i: (tr.t0 if (tr := self.follower.newest(i)) is not None else None) for i in self.faults.resumed_s}
             silent = sorted(set(silent) | set(self.faults.stale_after_resume(newest)))
@@ -827,13 +828,8 @@ class WorldSimNode(Node):
                 return
         if now - self._last_liveness_check >= 1.0:
             self._last_liveness_check = now
-            gone = {i: (f"left the graph (no publisher on {topics.cmd_vel_topic(i)})"
-                        if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0 else
-                        f"stopped asserting its {topics.cmd_vel_topic(i)} liveliness "
-                        f"({now - self._not_alive_since[i]:.1f} s past the {COMMAND_LIVELINESS_LEASE_S:g} s lease)")
-                    for i in range(self.n)
-                    if (self._subs[topics.cmd_vel_topic(i)].get_publisher_count() == 0 or self._writer_gone(i, now))
-                    and i not in self.faults.health.dead and i not in self.faults.health.lost}
+            gone = {i: why for i in range(self.n) if i not in self.faults.health.dead
+                    and i not in self.faults.health.lost and (why := self._gone_why(i, now))}
             if gone:
                 self._node_died(gone)
                 if self.done:
@@ -873,15 +869,20 @@ class WorldSimNode(Node):
             self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
                                       f"(lease {COMMAND_LIVELINESS_LEASE_S:g} s): its process is gone or stopped")
 
-    def _writer_gone(self, i: int, now: float) -> bool:
-        """Agent ``i``'s cmd_vel writer has not asserted its liveliness for LIVELINESS_GRACE_S past its lease and the
-        agent is not frozen by an injected fault (nor just back from one): its process is gone or stopped, though
-        the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python side
-        does not lose it)."""
+    def _gone_why(self, i: int, now: float) -> str:
+        """How agent ``i``'s node is seen to be gone at wall time ``now``, "" while it is not: it left the graph,
+        or its cmd_vel writer has not asserted its liveliness for LIVELINESS_GRACE_S past its lease while the
+        agent is not frozen by an injected fault (nor just back from one), so its process is gone or stopped
+        though the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python
+        side does not lose it)."""
+        topic = topics.cmd_vel_topic(i)
+        if self._subs[topic].get_publisher_count() == 0:
+            return f"left the graph (no publisher on {topic})"
         since = self._not_alive_since.get(i)
-        if since is None or now - since < LIVELINESS_GRACE_S or i in self.faults.health.frozen:
-            return False
-        return now - self.faults.resumed_wall.get(i, -math.inf) >= 2 * LIVELINESS_GRACE_S + COMMAND_LIVELINESS_LEASE_S
+        if since is None or now - since < LIVELINESS_GRACE_S or i in self.faults.health.frozen or \
+                now - self.faults.resumed_wall.get(i, -math.inf) < 2 * LIVELINESS_GRACE_S + COMMAND_LIVELINESS_LEASE_S:
+            return ""
+        return f"stopped asserting its {topic} liveliness ({now - since:.1f} s past the {COMMAND_LIVELINESS_LEASE_S:g} s lease)"
 
     def _node_died(self, gone: dict[int, str]) -> None:
         """Agents whose nodes left the graph with no fault injected: taken as killed (SimFaults.died) at the step
