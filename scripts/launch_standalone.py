@@ -81,8 +81,9 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path,
                "overrides": yaml.safe_dump(cfg["overrides"], default_flow_style=True).strip() if cfg["overrides"] else "",
                "use_sim_time": False}
     # who must have matched before the first sample: the N agents, central, the monitor/recorder, the launcher
-    files = {
-        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": False,
+    net = {"network": cfg["net"], "net_report_dir": str(out / "net")} if cfg.get("net") else {}
+    files = {  # the network model between the robots: applied by the agents and central on receipt (net_filter)
+        "mission": {"/**": {"ros__parameters": {**mission, "lockstep": False, **net,
                                                 **_margins(scenario.params.dt)}}},
         "pose_source": {"/pose_source": {"ros__parameters": {**mission, "expect_subscribers": n + 3}}},
         "object_monitor": {"/object_monitor": {"ros__parameters": {**mission, "expect_subscribers": n + 3}}},

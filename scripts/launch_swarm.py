@@ -518,6 +518,13 @@ def network_summary(net: str, seed: int, report_dir: Path) -> dict[str, Any]:
     return {"spec": spec.to_dict() if spec is not None else None, "counts": counts, "receivers": receivers}
 
 
+def _break_figures(summary: dict[str, Any]) -> str:
+    """The final line's object figures: the largest pad offset (the default break criterion, mm) and strain."""
+    off = summary.get("max_support_offset")
+    head = f"max support offset {off * 1000:.3f} mm, " if isinstance(off, float) else ""
+    return f"{head}max strain {summary.get('max_strain') or 0.0:.4g}"
+
+
 def write_summary(out: Path, summary: dict[str, Any]) -> Path:
     path = out / "summary.json"
     tmp = path.with_suffix(".json.tmp")
@@ -541,9 +548,9 @@ def run(argv: list[str] | None = None) -> int:
         from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         standalone = cfg["robots"] == "standalone"
         check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
-        if cfg["net"] and (standalone or cfg["faults"]):
-            raise ConfigError("--net", "the network model runs with world_sim and without faults so far",
-                              "drop --robots standalone / --fault, or --net")
+        if cfg["net"] and cfg["faults"]:
+            raise ConfigError("--net", "the network model runs without faults so far",
+                              "drop the --fault options, or --net")
         if cfg["faults"]:
             from swarm_core.faults import parse_faults  # noqa: PLC0415
             parse_faults(cfg["faults"], scenario.n_agents)
@@ -730,7 +737,7 @@ def run(argv: list[str] | None = None) -> int:
     ok = bool(summary.get("reached_target"))
     if ok:
         print(f"launch_swarm: ARRIVED at t = {summary['total_time_s']:.2f} s (phase 1 {summary['phase1_time_s']:.2f} s,"
-              f" phase 2 {summary['phase2_time_s']:.2f} s), max strain {summary.get('max_strain'):.4g}, "
+              f" phase 2 {summary['phase2_time_s']:.2f} s), {_break_figures(summary)}, "
               f"{wall:.1f} s wall, {summary['real_time_factor'] or 0:.1f}x real time", file=sys.stderr)
     else:
         print(f"launch_swarm: mission FAILED: {summary.get('failure_reason') or 'see the logs'}", file=sys.stderr)

@@ -2,7 +2,8 @@
 """How fast the full ROS system can run in real time with the object intact (issue 7 part 3).
 
     scripts/realtime_sweep.py [--rates 1,2,4] [--runs 3] [--loads idle,busy] [--scenario narrow_corners]
-                              [--agents 10] [--out DIR] [--timeout 900] [--set key=value ...] [--quick]
+                              [--agents 10] [--out DIR] [--timeout 900] [--set key=value ...]
+                              [--net none --net loss=0.1,delay=0.05,jitter=0.02 ...] [--quick]
 
 For every load and every rate it flies ``--runs`` missions with ``scripts/launch_swarm.py --rate R``
 one after the other (never two at once: the machine is shared), each into its own directory, and
@@ -13,7 +14,9 @@ late, the worst lag in periods). ``busy`` keeps one core busy for the whole run 
 spins (pinned to core 0 where affinity can be set; killed by its PID after the run). Every run
 records ``uptime`` (load averages) before it starts. It prints a table (rate, load, runs, arrived,
 broken, other failures, max support offset, real-time factor, late share) and writes
-``realtime_sweep.json`` beside the runs.
+``realtime_sweep.json`` beside the runs. ``--net SPEC`` (repeatable; ``none`` = the perfect network,
+the default) flies every rate and load once per network spec (``launch_swarm.py --net``), so the
+table compares the total time with and without the network model run for run.
 
 ``--quick`` (used by the test suite): one run of the short open-ground mission
 (``config/scenarios/short_field.yaml``, N = 4, about 31 s of sim time) at rate 2 with one core kept
@@ -35,6 +38,8 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT / "src" / "swarm_core") not in sys.path:
+    sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
 QUICK_SCENARIO = ROOT / "config" / "scenarios" / "short_field.yaml"
 LOADS = ("idle", "busy")
@@ -49,6 +54,10 @@ def uptime() -> str:
         return subprocess.run(["uptime"], capture_output=True, text=True, timeout=5).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "loadavg " + Path("/proc/loadavg").read_text().strip()
+
+
+#: ``--net`` value for the perfect network (no model).
+NO_NET = "none"
 
 
 def busy_core() -> subprocess.Popen:
@@ -74,10 +83,13 @@ def follower_figures(world_sim_log: Path) -> dict[str, Any]:
     return out
 
 
-def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: Path) -> dict[str, Any]:
-    """One launcher run at ``rate`` under ``load``; its row."""
+def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: Path,
+            net: str = NO_NET) -> dict[str, Any]:
+    """One launcher run at ``rate`` under ``load`` over network ``net`` (:data:`NO_NET`: none); its row."""
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--rate", f"{rate:g}", "--scenario", args.scenario,
            "--agents", str(args.agents), "--seed", str(args.seed), "--out", str(out)]
+    if net != NO_NET:
+        cmd += ["--net", net]
     for item in args.set:
         cmd += ["--set", item]
     load_before = uptime()
@@ -106,7 +118,7 @@ def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: P
     if (out / "summary.json").is_file():
         summary = json.loads((out / "summary.json").read_text())
     reason = str(summary.get("failure_reason") or ("" if summary else "no summary.json (see the launcher log)"))
-    row = {"rate": rate, "load": load, "run": index, "exit": code, "uptime_before": load_before,
+    row = {"net": net, "rate": rate, "load": load, "run": index, "exit": code, "uptime_before": load_before,
            "busy_pid": busy.pid if busy is not None else None,
            "outcome": summary.get("outcome", "no summary"), "arrived": bool(summary.get("reached_target")),
            "broken": bool(summary.get("object_broken")) or reason.startswith("object broken"),
@@ -117,12 +129,17 @@ def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: P
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    """The markdown table: one line per (rate, load)."""
-    lines = ["| rate | load | runs | arrived | broken | other failures | max support offset (mm) | "
-             "sim x real time | late periods | load avg before (1 min) |", "|---|---|---|---|---|---|---|---|---|---|"]
-    keys = sorted({(r["rate"], r["load"]) for r in rows}, key=lambda k: (LOADS.index(k[1]), k[0]))
-    for rate, load in keys:
-        cell = [r for r in rows if r["rate"] == rate and r["load"] == load]
+    """The markdown table: one line per (network, rate, load)."""
+    lines = ["| network | rate | load | runs | arrived | broken | other failures | total s (arrived) | "
+             "max support offset (mm) | sim x real time | late periods | load avg before (1 min) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    nets = list(dict.fromkeys(r.get("net", NO_NET) for r in rows))
+    keys = sorted({(r.get("net", NO_NET), r["rate"], r["load"]) for r in rows},
+                  key=lambda k: (nets.index(k[0]), LOADS.index(k[2]), k[1]))
+    for net, rate, load in keys:
+        cell = [r for r in rows if r.get("net", NO_NET) == net and r["rate"] == rate and r["load"] == load]
+        times = sorted(float(r["total_time_s"]) for r in cell if r["intact"] and r["total_time_s"] is not None)
+        total = (f"{times[0]:.2f}-{times[-1]:.2f}" if len(times) > 1 else f"{times[0]:.2f}") if times else "-"
         offsets = [r["max_support_offset_mm"] for r in cell if r["max_support_offset_mm"] is not None]
         rtf = [r["sim_real_time_factor"] for r in cell if r["sim_real_time_factor"] is not None]
         fresh = sum(r["fresh"] or 0 for r in cell)
@@ -133,8 +150,8 @@ def table(rows: list[dict[str, Any]]) -> str:
         worst = f"{max(offsets):.2f}" if offsets else "?"
         speed = f"{min(rtf):.2f}-{max(rtf):.2f}" if rtf else "?"
         share = f"{100.0 * late / (fresh + late):.1f} %" if fresh + late else "?"
-        lines.append(f"| {rate:g} | {load} | {len(cell)} | {sum(r['intact'] for r in cell)} | "
-                     f"{sum(r['broken'] for r in cell)} | {other} | {worst} | {speed} | {share} | {la} |")
+        lines.append(f"| {net} | {rate:g} | {load} | {len(cell)} | {sum(r['intact'] for r in cell)} | "
+                     f"{sum(r['broken'] for r in cell)} | {other} | {total} | {worst} | {speed} | {share} | {la} |")
     return "\n".join(lines)
 
 
@@ -149,8 +166,20 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--set", action="append", default=[], help="a Params override for every run (key=value)")
     ap.add_argument("--timeout", type=float, default=900.0, help="wall s per run before it is stopped")
     ap.add_argument("--out", default="", help="output directory (default runs/realtime_sweep_<UTC time>)")
+    ap.add_argument("--net", action="append", default=[], metavar="SPEC",
+                    help=f"a network spec to fly every cell over (launch_swarm.py --net; repeatable; "
+                         f"'{NO_NET}' = the perfect network, the default)")
     ap.add_argument("--quick", action="store_true", help="one short run at rate 2, one core busy (tests)")
     args = ap.parse_args(argv)
+    args.net_list = list(dict.fromkeys(args.net or [NO_NET]))
+    from swarm_core.errors import ConfigError  # noqa: PLC0415
+    from swarm_core.network import parse_net  # noqa: PLC0415
+    for spec in args.net_list:
+        try:
+            if spec != NO_NET:
+                parse_net(spec, where="--net")
+        except ConfigError as exc:
+            ap.exit(2, f"realtime_sweep.py: {exc}\n")
     if args.quick:
         args.rates, args.runs, args.loads = "2", 1, "busy"
         args.scenario, args.agents, args.timeout = str(QUICK_SCENARIO), 4, 240.0
@@ -183,14 +212,16 @@ def main(argv: list[str] | None = None) -> int:
         for load in args.load_list:
             for rate in args.rate_list:
                 for k in range(args.runs):
-                    row = run_one(rate, load, k, args, root / f"rate{rate:g}_{load}_{k}")
-                    rows.append(row)
-                    _save(root, args, rows)  # after every run: an interrupted sweep keeps what it measured
-                    off = row["max_support_offset_mm"]
-                    print(f"rate {rate:g} {load} run {k}: {row['outcome']}"
-                          f"{' (' + row['failure_reason'] + ')' if row['failure_reason'] else ''}, max support offset "
-                          f"{'?' if off is None else f'{off:.1f}'} mm, sim {row['sim_real_time_factor']}x real time, "
-                          f"{row['wall_s']} s wall; before: {row['uptime_before']}", flush=True)
+                    for n_i, net in enumerate(args.net_list):  # with and without the network, run for run
+                        tag = "" if net == NO_NET else f"_net{n_i}"
+                        row = run_one(rate, load, k, args, root / f"rate{rate:g}_{load}_{k}{tag}", net)
+                        rows.append(row)
+                        _save(root, args, rows)  # after every run: an interrupted sweep keeps what it measured
+                        off = row["max_support_offset_mm"]
+                        print(f"{'' if net == NO_NET else net + ' '}rate {rate:g} {load} run {k}: {row['outcome']}"
+                              f"{' (' + row['failure_reason'] + ')' if row['failure_reason'] else ''}, max support offset "
+                              f"{'?' if off is None else f'{off:.1f}'} mm, sim {row['sim_real_time_factor']}x real time, "
+                              f"{row['wall_s']} s wall; before: {row['uptime_before']}", flush=True)
     except KeyboardInterrupt:
         print("realtime_sweep.py: interrupted; the table has the runs done so far", file=sys.stderr)
     _save(root, args, rows)

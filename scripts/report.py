@@ -581,6 +581,8 @@ SUMMARY_ROWS = (
     ("phase2_time_s", "Phase 2 time", "s"),
     ("total_time_s", "total time (arrival)", "s"),
     ("sim_time_s", "recorded sim time", "s"),
+    ("max_support_offset", "max support (pad) offset from the rigid fit while loaded", "m"),
+    ("max_accel", "max object acceleration while loaded", "m/s^2"),
     ("max_strain", "max strain while loaded", "1"),
     ("max_speed_spread", "max speed spread while loaded", "m/s"),
     ("collisions", "collisions", ""),

@@ -43,7 +43,7 @@ from swarm_core.mission import HeadlessMission  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
-FLOAT_KEYS = ("max_strain", "min_clearance")
+FLOAT_KEYS = ("max_strain", "min_clearance", "max_support_offset", "max_accel")  # the break figures of both criteria
 TIME_KEYS = ("phase1_time_s", "phase2_time_s", "total_time_s")
 
 #: Every test here runs the installed nodes: fail (never skip) with the fix named when they are not built.

@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-for _p in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", Path(__file__).resolve().parent):
+for _p in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", Path(__file__).resolve().parent, ROOT / "scripts"):
     if str(_p) not in sys.path:
         sys.path.insert(0, str(_p))
 
@@ -193,3 +193,46 @@ def test_a_bad_net_spec_exits_2_with_one_line_naming_the_field(tmp_path):
     lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "--net.loss" in lines[0] and "Fix:" in lines[0], r.stderr
     assert "Traceback" not in r.stderr and not (tmp_path / "x").exists()
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_real_time_over_the_network_with_a_core_busy_arrives_intact_and_in_time(tmp_path):
+    """Issue 7's "what must hold" at the suite's scale: short_field, N = 4, ``--rate 1``, one core kept busy
+    by a spinning process (a robot computer is busy too), flown once without and once with ``--net NET``
+    on every inter-robot link. Both arrive with the object intact (pad offsets below ``pad_tol``);
+    with the network the mission takes at most 10 % longer than without, plus the lead the master plans
+    ahead by for the loss it expects (``timing_for_spec``: a fixed cost per mission, 2.2 s at 10 % loss;
+    on narrow_corners N = 10 it is 1.3 % of the mission, README "Network model"). The network model
+    acted (messages lost and delayed, counted per receiver) and nothing is left running."""
+    from launcher_harness import finish_launcher, start_launcher
+    from realtime_sweep import busy_core
+    from ros_harness import domain_id
+    from swarm_core.mission_timed import timing_for_spec
+    from swarm_core.scenario import load_scenario
+
+    scenario = ROOT / "config" / "scenarios" / "short_field.yaml"
+    params = load_scenario(str(scenario), n_agents=4, seed=1).params
+    lead_cost = timing_for_spec(params, spec_from_parameter(NET, 1)).lead - timing_for_spec(params, None).lead
+    runs = {}
+    busy = busy_core()
+    try:
+        for i, (label, extra) in enumerate((("clean", []), ("net", ["--net", NET]))):
+            out, log = tmp_path / label, tmp_path / f"{label}.stderr.txt"
+            proc, err = start_launcher(["--scenario", str(scenario), "--agents", "4", "--seed", "1", "--rate", "1",
+                                        *extra, "--out", str(out), "--domain-id", str(domain_id(84 + i))], log)
+            code, text = finish_launcher(proc, err, log, timeout=420)
+            s = json.loads((out / "summary.json").read_text())
+            print(f"{label}: {s['outcome']} at {s.get('total_time_s')} s, max support offset "
+                  f"{(s.get('max_support_offset') or 0) * 1000:.3f} mm, {s.get('failure_reason')}")
+            assert code == 0 and s["reached_target"], f"{label}: {s.get('failure_reason')}\n{text[-2000:]}"
+            assert s["object_broken"] is False and s["max_support_offset"] < params.pad_tol, (label, s)
+            runs[label] = s
+    finally:
+        busy.kill()
+        busy.wait(timeout=10)
+    clean, net = runs["clean"]["total_time_s"], runs["net"]["total_time_s"]
+    assert net <= 1.10 * clean + lead_cost + 1e-9, (net, clean, lead_cost)
+    counts = runs["net"]["network"]["counts"]
+    assert 0 < counts["total"]["lost"] < counts["total"]["sent"] and counts["total"]["delayed"] > 0, counts
+    assert sorted(runs["net"]["network"]["receivers"]) == ["central", "robot_0", "robot_1", "robot_2", "robot_3"]
+    assert "network" not in runs["clean"]

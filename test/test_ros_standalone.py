@@ -2,11 +2,15 @@
 
 No world_sim: per robot a driver (swarm_robots/robot_driver), a lidar (robot_lidar) and the agent
 (``sensing_source:=topic``), plus the central node, the pose source, the object monitor and the
-recorder, every node on the system clock (``use_sim_time:=false lockstep:=false``), in real time.
+recorder, every node on the system clock (``use_sim_time:=false lockstep:=false``), in real time,
+with the network model between the robots (``--net loss=0.1,delay=0.05,jitter=0.02``: every agent
+and the central node apply it to what they receive; their counts reach summary.json).
 
-* open_field, N = 4, real time: arrives with the object intact (break thresholds: ``STRAIN_TOL``), or
-  fails only by the known cause on this loaded machine (an agent process stalled 0.1-0.3 s broke the
-  object): then the test is an XFAIL naming the measured figures, never a silent pass. Either way the
+* open_field, N = 4, real time: arrives with the object intact (the default break criterion: no pad
+  offset from the object's rigid fit above ``pad_tol``, 10 mm, as the monitor judges it), or fails
+  only by the known cause on this loaded machine (an agent process stalled long enough to put its
+  support out of step broke the object): then the test is an XFAIL naming the measured figures,
+  never a silent pass. Either way the
   run's summary.json comes from
   the recorded bag (mission time from 0), the bag holds every topic of the mission and is
   consistent (conftest sweeps it too), no world_sim and no /clock in it, no traceback in any log,
@@ -35,12 +39,8 @@ from launcher_harness import launcher_env, pid_alive  # noqa: E402
 from swarm_core.results.bagcheck import bag_problems  # noqa: E402
 
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
-#: The break thresholds of this test's flight. The default 2 % strain (2.3 mm between supports
-#: 0.116 m apart) is broken on this loaded 2-core machine by one agent process stalling 0.1-0.3 s
-#: (measured: 2.5-9.9 % in the runs of 2026-12-16, README "Running it the way real robots are run");
-#: a stall is this machine's, not the system's (each real robot has its own computer), and issue 7
-#: part 4 replaces the criterion. The test still fails on a real break, a collision or no arrival.
-STRAIN_TOL, SPREAD_TOL = 0.15, 0.5
+#: The network between the robots in this flight (issue 7's case).
+NET = "loss=0.1,delay=0.05,jitter=0.02"
 pytestmark = pytest.mark.usefixtures("ros_workspace")
 
 
@@ -51,7 +51,7 @@ def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
     with open(tmp_path / "stderr.txt", "wb") as err:
         proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", "--robots", "standalone",
                                  "--scenario", "open_field", "--agents", "4", "--out", str(out),
-                                 "--set", f"strain_tol={STRAIN_TOL}", "--set", f"speed_spread_tol={SPREAD_TOL}",
+                                 "--net", NET,
                                  "--domain-id", str(domain_id(81))], env=launcher_env(), stdout=subprocess.DEVNULL,
                                 stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
         try:
@@ -83,7 +83,13 @@ def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
     assert s["robots"] == "standalone" and s["mode"] == "realtime" and s["monitor_exit_code"] == code
     assert 0 < s["phase1_time_s"] < s["sim_time_s"] < 600, s  # mission time (s from the first status), not epoch
     assert s["collisions"] == 0, s
-    figures = (f"t = {s['sim_time_s']:.2f} s (phase 1 {s['phase1_time_s']:.2f} s), max strain {s['max_strain']:.4g}, "
+    net = s["network"]
+    assert sorted(net["receivers"]) == ["central", "robot_0", "robot_1", "robot_2", "robot_3"], net
+    assert 0 < net["counts"]["total"]["lost"] < net["counts"]["total"]["sent"], net  # the model acted
+    assert s["max_support_offset"] is not None  # the monitor's ObjectState carries the break figure
+    figures = (f"t = {s['sim_time_s']:.2f} s (phase 1 {s['phase1_time_s']:.2f} s), "
+               f"max support offset {s['max_support_offset'] * 1000:.2f} mm, "
+               f"lost {net['counts']['total']['lost']} of {net['counts']['total']['sent']} messages, "
                f"max speed spread {s['max_speed_spread']:.3g} m/s, wall {s['wall_time_s']:.1f} s")
     print(f"standalone flight: {s['outcome']} at {figures}")
     if not s["reached_target"]:
@@ -91,7 +97,7 @@ def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
         # object (README "Running it the way real robots are run"); anything else fails the test above or here
         assert s["failure_reason"].startswith("object broken:"), s["failure_reason"]
         pytest.xfail(f"object broken by a process stall of this machine: {s['failure_reason']} at {figures}")
-    assert s["object_broken"] is False and s["max_strain"] < STRAIN_TOL
+    assert s["object_broken"] is False and s["max_support_offset"] < 0.01  # pad_tol
     assert s["real_time_factor"] == pytest.approx(1.0, abs=0.2)
 
 

@@ -56,8 +56,7 @@ class MissionMonitor:
         self.params = p = scenario.params
         self.schedule = Schedule.of(p)
         self.target = np.asarray(scenario.target, dtype=np.float64)
-        self.object = ObjectModel(scenario.footprint_local, p.strain_tol, p.speed_spread_tol, scenario.obstacles,
-                                  scenario.bounds)
+        self.object = ObjectModel.of_scenario(scenario)
         self.metrics = MetricsAccumulator(p.agent_radius, polygon_segments(list(scenario.obstacles) + [scenario.bounds]),
                                           scenario.obstacles)
         self.phase = MissionPhase.PLANNING

@@ -32,7 +32,7 @@ does not raise for it, so the mission can report it as a failure.
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import shapely
@@ -73,9 +73,17 @@ class ObjectModel:
     the footprint (0: centre on or under the footprint; pass the agent radius to count every agent
     whose body touches the object's underside). ``criterion`` (:data:`BREAK_CRITERIA`), ``pad_tol``
     (m), ``accel_tol`` (m/s², 0 = none) and ``dt`` (s, the update period) as in the module docstring;
-    the constructor's default is the earlier ``"strain"`` criterion, :class:`~swarm_core.roles.WorldModel`
-    passes ``Params.break_criterion``.
+    the constructor's default is the earlier ``"strain"`` criterion; :meth:`of_scenario` builds the
+    mission's object (``Params.break_criterion`` and its tolerances), as every runner must.
     """
+
+    @classmethod
+    def of_scenario(cls, scenario: Any) -> "ObjectModel":
+        """The mission's object: ``scenario``'s footprint, obstacles and bounds, and its Params' break
+        criterion, tolerances and step (the world model and the standalone monitor both call this)."""
+        p = scenario.params
+        return cls(scenario.footprint_local, p.strain_tol, p.speed_spread_tol, scenario.obstacles, scenario.bounds,
+                   criterion=p.break_criterion, pad_tol=p.pad_tol, accel_tol=p.accel_tol, dt=p.dt)
 
     def __init__(self, footprint_local: np.ndarray, strain_tol: float, speed_spread_tol: float,
                  obstacles: Sequence[np.ndarray], bounds: np.ndarray | None, *, support_radius: float = 0.0,

@@ -336,9 +336,7 @@ class WorldModel:
         self.beta = np.full(n, p.beta)
         self.sensor = RangeSensor(scenario.obstacles, scenario.bounds, p.sensor_range, p.m, p.sensor_noise_std,
                                   seed=np.random.SeedSequence([self.seed, 0x73656E73]))
-        self.object = ObjectModel(scenario.footprint_local, p.strain_tol, p.speed_spread_tol, scenario.obstacles,
-                                  scenario.bounds, criterion=p.break_criterion, pad_tol=p.pad_tol,
-                                  accel_tol=p.accel_tol, dt=p.dt)
+        self.object = ObjectModel.of_scenario(scenario)
         segments = polygon_segments(list(scenario.obstacles) + [scenario.bounds])
         self.metrics = MetricsAccumulator(p.agent_radius, segments, scenario.obstacles)
         self.velocities = np.zeros_like(self.positions)

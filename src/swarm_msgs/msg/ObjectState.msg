@@ -13,3 +13,6 @@ float64 strain_tolerance            # strain at which the object breaks, 1
 float64 speed_spread                # max minus min agent speed, m/s
 float64 speed_spread_tolerance      # spread at which the object breaks, m/s
 float64 clearance                   # footprint distance to the nearest obstacle, metres
+float64 support_offset              # largest support (pad) offset from the object's fitted rigid motion, metres
+float64 support_offset_tolerance    # pad_tol: the offset at which the object breaks (break_criterion rigid_fit), metres
+float64 acceleration                # the object centre's acceleration (second difference over dt), m/s^2

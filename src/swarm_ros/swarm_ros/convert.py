@@ -16,11 +16,11 @@ import array
 import dataclasses
 import math
 import struct
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray
+from geometry_msgs.msg import Point, Point32, Polygon, Pose, PoseArray, Quaternion
 from sensor_msgs.msg import LaserScan, PointCloud2, PointField
 from std_msgs.msg import Header
 from swarm_core.cdr_header import CdrTruncated, read_pose_array
@@ -29,7 +29,7 @@ from swarm_core.errors import ConfigError
 from swarm_core.sensing import scan_points
 from swarm_core.vocabulary import REGION_MODES, Phase1Plan, RegionResult, region_mode_code, segment_counts_of
 from swarm_msgs.msg import CommandTrajectory as CommandTrajectoryMsg
-from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObstacleMap, PathKnot, VirtualRegion
+from swarm_msgs.msg import GoalAssignment, MasterDesignation, ObjectLoad, ObjectState, ObstacleMap, PathKnot, VirtualRegion
 
 from swarm_ros.cdr import CDR_ORIGIN, align, read_header
 from swarm_ros.topics import WORLD_FRAME, base_link_frame, scan_topic
@@ -358,6 +358,21 @@ def polygon_to_array(poly: Polygon) -> np.ndarray:
 def array_to_polygon(vertices: np.ndarray) -> Polygon:
     """``(K, 2)`` vertices (m) -> geometry_msgs/Polygon (float32 on the wire)."""
     return Polygon(points=[Point32(x=float(x), y=float(y), z=0.0) for x, y in np.asarray(vertices, dtype=np.float64)])
+
+
+def object_state_msg(st: Any, params: Any, stamp: Time) -> ObjectState:
+    """``/swarm/object`` from a :class:`swarm_core.object_model.ObjectStatus` ``st`` and the mission's
+    :class:`~swarm_core.params.Params` (its tolerances); one builder for world_sim and object_monitor.
+    Centre and footprint in frame ``world`` (m, orientation fixed: the object does not turn); strain
+    (1), speed spread (m/s), clearance (m), support offset (m) and acceleration (m/s^2) as measured."""
+    return ObjectState(
+        header=header(stamp), loaded=bool(st.loaded), broken=bool(st.broken), broken_reason=str(st.reason),
+        pose=Pose(position=Point(x=float(st.center[0]), y=float(st.center[1]), z=0.0), orientation=Quaternion(w=1.0)),
+        footprint=array_to_polygon(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
+        strain=float(st.strain), strain_tolerance=float(params.strain_tol), speed_spread=float(st.speed_spread),
+        speed_spread_tolerance=float(params.speed_spread_tol), clearance=float(st.clearance),
+        support_offset=float(st.support_offset), support_offset_tolerance=float(params.pad_tol),
+        acceleration=float(st.accel))
 
 
 def obstacle_map_to_arrays(msg: ObstacleMap) -> tuple[list[np.ndarray], np.ndarray | None]:

@@ -33,7 +33,7 @@ import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+from geometry_msgs.msg import Point, PoseArray
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.subscription import Subscription
@@ -160,13 +160,7 @@ class ObjectMonitorNode(Node):
     def _publish(self, obs: Observation) -> None:
         st, p, m = obs.object, self.scenario.params, self.monitor
         head = Header(stamp=self._stamp, frame_id=topics.WORLD_FRAME)
-        self._object_pub.publish(ObjectState(
-            header=head, loaded=bool(st.loaded), broken=bool(st.broken), broken_reason=st.reason,
-            pose=Pose(position=Point(x=float(st.center[0]), y=float(st.center[1]), z=0.0),
-                      orientation=Quaternion(w=1.0)),
-            footprint=convert.array_to_polygon(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
-            strain=float(st.strain), strain_tolerance=float(p.strain_tol), speed_spread=float(st.speed_spread),
-            speed_spread_tolerance=float(p.speed_spread_tol), clearance=float(st.clearance)))
+        self._object_pub.publish(convert.object_state_msg(st, p, self._stamp))
         s = m.seqs()
         eta = m.schedule.eta_s(obs.phase, obs.distance_to_target)
         start = float(np.hypot(*(self.scenario.starts.mean(axis=0) - m.target)))

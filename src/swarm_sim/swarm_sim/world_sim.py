@@ -81,7 +81,7 @@ from swarm_msgs.msg import (CommandTrajectory, GoalAssignment, MasterDesignation
 from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
-from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp
+from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
 from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
 from visualization_msgs.msg import MarkerArray
@@ -771,15 +771,7 @@ class WorldSimNode(Node):
         self._pub(self.status_pub, self._status_msg(st, stamp, failure), t_ns)
 
     def _object_msg(self, st: Any, stamp: Time) -> ObjectState:
-        p = self.params
-        return ObjectState(
-            header=Header(stamp=stamp, frame_id=WORLD_FRAME), loaded=bool(st.loaded), broken=bool(st.broken),
-            broken_reason=st.reason,
-            pose=Pose(position=Point(x=float(st.center[0]), y=float(st.center[1]), z=0.0),
-                      orientation=yaw_quaternion(0.0)),
-            footprint=array_to_polygon(st.footprint_world), supporting_agents=[int(a) for a in st.supporting],
-            strain=float(st.strain), strain_tolerance=float(p.strain_tol), speed_spread=float(st.speed_spread),
-            speed_spread_tolerance=float(p.speed_spread_tol), clearance=float(st.clearance))
+        return object_state_msg(st, self.params, stamp)
 
     def _distance(self, st: Any) -> float:
         """``MissionStatus.distance_to_target`` (m): :func:`swarm_core.protocol.distance_to_target`."""

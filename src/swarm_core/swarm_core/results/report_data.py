@@ -323,6 +323,11 @@ class RunData:
     speed_spread: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     speed_spread_tolerance: float = math.nan
     clearance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    #: the largest support (pad) offset from the object's rigid fit (m) and the object's acceleration
+    #: (m/s^2) per /swarm/object message; NaN in a bag recorded before ObjectState carried them
+    support_offset: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    support_offset_tolerance: float = math.nan
+    accel: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
     #: s subtracted from every stamp: 0 for a simulated run (sim time starts at 0), the first
     #: ``/swarm/status`` stamp for a run on the system clock (:data:`WALL_CLOCK_STAMP_S`)
     time_origin_s: float = 0.0
@@ -539,7 +544,8 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
     pose_t: list[float] = []
     poses: list[np.ndarray] = []
     st: dict[str, list[Any]] = {k: [] for k in ("t", "phase", "goals_seq", "region_seq", "dist", "coll", "clear")}
-    ob: dict[str, list[Any]] = {k: [] for k in ("t", "loaded", "broken", "center", "strain", "spread", "clear")}
+    ob: dict[str, list[Any]] = {k: [] for k in ("t", "loaded", "broken", "center", "strain", "spread", "clear",
+                                                 "offset", "accel")}
     seen_regions: set[int] = set()
 
     def stamp_of(msg: Any, log_t: float) -> float:
@@ -624,6 +630,9 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
             ob["strain"].append(float(msg.strain))
             ob["spread"].append(float(msg.speed_spread))
             ob["clear"].append(float(msg.clearance))
+            ob["offset"].append(float(getattr(msg, "support_offset", math.nan)))
+            ob["accel"].append(float(getattr(msg, "acceleration", math.nan)))
+            run.support_offset_tolerance = float(getattr(msg, "support_offset_tolerance", math.nan))
             run.footprints.append(_polygon(msg.footprint))
             run.strain_tolerance = float(msg.strain_tolerance)
             run.speed_spread_tolerance = float(msg.speed_spread_tolerance)
@@ -646,6 +655,8 @@ def run_data_from_messages(messages: Iterable[tuple[str, float, Any]], source: s
     run.broken = np.asarray(ob["broken"], dtype=bool)
     run.object_center = np.asarray(ob["center"], dtype=float).reshape(-1, 2)
     run.strain = np.asarray(ob["strain"], dtype=float)
+    run.support_offset = np.asarray(ob["offset"], dtype=float)
+    run.accel = np.asarray(ob["accel"], dtype=float)
     run.speed_spread = np.asarray(ob["spread"], dtype=float)
     run.clearance = np.asarray(ob["clear"], dtype=float)
     run.regions.sort(key=lambda r: r.seq)

@@ -12,8 +12,9 @@ seed can be compared key by key. Step ``k`` is the status stamp divided by ``dt`
   (the final ARRIVED status is one step later, after that step was integrated); ``None`` unless
   the target was reached;
 * ``phase2_time_s``: their difference; ``phase1_forming_time_s``: the last FORMING step (k_c);
-* ``max_strain`` / ``max_speed_spread``: maxima over the ``/swarm/object`` messages with the object
-  loaded (0 when it never was);
+* ``max_strain`` / ``max_speed_spread`` / ``max_support_offset`` (m) / ``max_accel`` (m/s^2): maxima
+  over the ``/swarm/object`` messages with the object loaded (0 when it never was; the last two None
+  in a bag recorded before ObjectState carried them);
 * ``collisions`` / ``min_clearance``: from the final ``/swarm/status``;
 * ``regions``: the planning circles: the regions the run accepted (a ``/swarm/region`` sample marked on
   ``/swarm/rejections`` is not counted) plus one per Phase 1 re-plan (``/swarm/goals`` seq >= 2, whose
@@ -49,6 +50,15 @@ from swarm_core.vocabulary import PHASE_NAMES
 HEADLESS_KEYS = ("scenario", "agents", "seed", "reached_target", "object_broken", "failure_reason", "phase1_time_s",
                  "phase2_time_s", "total_time_s", "max_strain", "collisions", "min_clearance",
                  "mean_formation_error_phase2")
+
+
+def _loaded_max(values: np.ndarray, loaded: np.ndarray) -> float | None:
+    """The largest of ``values`` over the /swarm/object messages with the object loaded (0 when it never
+    was); None for a bag whose ObjectState does not carry the field (recorded before it existed)."""
+    v = values[loaded] if (loaded.size and values.size == loaded.size) else np.zeros(0)
+    if v.size and np.isnan(v).all():
+        return None
+    return float(np.nanmax(v)) if v.size else 0.0
 
 
 def _finite(x: float | None) -> float | None:
@@ -120,6 +130,8 @@ def summary_from_run(run: RunData, dt: float | None = None, max_shape_steps: int
         "steps": int(steps[-1]) if steps.size else 0,
         "max_strain": float(strain.max()) if strain.size else 0.0,
         "max_speed_spread": float(spread.max()) if spread.size else 0.0,
+        "max_support_offset": _loaded_max(run.support_offset, loaded),
+        "max_accel": _loaded_max(run.accel, loaded),
         "collisions": int(run.collisions[-1]) if run.collisions.size else 0,
         "min_clearance": _finite(run.min_clearance[-1]) if run.min_clearance.size else None,
         "mean_formation_error_phase2": e_p2,
