@@ -643,9 +643,9 @@ class AgentNode(Node):
         for stamp in sorted(q for q in self._master_scans if q < step * self.net.dt_ns):
             k = self.net.send_step(stamp)
             scans = self._master_scans.pop(stamp)
-            if k < first or stamp not in self._poses:
+            pos = self._poses.near(stamp, self.net.dt_ns // 2)  # a lidar's stamp: its odometry's (dt/2 grid)
+            if k < first or pos is None:
                 continue
-            pos = self._poses[stamp]
             for j in sorted(scans):
                 points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
                 self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, k, points)))

@@ -430,7 +430,7 @@ class CentralNode(Node):
             # timed plans: the scans the model has handed over by now, each placed with the pose of its stamp
             for stamp in sorted(q for q in self._raw_scans if q <= stamp_ns):
                 scans = self._raw_scans.pop(stamp)
-                pos = self._poses.get(stamp)
+                pos = self._poses.near(stamp, self.net.dt_ns // 2)  # a lidar's stamp: its odometry's (dt/2 grid)
                 if pos is None:
                     continue
                 for j in sorted(scans):

@@ -46,6 +46,16 @@ class StepCache(dict):
         self.trim()
         return value
 
+    def near(self, key: int, tol: int) -> Any:
+        """The value stored under ``key``, else under the stored key nearest to it within ``tol`` (the
+        earlier one on a tie); None when none is that close. For a scan stamped by a real lidar on its
+        odometry's clock (the drivers stamp odometry every dt/2), placed with the pose sample of its
+        instant: in simulation the stamps match exactly and this is ``cache.get(key)``."""
+        if key in self:
+            return self[key]
+        near = [(abs(k - key), k) for k in self if abs(k - key) <= tol]
+        return self[min(near)[1]] if near else None
+
     def drop_below(self, key: int) -> None:
         """Drop every entry whose key is smaller than ``key`` (steps already done)."""
         for old in [k for k in self if k < key]:
