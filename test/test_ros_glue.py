@@ -84,6 +84,16 @@ def test_step_cache_keeps_the_newest_keys():
         StepCache(keep=0)
 
 
+def test_step_cache_near_finds_the_pose_sample_of_a_lidar_stamp():
+    dt = 50_000_000
+    poses = StepCache()
+    for k in range(4):
+        poses.put(k * dt, f"pose {k}")
+    assert poses.near(2 * dt, dt // 2) == "pose 2"  # exact: simulation
+    assert poses.near(2 * dt + dt // 2, dt // 2) == "pose 2"  # odometry on the dt/2 grid: the earlier on a tie
+    assert poses.near(2 * dt + 30_000_000, dt // 2) == "pose 3"
+    assert poses.near(9 * dt, dt // 2) is None  # no sample that close
+
 def test_match_gate_opens_once_a_subscriber_is_matched_and_stays_open():
     h = Harness(offset=75)
     try:
