@@ -3,7 +3,7 @@
 
     scripts/network_sweep.py [--scenario narrow_corners] [--agents 10] [--seeds 5]
                              [--loss 0,0.05,0.1,0.2,0.3] [--delay 0,0.05,0.1,0.2] [--jitter-ratio 0.5]
-                             [--jobs 2] [--out runs/network_sweep] [--quick]
+                             [--bandwidth BPS] [--jobs 2] [--out runs/network_sweep] [--quick]
 
 Every cell (loss p, mean delay d, jitter ``d * jitter_ratio`` on every inter-robot link and topic
 class, swarm_core.network.spec) is flown headless (``HeadlessMission``, timed plans, sim time) for
@@ -44,16 +44,17 @@ from swarm_core.network import NetworkSpec  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 
 
-def cell_spec(loss: float, delay: float, jitter_ratio: float, seed: int) -> NetworkSpec:
-    """The same loss, delay and jitter on every topic class."""
-    return NetworkSpec.from_dict({"loss": loss, "delay": delay, "jitter": delay * jitter_ratio, "seed": seed})
+def cell_spec(loss: float, delay: float, jitter_ratio: float, seed: int, bandwidth: float = 0.0) -> NetworkSpec:
+    """The same loss, delay, jitter and bandwidth cap (bit/s, 0 = none) on every topic class."""
+    return NetworkSpec.from_dict({"loss": loss, "delay": delay, "jitter": delay * jitter_ratio, "seed": seed,
+                                  "bandwidth": bandwidth})
 
 
 def run_one(job: dict[str, Any]) -> dict[str, Any]:
     """One headless mission of the grid (runs in a worker process)."""
     t0 = time.perf_counter()
     s = load_scenario(job["scenario"], n_agents=job["agents"], seed=job["seed"], overrides={"plan_timing": "timed"})
-    spec = cell_spec(job["loss"], job["delay"], job["jitter_ratio"], job["seed"])
+    spec = cell_spec(job["loss"], job["delay"], job["jitter_ratio"], job["seed"], job.get("bandwidth", 0.0))
     m = HeadlessMission(s, network=spec).run().summary
     tot = (m.get("network") or {}).get("counts", {}).get("total", {})
     return {**job, "arrived": bool(m["reached_target"]), "failure_reason": m["failure_reason"],
@@ -154,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jitter-ratio", type=float, default=0.5, help="jitter = delay x ratio (half-width, s)")
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="worker processes")
     ap.add_argument("--out", default="runs/network_sweep")
+    ap.add_argument("--bandwidth", type=float, default=0.0,
+                    help="bit/s cap on every link and class in every cell (0 = none; queued, swarm_core.network.model)")
     ap.add_argument("--quick", action="store_true", help="a 2 x 2 grid on open_field, N = 4, one seed")
     args = ap.parse_args(argv)
     try:
@@ -162,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         losses, delays = floats(args.loss, "loss"), floats(args.delay, "delay")
         if args.seeds < 1 or args.jobs < 1:
             raise ConfigError("--seeds/--jobs", "must be >= 1", "pass --seeds 5 --jobs 2")
+        cell_spec(0.0, 0.0, 0.0, 1, args.bandwidth)
         for lo in losses:
             cell_spec(lo, 0.0, 0.0, 1)
         for d in delays:
@@ -171,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"network_sweep.py: {exc}", file=sys.stderr)
         return 2
     jobs = [{"scenario": args.scenario, "agents": args.agents, "seed": s, "loss": lo, "delay": d,
-             "jitter_ratio": args.jitter_ratio} for lo in losses for d in delays for s in range(1, args.seeds + 1)]
+             "jitter_ratio": args.jitter_ratio, "bandwidth": args.bandwidth} for lo in losses for d in delays for s in range(1, args.seeds + 1)]
     runs: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     try:
@@ -190,7 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     runs.sort(key=lambda r: (r["loss"], r["delay"], r["seed"]))
     rows = summarise(runs, losses, delays)
     header = (f"# Network sweep: {args.scenario}, N = {args.agents}, seeds 1..{args.seeds}, "
-              f"jitter = {args.jitter_ratio:g} x delay, headless (sim time)")
+              f"jitter = {args.jitter_ratio:g} x delay"
+              f"{f', bandwidth cap {args.bandwidth:g} bit/s per link' if args.bandwidth else ''}, headless (sim time)")
     out = Path(args.out)
     write_outputs(out, runs, rows, losses, delays, header)
     print((out / "sweep.md").read_text())

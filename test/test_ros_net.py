@@ -5,7 +5,7 @@
   and in the same order, with the same counts; duplicates are offered once; robot-local links are
   exempt; in real time it releases by the clock; the per-node reports add up in ``merge_reports``;
   a bad ``network`` parameter is a ConfigError naming the field.
-* ``scripts/launch_swarm.py --net loss=0.1,delay=0.05,jitter=0.02`` (open_field, N = 4, lockstep,
+* ``scripts/launch_swarm.py --net loss=0.1,delay=0.05,jitter=0.02,bandwidth=100000`` (open_field, N = 4, lockstep,
   seed 1) arrives with the object intact and agrees with ``HeadlessMission(network=...)``: the
   same step count and total time (1e-9 s), master, regions, and the same network counts per class
   (the nodes count on receipt what the headless runner counts on sending); a bad ``--net`` exits 2
@@ -34,6 +34,9 @@ from swarm_core.network.links import HeadlessLinks  # noqa: E402
 from swarm_ros.net_filter import NetFilter, merge_reports, spec_from_parameter  # noqa: E402
 
 NET = "loss=0.1,delay=0.05,jitter=0.02"
+#: The lockstep agreement run's network: the issue's case with a bandwidth cap on every link (each
+#: message's nominal size charged in its link's queue, the same in the nodes as headless).
+LOCKSTEP_NET = NET + ",bandwidth=100000"
 DT = 0.05
 DT_NS = 50_000_000
 
@@ -79,6 +82,64 @@ def test_reliable_plans_are_resent_and_reordered_scans_come_out_in_arrival_order
     flat = [m[1] for k in range(200) for m in ros[k]]
     assert flat != sorted(flat), "jitter of 0.1 s reorders scans 0.05 s apart"
     assert head_counts["scan"]["lost"] > 0
+
+
+def test_a_bandwidth_cap_queues_each_link_and_the_filter_charges_what_headless_charges():
+    from swarm_core.network import sizes
+
+    size = sizes.pose_bytes(10)  # 588 bytes = 4704 bit
+    roomy = NetworkModel(parse_net("bandwidth=1e6,seed=2"))
+    assert roomy.fate("pose", "mocap", "robot_0", 0, 0.0, size).delay == pytest.approx(4704 / 1e6)
+    tight = NetworkModel(parse_net("bandwidth=47040,seed=2"))  # 0.1 s a sample, offered every 0.05 s
+    delays = [tight.fate("pose", "mocap", "robot_0", k, k * DT, size).delay for k in range(20)]
+    assert delays == pytest.approx([0.1 + k * 0.05 for k in range(20)])  # the queue grows: a cap, not a cost
+    other = tight.fate("pose", "mocap", "robot_1", 0, 0.0, size)
+    assert other.delay == pytest.approx(0.1)  # another link has its own queue
+    spec = parse_net(NET + ",bandwidth=60000,seed=4")
+    links = HeadlessLinks(NetworkModel(spec))
+    f = NetFilter("robot_1", spec, DT)
+    head, ros = {}, {}
+    for k in range(300):
+        head[k] = [item for _, item in links.take("robot_1", k * DT)]
+        ros[k] = f.step(k)
+        links.send("pose", "mocap", ["robot_1"], k, k * DT, ("m", k), size)
+        f.receive("pose", "mocap", k, k * DT_NS, ("m", k), size)
+    f.step(300)
+    assert ros == head and f.counts() == links.counts()
+    assert links.counts()["pose"]["max_delay_s"] > 0.05 + 0.02 + 4704 / 60000  # queued behind earlier samples
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_nominal_sizes_are_those_of_the_messages_the_nodes_send():
+    import numpy as np
+    from rclpy.serialization import serialize_message
+    from swarm_core.network import sizes
+    from swarm_core.roles import CentralPlanner, WorldModel
+    from swarm_core.scenario import load_scenario
+    from swarm_core.vocabulary import RegionResult
+    from swarm_ros import convert
+
+    stamp = convert.ns_to_stamp(123_456_789_012)
+    for n in (4, 10):
+        s = load_scenario("narrow_corners", n_agents=n, seed=1)
+        p, world, central = s.params, WorldModel(s, 1), CentralPlanner(s, 1)
+        ranges, points = world.sense()
+        plan = central.plan(world.positions, points)
+        region = RegionResult(center=np.array([1.0, 2.0]), radius=0.5, seq=7, mode="direct",
+                              path=tuple((0.5 * i, 1.0, 2.0) for i in range(6)))
+        pairs = {
+            "pose": (convert.array_to_pose_array(world.positions, stamp), sizes.pose_bytes(n)),
+            "scan": (convert.ranges_to_scan(ranges[n - 1], stamp, n - 1, p.beta, p.sensor_range, scan_time=p.dt),
+                     sizes.scan_bytes(p.m)),
+            "goals": (convert.plan_to_goal_msg(plan, 1, stamp), sizes.goals_bytes(n)),
+            "master": (convert.master_msg(3, 1, 1, "lowest id among the best", stamp), sizes.designation_bytes()),
+            "map_points": (convert.points_to_cloud(central.fitter.points, stamp),
+                           sizes.map_points_bytes(len(central.fitter.points))),
+            "region": (convert.region_to_msg(region, stamp, 2, 1), sizes.region_bytes(6)),
+        }
+        for name, (msg, nominal) in pairs.items():
+            real = len(serialize_message(msg))
+            assert abs(nominal - real) <= sizes.TOLERANCE * real, (n, name, nominal, real)
 
 
 def test_local_links_are_exempt_and_a_perfect_network_passes_everything_at_once():
@@ -157,7 +218,8 @@ def test_lockstep_run_with_net_arrives_and_agrees_with_headless(tmp_path):
 
     out = tmp_path / "run"
     proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
-                                "--net", NET, "--out", str(out), "--domain-id", str(domain_id(83)), "--no-progress"],
+                                "--net", LOCKSTEP_NET, "--out", str(out), "--domain-id", str(domain_id(83)),
+                                "--no-progress"],
                                tmp_path / "stderr.txt")
     try:
         code = proc.wait(timeout=900)
@@ -171,7 +233,7 @@ def test_lockstep_run_with_net_arrives_and_agrees_with_headless(tmp_path):
     assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
 
     s = load_scenario("open_field", n_agents=4, seed=1)
-    head = HeadlessMission(s, seed=1, network=parse_net(NET)).run().summary
+    head = HeadlessMission(s, seed=1, network=parse_net(LOCKSTEP_NET)).run().summary
     for key in ("reached_target", "object_broken", "steps", "master_id", "regions"):
         assert ros[key] == head[key], (key, ros[key], head[key])
     for key in ("phase1_time_s", "phase2_time_s", "total_time_s"):

@@ -53,6 +53,7 @@ from swarm_msgs.msg import CommandTrajectory, GoalAssignment, MasterDesignation,
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
+from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
@@ -321,7 +322,8 @@ class AgentNode(Node):
         self._plan_stamps[("goals", int(msg.seq))] = stamp
         if self.timed:
             effect = self._sent_at(stamp) + self.timing.oneshot_lead
-            self.net.receive("plan", CENTRAL, plan_key("goals", int(msg.seq)), stamp, ("plan", ("goals", (effect, plan))))
+            self.net.receive("plan", CENTRAL, plan_key("goals", int(msg.seq)), stamp, ("plan", ("goals", (effect, plan))),
+                             sizes.goals_bytes(self.n_agents))
         self._try_step()
 
     def _on_region(self, msg: VirtualRegion) -> None:
@@ -335,7 +337,8 @@ class AgentNode(Node):
             # timed plans: the master's plan over its link (its own robot follows confirmed plans only; the
             # central node's Phase 1 circle is the world's bookkeeping, its goals carry the centre)
             self.net.receive("region", agent_name(int(msg.planner_id)), int(msg.seq),
-                             self._plan_stamps[("region", int(msg.seq))], ("region", self._regions[int(msg.seq)]))
+                             self._plan_stamps[("region", int(msg.seq))], ("region", self._regions[int(msg.seq)]),
+                             sizes.region_bytes(len(msg.path)))
         for old in [q for q in self._regions if q < self._applied_region_seq - 1]:
             del self._regions[old]  # applied already; keep the one in force, the one before it and newer ones
             self._plan_stamps.pop(("region", old), None)
@@ -347,7 +350,7 @@ class AgentNode(Node):
             stamp = convert.stamp_to_ns(msg.header.stamp)
             effect = self._sent_at(stamp) + self.timing.oneshot_lead
             self.net.receive("plan", CENTRAL, plan_key("master", int(msg.term)), stamp,
-                             ("plan", ("master", (effect, int(msg.term), int(msg.master_id)))))
+                             ("plan", ("master", (effect, int(msg.term), int(msg.master_id)))), sizes.designation_bytes())
         newest = max(self._designations)
         if msg.term == newest:
             self._update_master_role(msg)
@@ -363,7 +366,7 @@ class AgentNode(Node):
         self._map_stamp_ns = convert.stamp_to_ns(msg.header.stamp)
         if self.timed:
             self.net.receive("plan", CENTRAL, plan_key("map_points", 1), self._map_stamp_ns,
-                             ("plan", ("map_points", self._map_points.copy())))
+                             ("plan", ("map_points", self._map_points.copy())), sizes.map_points_bytes(len(self._map_points)))
         self._try_step()
 
     def _on_map_delta(self, msg: PointCloud2) -> None:
@@ -605,7 +608,7 @@ class AgentNode(Node):
         self._command(view, stamp_ns)
         if not ended:
             # the pose source's sample of this step reaches the agent over its link (handed over from step k+1)
-            self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, positions.copy())))
+            self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, positions.copy())), sizes.pose_bytes(self.n_agents))
         self.last_step = step
         self.steps_done += 1
         self._prev_scan, self._last_scan = self._last_scan, scan
@@ -648,7 +651,7 @@ class AgentNode(Node):
                 continue
             for j in sorted(scans):
                 points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
-                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, k, points)))
+                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, k, points)), sizes.scan_bytes(self.params.m))
 
     def _timed_master_step(self, step: int, stamp_ns: int, t: float, positions: np.ndarray, scan: Any,
                            status: MissionStatus) -> None:
@@ -957,7 +960,8 @@ class AgentNode(Node):
             follow = [(t + j * dt, lambda b, tt=t + j * dt: b.advance_to(tt)) for j in range(1, self.cmd_horizon)]
             samples = predict_commands(self.brain, view, v, dt, self.cmd_horizon, t0=t, pending=follow)
             self._traj_pub.publish(convert.trajectory_to_msg(samples, stamp, dt))
-        self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, self._poses[stamp_ns].copy())))
+        self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, self._poses[stamp_ns].copy())),
+                         sizes.pose_bytes(self.n_agents))
         self.steps_done += 1
         if self.tmaster is None or self.master is None or scan is None or status is None:
             return

@@ -58,6 +58,7 @@ from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, Obj
 from swarm_ros import convert, topics
 from swarm_ros.admission import load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
+from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
 from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
@@ -256,7 +257,7 @@ class CentralNode(Node):
             pos = self._poses[stamp]
             for j in sorted(scans):
                 points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
-                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, points)))
+                self.net.receive("scan", agent_name(j), k, stamp, ("scan", (j, points)), sizes.scan_bytes(self.params.m))
         for _kind, (j, points) in self.net.step(step):
             self._delivered.setdefault(j, []).append(points)
         positions = self._poses[stamp_ns]
@@ -435,7 +436,8 @@ class CentralNode(Node):
                     continue
                 for j in sorted(scans):
                     points = convert.scan_to_world_points(scans[j], pos[j], topics.scan_topic(j))
-                    self.net.receive("scan", agent_name(j), self.net.send_step(stamp), stamp, ("scan", (j, points)))
+                    self.net.receive("scan", agent_name(j), self.net.send_step(stamp), stamp, ("scan", (j, points)),
+                                     sizes.scan_bytes(self.params.m))
             for _kind, (j, points) in self.net.take(now.nanoseconds * 1e-9):
                 self._delivered.setdefault(j, []).append(points)
             fused = central_fused(self._delivered, self.n_agents)

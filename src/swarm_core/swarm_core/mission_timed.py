@@ -35,6 +35,7 @@ import numpy as np
 
 from swarm_core.errors import NoFreeCircle
 from swarm_core.mission_result import MissionResult
+from swarm_core.network import sizes
 from swarm_core.network.links import HeadlessLinks
 from swarm_core.network.model import NetworkModel, plan_key
 from swarm_core.network.spec import NetworkSpec
@@ -329,10 +330,11 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
         per_agent = split_scans(positions, ranges, p.beta, p.sensor_range)
         for j in range(n):
             if phase1.plan_step is None:
-                links.send("scan", names[j], [CENTRAL], k, t, ("scan", j, per_agent[j]))
+                links.send("scan", names[j], [CENTRAL], k, t, ("scan", j, per_agent[j]), sizes.scan_bytes(p.m))
             if master is not None and j != master_id:
-                links.send("scan", names[j], [agent_name(master_id)], k, t, ("scan", j, k, per_agent[j]))
-        links.send("pose", MOCAP, names, k, t, (t, positions.copy()))
+                links.send("scan", names[j], [agent_name(master_id)], k, t, ("scan", j, k, per_agent[j]),
+                           sizes.scan_bytes(p.m))
+        links.send("pose", MOCAP, names, k, t, (t, positions.copy()), sizes.pose_bytes(n))
         # 3. Eq. 1 commands: each agent with its own view of the others (own row: odometry, exact)
         if pose_net:
             transporting = phase == MissionPhase.TRANSPORTING
@@ -352,8 +354,10 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
                 break
             phase1.planned(k)
             central_scans.clear()
-            links.send("plan", CENTRAL, names, plan_key("goals", 1), t, ("goals", (t + timing.oneshot_lead, plan)))
-            links.send("plan", CENTRAL, names, plan_key("map_points", 1), t, ("map_points", central.fitter.points.copy()))
+            links.send("plan", CENTRAL, names, plan_key("goals", 1), t, ("goals", (t + timing.oneshot_lead, plan)),
+                       sizes.goals_bytes(n))
+            links.send("plan", CENTRAL, names, plan_key("map_points", 1), t, ("map_points", central.fitter.points.copy()),
+                       sizes.map_points_bytes(len(central.fitter.points)))
             world_pending.append(("goals", 1))
             region = central.first_region()
             regions_log.append((1, plan.center[0], plan.center[1], region_mode_code("initial"), k))
@@ -366,7 +370,7 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
             term = first_term(central.choose_master(), k)
             phase1.designated(k)
             links.send("plan", CENTRAL, names, plan_key("master", term.number), t,
-                       ("master", (t + timing.oneshot_lead, term.number, term.master_id)))
+                       ("master", (t + timing.oneshot_lead, term.number, term.master_id)), sizes.designation_bytes())
             world_pending.append(("master", term.number))
         if master is not None:
             for seq, knots in master.confirm(n, t):
@@ -387,7 +391,7 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
                     break
                 region = timed
                 others = [names[j] for j in range(n) if j != master_id]
-                links.send("region", names[master_id], others, timed.seq, t, timed)
+                links.send("region", names[master_id], others, timed.seq, t, timed, sizes.region_bytes(len(timed.path)))
         if k % mission.record_every == 0:
             rec_t.append(world.t)
             rec_pos.append(positions.copy())

@@ -21,8 +21,9 @@ Time base:
 
 A copy received twice (a re-sent scan, a latched plan taken again) is offered once: the key is
 (class, sender, message key). Robot-local links (sender == receiver) are exempt unless the spec
-says ``local_exempt=false``, as headless. Message sizes are not passed (``size_bytes`` 0): the
-headless runner does not pass them either, so a ``bandwidth`` cap adds no delay in either.
+says ``local_exempt=false``, as headless. Each message is offered with its nominal size
+(:mod:`swarm_core.network.sizes`, from its content counts, as the headless runner computes it), which
+a ``bandwidth`` cap charges in its per-link queue.
 
 Counts: the model counts every copy it decides (:class:`~swarm_core.network.counters.NetworkCounters`);
 :meth:`NetFilter.write_report` writes them to ``<net_report_dir>/<receiver>.json`` when the node
@@ -81,7 +82,7 @@ class NetFilter:
         self.dt_ns = int(round(self.dt * 1e9))
         self.lockstep = bool(lockstep)
         self._seen: set[tuple[str, str, int]] = set()
-        self._waiting: list[tuple[int, int, str, str, int, Any]] = []  # (send step, order, class, sender, key, item)
+        self._waiting: list[tuple[int, int, str, str, int, int, Any]] = []  # (send step, order, class, sender, key, bytes, item)
         self._order = 0
         self._inbox = DelayedInbox()
         self._passed: list[Any] = []  # perfect network: received, not yet handed over
@@ -95,9 +96,10 @@ class NetFilter:
         """The step whose stamp is ``stamp_ns`` (lockstep stamps are ``k dt``)."""
         return int(round(int(stamp_ns) / self.dt_ns))
 
-    def receive(self, topic_class: str, sender: str, key: int, stamp_ns: int, item: Any) -> bool:
-        """A message of ``topic_class`` from ``sender`` (message ``key``, stamped ``stamp_ns``) has reached
-        this node over DDS; False for a copy of one received already (ignored)."""
+    def receive(self, topic_class: str, sender: str, key: int, stamp_ns: int, item: Any, size_bytes: int = 0) -> bool:
+        """A message of ``topic_class`` from ``sender`` (message ``key``, stamped ``stamp_ns``, nominal size
+        ``size_bytes``: :mod:`swarm_core.network.sizes`) has reached this node over DDS; False for a copy
+        of one received already (ignored)."""
         ident = (topic_class, str(sender), int(key))
         if ident in self._seen:
             return False
@@ -106,10 +108,11 @@ class NetFilter:
             self._passed.append(item)
         elif self.lockstep:
             self._order += 1
-            self._waiting.append((self.send_step(stamp_ns), self._order, topic_class, str(sender), int(key), item))
+            self._waiting.append((self.send_step(stamp_ns), self._order, topic_class, str(sender), int(key),
+                                  int(size_bytes), item))
         else:
             t = int(stamp_ns) * 1e-9
-            fate = self.model.fate(topic_class, str(sender), self.receiver, int(key), t)
+            fate = self.model.fate(topic_class, str(sender), self.receiver, int(key), t, int(size_bytes))
             if not fate.lost:
                 self._inbox.put(t + fate.delay, item)
         return True
@@ -122,11 +125,14 @@ class NetFilter:
             return out
         ready = sorted(w for w in self._waiting if w[0] < k)
         self._waiting = [w for w in self._waiting if w[0] >= k]
-        for j, _, cls, sender, key, item in ready:
-            t = j * self.dt
-            fate = self.model.fate(cls, sender, self.receiver, key, t)
+        # fates in each link queue's send order (step, then message key: the headless runner's order of
+        # sending, which a bandwidth cap's queue depends on), handed to the inbox in arrival order
+        fates = {w[1]: self.model.fate(w[2], w[3], self.receiver, w[4], w[0] * self.dt, w[5])
+                 for w in sorted(ready, key=lambda w: (w[0], w[2], w[3], w[4]))}
+        for j, order, _cls, _sender, _key, _size, item in ready:
+            fate = fates[order]
             if not fate.lost:
-                self._inbox.put(t + fate.delay, item)
+                self._inbox.put(j * self.dt + fate.delay, item)
         return self._inbox.take(k * self.dt)
 
     def take(self, now_s: float) -> list[Any]:

@@ -55,6 +55,8 @@ class NetworkModel:
         self.spec = spec
         self.counters = NetworkCounters()
         self._links = {name: s for name, s in spec.classes}
+        #: (class, sender, receiver) -> sim time (s) the link has sent everything offered to it so far
+        self._busy_until: dict[tuple[str, str, str], float] = {}
 
     @property
     def enabled(self) -> bool:
@@ -68,9 +70,16 @@ class NetworkModel:
         """The fate of message ``key`` (a plan seq or a step) sent at ``t_send`` (s) on ``sender -> receiver``.
 
         Unreliable classes: lost with probability ``loss`` (or in an outage); else delayed by
-        ``max(0, delay + jitter (2u - 1)) + 8 size_bytes / bandwidth``. Reliable classes re-send a
-        lost copy every ``retransmit`` s (each attempt drawn anew) up to
+        ``max(0, delay + jitter (2u - 1))`` of propagation after its transmission. Reliable classes
+        re-send a lost copy every ``retransmit`` s (each attempt drawn anew) up to
         :data:`~swarm_core.network.spec.MAX_ATTEMPTS`; the delay then counts from the first send.
+
+        Bandwidth cap (``bandwidth`` > 0 bit/s): each attempt occupies the link for ``8 size_bytes /
+        bandwidth`` s and starts once the link has sent what was offered to it before (a FIFO queue per
+        class and link, :mod:`swarm_core.network.sizes` for the sizes), so a link offered more than its
+        capacity delays every later message further: a cap, not a fixed cost. Lost attempts occupy
+        the link too (they were sent); in an outage nothing is sent. Callers offer each link's messages
+        in send order (the headless runner and :class:`swarm_ros.net_filter.NetFilter` do).
         """
         if topic_class not in TOPIC_CLASSES:
             raise KeyError(topic_class)
@@ -83,15 +92,20 @@ class NetworkModel:
         reliable = TOPIC_CLASSES[topic_class]
         attempts = MAX_ATTEMPTS if reliable else 1
         result = None
+        queue = (topic_class, sender, receiver)
         for a in range(attempts):
             t_a = t_send + a * link.retransmit
+            if self._in_outage(t_a):
+                continue
+            sent = t_a  # s, when the attempt has left the sender
+            if link.bandwidth > 0:
+                sent = max(t_a, self._busy_until.get(queue, -math.inf)) + 8.0 * size_bytes / link.bandwidth
+                self._busy_until[queue] = sent
             u_loss, u_delay = unit_draws(self.spec.seed, topic_class, sender, receiver, key, a)
-            if self._in_outage(t_a) or u_loss < link.loss:
+            if u_loss < link.loss:
                 continue
             d = max(0.0, link.delay + link.jitter * (2.0 * u_delay - 1.0))
-            if link.bandwidth > 0:
-                d += 8.0 * size_bytes / link.bandwidth
-            result = Fate(lost=False, delay=a * link.retransmit + d, attempts=a + 1)
+            result = Fate(lost=False, delay=(sent - t_send) + d, attempts=a + 1)
             break
         if result is None:
             result = Fate(lost=True, delay=math.inf, attempts=attempts)

@@ -20,8 +20,9 @@ simulator's lockstep machinery and loading station, not links between robots: ne
 Per link: ``loss`` (probability 0..1 that one copy is lost), ``delay`` (mean one-way delay, s),
 ``jitter`` (half-width of the uniform spread of the delay around its mean, s: the delay of a copy
 is ``max(0, delay + jitter (2u - 1))``; two messages sent ``< 2 jitter`` apart can swap order),
-``bandwidth`` (bit/s, 0 = unlimited: adds ``8 bytes / bandwidth`` s of transmission per copy, no
-queueing), ``retransmit`` (s between attempts of a reliable class). ``outages``: sim-time windows
+``bandwidth`` (bit/s, 0 = unlimited: each copy occupies its link ``8 bytes / bandwidth`` s, in a
+FIFO queue per class and link, :meth:`~swarm_core.network.model.NetworkModel.fate`; sizes from
+:mod:`swarm_core.network.sizes`), ``retransmit`` (s between attempts of a reliable class). ``outages``: sim-time windows
 ``[t0, t1)`` in which every copy sent is lost (reliable classes are retried after them).
 """
 
