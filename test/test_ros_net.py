@@ -298,3 +298,12 @@ def test_real_time_over_the_network_with_a_core_busy_arrives_intact_and_in_time(
     assert 0 < counts["total"]["lost"] < counts["total"]["sent"] and counts["total"]["delayed"] > 0, counts
     assert sorted(runs["net"]["network"]["receivers"]) == ["central", "robot_0", "robot_1", "robot_2", "robot_3"]
     assert "network" not in runs["clean"]
+
+
+def test_net_with_faults_is_refused_with_one_line_and_starts_nothing(tmp_path):
+    r = subprocess.run([sys.executable, str(ROOT / "scripts" / "launch_swarm.py"), "--net", NET, "--fault",
+                        "kill:master@20", "--out", str(tmp_path / "x")], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert line.startswith("launch_swarm: --net:") and "faults" in line and "Fix:" in line, r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "x").exists()
