@@ -8,8 +8,8 @@
 
 Every run is a :class:`swarm_core.mission.HeadlessMission` with ``strategy`` set (README
 "Baselines"); runs go to worker processes (``--jobs``, default all cores) and each finished run is
-kept as ``<out>/runs/<key>.json``, so a second call skips it (resumable; ``--set`` values are part of
-the key). ``--worlds K`` replaces the scenarios by the seeded random worlds ``random:1..K`` (one run
+kept as ``<out>/runs/<key>.json``, so a second call skips it (resumable; ``--set`` values and a hash of the
+``swarm_core`` sources are part of the key, so runs made by other code are run again). ``--worlds K`` replaces the scenarios by the seeded random worlds ``random:1..K`` (one run
 per world and strategy and N, with the world's own seed) and lists every failure with its reason.
 
 Writes ``<out>/results.csv`` (one row a run), ``<out>/table2.md`` (the paper's Table II layout: per
@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import hashlib
 import json
 import math
@@ -51,6 +52,7 @@ import os
 import signal
 import sys
 import time
+from pathlib import Path
 from typing import Any, NoReturn
 
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -89,11 +91,24 @@ def _ints(text: str, field: str) -> list[int]:
     return out
 
 
+@functools.lru_cache(maxsize=4)
+def code_version(root: Path | None = None) -> str:
+    """A hash of what a headless run's result depends on: every source file and scenario of
+    ``swarm_core`` (``root``, default this checkout's; path and bytes). A cached run made by other code
+    is not taken as done."""
+    root = root or Path(__file__).resolve().parents[1] / "src" / "swarm_core" / "swarm_core"
+    h = hashlib.sha1()
+    for f in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".yaml") and p.is_file()):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:10]
+
+
 def run_key(spec: dict) -> str:
-    """File name of a run: strategy, scenario, N, seed and a hash of the overrides."""
+    """File name of a run: strategy, scenario, N, seed, a hash of the overrides and the code version
+    (:func:`code_version`: a finished run is reused only by the code that made it)."""
     h = hashlib.sha1(json.dumps(spec["overrides"], sort_keys=True).encode()).hexdigest()[:8]
     scen = spec["scenario"].replace(":", "-").replace("/", "_")
-    return f"{spec['strategy']}__{scen}__N{spec['agents']}__s{spec['seed']}__{h}"
+    return f"{spec['strategy']}__{scen}__N{spec['agents']}__s{spec['seed']}__{h}__c{code_version()}"
 
 
 def run_one(spec: dict) -> dict:
@@ -301,8 +316,6 @@ def _main_ros(specs: list[dict], args: argparse.Namespace, wall0: float) -> int:
           "(one at a time)", file=sys.stderr)
     signal.signal(signal.SIGTERM, _sigterm)
     try:
-        from pathlib import Path  # noqa: PLC0415
-
         rows, text = experiment_ros.run(specs, Path(out), args.domain_id, run_key)
     except KeyboardInterrupt:
         print("\nexperiment.py --ros: interrupted; the launcher stopped every node", file=sys.stderr)

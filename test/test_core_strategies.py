@@ -216,3 +216,22 @@ def test_a_blocked_region_is_named_after_whoever_planned_it(strategy, owner):
     assert not m["reached_target"] and not m["object_broken"] and m["collisions"] == 0
     assert m["failure_reason"] == (f"no free circle: {owner} region seq 41 is blocked "
                                    "(Assumption 2 failed: no free circle of radius r_c ahead)")
+
+
+def test_a_cached_run_is_reused_only_by_the_code_that_made_it(tmp_path):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+    import experiment
+
+    tree = tmp_path / "swarm_core"
+    (tree / "scenarios").mkdir(parents=True)
+    (tree / "mission.py").write_text("STEP = 1\n")
+    (tree / "scenarios" / "a.yaml").write_text("n: 3\n")
+    before = experiment.code_version(tree)
+    assert experiment.code_version(tree) == before and len(before) == 10
+    (tree / "scenarios" / "a.yaml").write_text("n: 4\n")
+    assert experiment.code_version.__wrapped__(tree) != before  # a scenario edit is another version
+    spec = {"strategy": "proposed", "scenario": "open_field", "agents": 3, "seed": 1, "overrides": {}}
+    assert experiment.run_key(spec).endswith(f"__c{experiment.code_version()}")
