@@ -10,9 +10,11 @@ and the two summaries are compared (:func:`compare`). Tolerance, as ``test/test_
 lockstep ROS and headless follow the same timing model, so outcome, failure reason, object state,
 collisions, step and region counts and the master must be *equal*, the times (``phase1_time_s``,
 ``phase2_time_s``, ``total_time_s``, s) equal to 1e-9 s, ``max_strain`` to a relative 1e-9 and the
-mean Phase 2 formation error to 1e-9 m (the bag-side mean sums in another order). A strategy the ROS
-nodes do not run is refused before anything starts, with the nodes' own ConfigError
-(:func:`swarm_core.strategies.check_ros_supported`).
+mean Phase 2 formation error to 1e-9 m (the bag-side mean sums in another order). Traffic both runs
+count (:data:`COUNTER_KEYS`) must be equal too: for ``centralized`` the goals the central node sent
+(the bag's ``/robot_<i>/goal`` messages vs the headless ledger's ``central_messages``, N per period).
+A strategy the ROS nodes do not run (``decentralized``) is refused before anything starts, with the
+nodes' own ConfigError (:func:`swarm_core.strategies.check_ros_supported`).
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ TIME_KEYS = ("phase1_time_s", "phase2_time_s", "total_time_s")
 TIME_TOL = 1e-9
 #: (key, relative tolerance, absolute tolerance) for the float figures.
 FLOAT_KEYS = (("max_strain", 1e-9, 1e-12), ("mean_formation_error_phase2", 0.0, 1e-9))
+#: (ROS summary key, headless ``coordination`` key, the strategies it applies to): counters equal in both.
+COUNTER_KEYS = (("agent_goal_messages", "central_messages", ("centralized",)),)
 
 
 def check_supported(specs: list[dict]) -> None:
@@ -131,6 +135,11 @@ def compare(head: dict[str, Any], ros: dict[str, Any]) -> list[str]:
         if (a is None) != (b is None) or (a is not None and b is not None
                                           and not math.isclose(a, b, rel_tol=rel, abs_tol=ab)):
             diffs.append(f"{key}: ROS {a!r} vs headless {b!r}")
+    for key, head_key, strategies in COUNTER_KEYS:
+        if head.get("strategy") in strategies:
+            a, b = ros.get(key), (head.get("coordination") or {}).get(head_key)
+            if a is None or a != b:
+                diffs.append(f"{key}: ROS {a!r} vs headless coordination.{head_key} {b!r}")
     return diffs
 
 
@@ -177,5 +186,5 @@ def run(specs: list[dict], out: Path, domain_id: int | None, run_key: Callable[[
         for d in r["differences"]:
             lines.append(f"\n- {r['strategy']} {r['scenario']} N={r['agents']} s={r['seed']}: {d}")
     text = "\n".join(lines) + (f"\n\nTolerance: outcome, reason, object, collisions, steps, regions and master equal; "
-                               f"times to {TIME_TOL:g} s; max_strain relative 1e-9.\n")
+                               f"times to {TIME_TOL:g} s; max_strain relative 1e-9; centralized: goals sent by the centre equal.\n")
     return rows, text

@@ -537,9 +537,10 @@ def run(argv: list[str] | None = None) -> int:
                                  seed=None if int(cfg["seed"]) == -1 else int(cfg["seed"]),
                                  overrides=cfg["overrides"], check_path=True)
         from swarm_core.strategies import check_ros_supported  # noqa: PLC0415
-        check_ros_supported(scenario.params)
-        from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         standalone = cfg["robots"] == "standalone"
+        check_ros_supported(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone,
+                            faults=bool(cfg["faults"]), network=bool(cfg["net"]))
+        from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
         if cfg["net"] and (standalone or cfg["faults"]):
             raise ConfigError("--net", "the network model runs with world_sim and without faults so far",
@@ -700,7 +701,8 @@ def run(argv: list[str] | None = None) -> int:
     except Exception as exc:  # noqa: BLE001 - a summary must still be written, saying why
         summary = {"failure_reason": f"could not read the bag: {' '.join(str(exc).split())}",
                    "reached_target": False}
-    summary.update({"scenario": scenario.name, "agents": scenario.n_agents, "seed": scenario.seed})
+    summary.update({"scenario": scenario.name, "agents": scenario.n_agents, "seed": scenario.seed,
+                    "strategy": scenario.params.strategy})
     if interrupted and not summary.get("reached_target"):
         summary["failure_reason"] = summary.get("failure_reason") or "interrupted"
     stepping_wall = ((watcher.last_wall - watcher.first_wall)

@@ -383,8 +383,10 @@ def plot_phase2_map(run: RunData) -> Figure:
         pts.append(run.target[None])
     _finish_map(fig, ax, np.vstack(pts), 2.0, title)
     caption = (f"The world ({len(run.obstacles)} obstacles, grey), all {n} agents' trajectories, the {len(circles)} "
-               "successive virtual circles fitted by the planners (blue), the master agent's path (cyan stars, "
-               f"robot_{master}), the object's outline at {len(outlines)} moments (magenta, numbered; red once "
+               "successive virtual circles fitted by the planners (blue), "
+               + (f"the master agent's path (cyan stars, robot_{master})" if master >= 0
+                  else "no master (the central node planned every circle)")
+               + f", the object's outline at {len(outlines)} moments (magenta, numbered; red once "
                "broken) and the target (red X). Paper Fig. 7.")
     return Figure("phase2_map", fig, caption,
                   {"trajectories": trajs, "circles": circles, "master_id": master, "outlines": outlines,

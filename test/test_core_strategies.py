@@ -116,9 +116,13 @@ def test_decentralized_fails_naming_the_split_when_the_range_is_too_short():
     assert "comm_range 8.0 m" in m["failure_reason"]
 
 
-@pytest.mark.parametrize("setting, word", [("strategy=centralized", "strategy"), ("strategy=decentralized", "strategy"),
-                                           ("msg_latency=0.01", "msg_latency")])
-def test_launcher_refuses_what_the_ros_nodes_do_not_run(tmp_path, setting, word):
+@pytest.mark.parametrize("setting, extra, word", [
+    ("strategy=decentralized", [], "strategy"), ("msg_latency=0.01", [], "msg_latency"),
+    ("strategy=centralized", ["--rate", "1"], "lockstep only"),  # centralized through ROS: lockstep only
+    ("strategy=centralized", ["--robots", "standalone"], "lockstep only"),
+    ("strategy=centralized", ["--fault", "kill:master@20"], "--fault"),
+    ("strategy=centralized", ["--net", "loss=0.1"], "plan_timing")])
+def test_launcher_refuses_what_the_ros_nodes_do_not_run(tmp_path, setting, extra, word):
     """The ROS launcher says so (exit 2, one line) instead of silently running the proposed scheme."""
     import subprocess
     import sys
@@ -126,7 +130,8 @@ def test_launcher_refuses_what_the_ros_nodes_do_not_run(tmp_path, setting, word)
 
     root = Path(__file__).resolve().parents[1]
     proc = subprocess.run([sys.executable, str(root / "scripts" / "launch_swarm.py"), "--agents", "3", "--set", setting,
-                           "--out", str(tmp_path / "run"), "--no-progress"], capture_output=True, text=True, timeout=120)
+                           *extra, "--out", str(tmp_path / "run"), "--no-progress"], capture_output=True, text=True,
+                          timeout=120)
     assert proc.returncode == 2, proc.stderr
     line = proc.stderr.strip().splitlines()[-1]
     assert word in line and "Fix:" in line and "Traceback" not in proc.stderr

@@ -19,6 +19,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Rejection.msg"
   "msg/CommandTrajectory.msg"
   "msg/PathKnot.msg"
+  "msg/AgentGoal.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -13,6 +13,11 @@ status names (goals, region, master designation), then
    in force names it), hands the step to its :class:`~swarm_agent.master_role.MasterRole`, which
    fuses all scans, plans (on :class:`swarm_core.protocol.Schedule`'s steps) and acks.
 
+Strategy ``centralized`` (lockstep only, README "Baselines"): the agent only executes. From the step
+after the Phase 1 plan on, step k waits for its own ``/robot_<i>/goal`` stamped t_{k-1} (the central
+node's goal for it, ``swarm_msgs/AgentGoal``) and takes it (:meth:`AgentBrain.take_goal`) instead of
+applying goals and regions itself; it senses and commands as above, and is never the master.
+
 Outside lockstep (real robots, ``lockstep:=false``) the node acts on each new ``/swarm/poses``
 sample (at most once per dt of sample time; after a stall, on the newest one queued, with every plan
 queued before it) with the latest data instead; plans switch over at their stamp + ``plan_latency``
@@ -48,14 +53,15 @@ from swarm_core.realtime_margins import realtime_master_timeout
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
+from swarm_core.strategies import check_ros_supported
 from swarm_core.vocabulary import CENTRAL, MissionPhase, RegionResult, agent_name
-from swarm_msgs.msg import CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
+from swarm_msgs.msg import AgentGoal, CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import AGENT_GOAL_QOS, AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
 
 from swarm_agent.map_replica import MapReplica
@@ -122,6 +128,9 @@ class AgentNode(Node):
             raise ConfigError("scan_input_topic", "is empty but sensing_source is 'topic'",
                               "pass scan_input_topic:=/your_robot/scan (a sensor_msgs/LaserScan topic)")
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
+        check_ros_supported(self.params, lockstep=self.lockstep)  # centralized: lockstep only
+        #: strategy centralized: execute the central node's goal of every period (/robot_<i>/goal)
+        self.central_plans = self.params.strategy == "centralized"
         self.resend_period = check_positive("scan_resend_period", self.declare_parameter("scan_resend_period", 1.0).value,
                                             "pass scan_resend_period:=1.0 (wall seconds)")
         latency = float(self.declare_parameter("plan_latency", -1.0).value)
@@ -161,7 +170,7 @@ class AgentNode(Node):
         self._lost: list[int] = []  # agents declared lost (the status's lost_agents)
         self.admission = Admission(self, self.n_agents, key=self.swarm_key, lost=lambda: self._lost,
                                    master_timeout_s=self.params.master_timeout if self.lockstep else self.rt_master_timeout,
-                                   dt=self.params.dt, realtime=not self.lockstep)
+                                   dt=self.params.dt, realtime=not self.lockstep, central_plans=self.central_plans)
         self.own_scan_topic = topics.scan_topic(self.agent_id)
 
         # step data, keyed by stamp (ns) or step number (the newest few, see swarm_ros.step_cache)
@@ -169,6 +178,8 @@ class AgentNode(Node):
         self._statuses: StepCache = StepCache()  # step -> MissionStatus
         self._input_scans: StepCache = StepCache()  # stamp ns -> LaserScan (sensing_source topic)
         self._goal_plans: StepCache = StepCache()  # GoalAssignment.seq -> Phase1Plan
+        self._own_goals: StepCache = StepCache()  # centralized: stamp ns -> AgentGoal (the central node's, per period)
+        self._dt_ns = int(round(self.params.dt * 1e9))
         self._map_points: np.ndarray | None = None  # central node's obstacle points (/swarm/map_points)
         self._map_stamp_ns = -1  # their stamp: the Phase 1 plan they were sent with
         self._regions: dict[int, RegionResult] = {}
@@ -209,6 +220,9 @@ class AgentNode(Node):
             self._admitted_subscription(MasterDesignation, topics.MASTER, self._on_master),
             self.create_subscription(PointCloud2, topics.MAP_POINTS, self._on_map_points, LATCHED_SUB_QOS)]
         self.create_subscription(PointCloud2, topics.MAP_DELTA, self._on_map_delta, MAP_DELTA_QOS)
+        if self.central_plans:
+            self._latched_subs.append(self.create_subscription(AgentGoal, topics.goal_topic(self.agent_id),
+                                                               self._on_own_goal, AGENT_GOAL_QOS))
         if self.sensing_source == "simulated":
             self._latched_subs.append(
                 self.create_subscription(ObstacleMap, topics.OBSTACLES, self._on_obstacles, LATCHED_SUB_QOS))
@@ -323,6 +337,17 @@ class AgentNode(Node):
             effect = self._sent_at(stamp) + self.timing.oneshot_lead
             self.net.receive("plan", CENTRAL, plan_key("goals", int(msg.seq)), stamp, ("plan", ("goals", (effect, plan))))
         self._try_step()
+
+    def _on_own_goal(self, msg: AgentGoal) -> None:
+        self._own_goals.put(convert.stamp_to_ns(msg.header.stamp), msg)
+        self._try_step()
+
+    def _goal_due(self, status: MissionStatus) -> int | None:
+        """Centralized: the stamp (ns) of the goal step k executes, t_{k-1}, once a Phase 1 plan is in force (the
+        central node sends one every period from its plan on); None before, and in the final status."""
+        if not status.goals_seq or int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED):
+            return None
+        return convert.stamp_to_ns(status.header.stamp) - self._dt_ns
 
     def _on_region(self, msg: VirtualRegion) -> None:
         try:
@@ -529,6 +554,13 @@ class AgentNode(Node):
             return False
         if self.timed and not self._ready_timed(status):
             return False
+        if self.central_plans:
+            due = self._goal_due(status)
+            if due is not None and due not in self._own_goals:
+                return False
+            if not self._cmd_gate.ready():
+                return False
+            return self._sensor is not None if self.sensing_source == "simulated" else stamp in self._input_scans
         if status.goals_seq and status.goals_seq not in self._goal_plans:
             return False
         if status.region_seq and status.region_seq not in self._regions:
@@ -564,7 +596,10 @@ class AgentNode(Node):
             return
         stamp_ns = convert.stamp_to_ns(status.header.stamp)
         positions = self._poses[stamp_ns]
-        self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
+        if self.central_plans:
+            self._take_own_goal(status)
+        else:
+            self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
         scan = self._sense(positions, stamp_ns)
         self._command(positions, stamp_ns)
         self.last_step = step
@@ -581,6 +616,15 @@ class AgentNode(Node):
         if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _take_own_goal(self, status: MissionStatus) -> None:
+        """Centralized: execute the central node's goal for this step (stamped t_{k-1}, :meth:`_goal_due`)."""
+        due = self._goal_due(status)
+        if due is None:
+            return
+        msg = self._own_goals[due]
+        self.brain.take_goal(np.array([msg.goal.x, msg.goal.y]), np.array([msg.center.x, msg.center.y]),
+                             int(msg.goals_seq), int(msg.region_seq))
 
     def _do_step_timed(self, step: int, status: MissionStatus) -> None:
         """Lockstep step k under timed plans, in :func:`swarm_core.mission_timed.run_timed`'s order: what the
@@ -770,9 +814,12 @@ class AgentNode(Node):
         else:
             if convert.stamp_to_ns(status.header.stamp) not in self._poses:
                 waits.append(f"the /swarm/poses of step {status.step}")
+            due = self._goal_due(status) if self.central_plans else None
+            if due is not None and due not in self._own_goals:
+                waits.append(f"the {topics.goal_topic(self.agent_id)} stamped {due * 1e-9:.2f} s")
             for name, seq, have in (("goals", status.goals_seq, self._goal_plans), ("region", status.region_seq,
                                     self._regions), ("master", status.master_term, self._designations)):
-                if seq and seq not in have:
+                if seq and seq not in have and not self.central_plans:
                     waits.append(f"/swarm/{name} {seq}")
             if (self.master is not None and not self.master.active and status.master_term >= self.master.term
                     and (self._map_points is None

@@ -26,6 +26,16 @@ The decision steps are :class:`swarm_core.protocol.Phase1Schedule`'s, the same o
 run reproduces the headless one. At step 0 it also hands its fitter's
 obstacle points to the future master on ``/swarm/map_points`` (latched PointCloud2).
 
+Strategy ``centralized`` (README "Baselines", lockstep only): the node plans all the way. Phase 1 as
+above; at k_d it starts Phase 2 with ``/swarm/master`` term 1 naming no agent (``master_id`` -1,
+:data:`swarm_core.admission.NO_MASTER`), never steps back, and acks every Phase 2 step itself: on
+:class:`~swarm_core.protocol.Schedule`'s steps it fuses all N step-k scans and asks the strategy's
+coordinator for the next circle (:meth:`CentralizedCoordinator.phase2`, the headless runner's call),
+publishes it on ``/swarm/region`` (planner -1). Every period from the Phase 1 plan on it sends every
+agent its goal on ``/robot_<i>/goal`` (``swarm_msgs/AgentGoal``, stamped t_k, in force from k + 1;
+:class:`swarm_core.strategies.centralized.GoalTable` applies Eqs. 15-16 for all of them); the agents
+only execute.
+
 Failure: when no free circle or not enough goals exist, the node logs one clear error and exits
 with code 1; its publishers leave the graph and the world sim fails the mission (the rule is in
 docs/ARCHITECTURE.md, "Lockstep protocol").
@@ -39,7 +49,7 @@ import time
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import PoseArray
+from geometry_msgs.msg import Point, PoseArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.publisher import Publisher
@@ -48,19 +58,23 @@ from sensor_msgs.msg import LaserScan, PointCloud2
 from swarm_core.errors import ConfigError, NoFreeCircle
 from swarm_core.mission_faults import replan_goals
 from swarm_core.mission_timed import central_fused, timing_for_spec
-from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, agent_loss_decision, first_term,
+from swarm_core.admission import NO_MASTER
+from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, agent_loss_decision, first_term,
                                  live_master_choice, planner_in_charge)
 from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
+from swarm_core.strategies import check_ros_supported, make_coordinator
+from swarm_core.strategies.centralized import GoalTable
+from swarm_core.vocabulary import RegionResult
 from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan, agent_name
-from swarm_msgs.msg import GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
+from swarm_msgs.msg import AgentGoal, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
 from swarm_ros.admission import load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import ACK_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import ACK_QOS, AGENT_GOAL_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
 
 
@@ -83,6 +97,7 @@ class CentralNode(Node):
         self.params = self.scenario.params
         self.n_agents = self.scenario.n_agents
         self.lockstep = bool(self.declare_parameter("lockstep", True).value)
+        check_ros_supported(self.params, lockstep=self.lockstep)  # centralized: lockstep only
         self.planner = CentralPlanner(self.scenario, self.scenario.seed)
         #: timed plans (with the network model, swarm_ros.net_filter): Phase 1 from the scans that reached it
         self.timed = self.params.plan_timing == "timed"
@@ -118,6 +133,15 @@ class CentralNode(Node):
         #: acks are volatile: the first one waits until the ack writer has matched the sim's reader
         self._ack_gate = MatchGate(self, self._ack_pub)
         self._points_pub = self.create_publisher(PointCloud2, topics.MAP_POINTS, LATCHED_QOS)
+        #: strategy centralized: this node plans Phase 2 too (the strategy's coordinator) and sends every agent its
+        #: goal every period; the agents execute it
+        self.central_plans = self.params.strategy == "centralized"
+        self.coord = make_coordinator(self.scenario, self.scenario.seed) if self.central_plans else None
+        self.goal_table = GoalTable(self.params, self.n_agents) if self.central_plans else None
+        self.p2schedule = Schedule.of(self.params)
+        self._region_in_force: RegionResult | None = None  # centralized: the newest region decided (in force next step)
+        self._goal_pubs = [self.create_publisher(AgentGoal, topics.goal_topic(i), AGENT_GOAL_QOS)
+                           for i in range(self.n_agents)] if self.central_plans else []
         self._scan_subs = [self.create_subscription(LaserScan, topics.scan_topic(i),
                                                     functools.partial(self._on_scan, i), SENSOR_QOS, raw=True)
                            for i in range(self.n_agents)]
@@ -220,7 +244,7 @@ class CentralNode(Node):
             if replan:  # the step-k scans of the agents that act (the headless runner's rows)
                 need = [i for i in range(self.n_agents) if i not in {int(a) for a in status.silent_agents}]
             else:
-                need = list(range(self.n_agents)) if self.schedule.action(step) is CentralAction.PLAN else []
+                need = list(range(self.n_agents)) if self._needs_scans(step, status) else []
             held = self._scans.get(stamp_ns, {})
             if any(i not in held for i in need):
                 return
@@ -230,9 +254,11 @@ class CentralNode(Node):
                 self._replan(step, stamp_ns, positions, need)
                 if self.exit_code:
                     return
-            self._decide(step, stamp_ns, positions)
+            self._decide(step, stamp_ns, positions, status)
             if self.exit_code:
                 return
+            if self.goal_table is not None and self.goal_table.goals_seq:
+                self._send_goals(stamp_ns)
             self._held_ack = (step, stamp_ns)  # acked at the top of the loop once the writer has matched
 
     def _scans_sent_to_me(self, k: int) -> bool:
@@ -276,8 +302,22 @@ class CentralNode(Node):
             print(f"central_node: could not write the network counts: {exc}", file=sys.stderr)
         super().destroy_node()
 
-    def _decide(self, step: int, stamp_ns: int, positions: np.ndarray) -> None:
-        """The Phase 1 decision of step k (:meth:`Phase1Schedule.action`); it takes effect at step k+1."""
+    def _needs_scans(self, step: int, status: MissionStatus) -> bool:
+        """The decision of step k fuses all N step-k scans: the Phase 1 plan, and (centralized) a Phase 2 plan step."""
+        action = self.schedule.action(step)
+        if action is CentralAction.PLAN:
+            return True
+        return action is CentralAction.DONE and self.central_plans and self._phase2_plans(step, status)
+
+    def _phase2_plans(self, step: int, status: MissionStatus) -> bool:
+        """Centralized: the centre fits a new region at step k (:meth:`Schedule.master_plans`, the rule the master
+        and the headless runner follow: on the re-plan cadence from k_d + 1, not once arrived)."""
+        first = self.schedule.first_master_step
+        assert first is not None and self._region_in_force is not None  # DONE: designated, so planned
+        return self.p2schedule.master_plans(step, first, self._region_in_force.mode, float(status.distance_to_target))
+
+    def _decide(self, step: int, stamp_ns: int, positions: np.ndarray, status: MissionStatus | None = None) -> None:
+        """The decision of step k (:meth:`Phase1Schedule.action`; centralized: then Phase 2's); in force at step k+1."""
         stamp = convert.ns_to_stamp(stamp_ns)
         action = self.schedule.action(step)
         if action is CentralAction.PLAN:
@@ -289,6 +329,38 @@ class CentralNode(Node):
                 self._load(stamp, stamp_ns, step)
         elif action is CentralAction.DESIGNATE:
             self._designate(stamp, step)
+        elif action is CentralAction.DONE and self.central_plans and status is not None:
+            self._phase2_step(step, stamp_ns, positions, status)
+
+    def _phase2_step(self, step: int, stamp_ns: int, positions: np.ndarray, status: MissionStatus) -> None:
+        """Centralized, Phase 2 step k: on a plan step fuse all N step-k scans and ask the coordinator for the next
+        circle (``CentralizedCoordinator.phase2``, as the headless runner does); publish it and shift every goal."""
+        if not self._phase2_plans(step, status):
+            return
+        assert self.coord is not None and self.goal_table is not None and self._region_pub is not None
+        held = self._scans[stamp_ns]
+        points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
+        decision = self.coord.phase2(step, positions, np.zeros((self.n_agents, 0)), points)
+        region = decision.region
+        stamp = convert.ns_to_stamp(stamp_ns)
+        self._region_pub.publish(sign_message(convert.region_to_msg(region, stamp, -1, self.master_term), topics.REGION,
+                                              self.key))
+        self.region_seq = region.seq
+        self._region_in_force = region
+        self.goal_table.region(region)
+        if region.mode == "blocked":
+            self.get_logger().error(f"step {step}: region seq {region.seq} blocked: {decision.blocked_reason}")
+
+    def _send_goals(self, stamp_ns: int) -> None:
+        """Centralized: every agent's goal in force from the next step, stamped with this step's t_k."""
+        assert self.goal_table is not None
+        stamp = convert.ns_to_stamp(stamp_ns)
+        for i, pub in enumerate(self._goal_pubs):
+            goal, center, region_seq = self.goal_table.goal(i)
+            pub.publish(AgentGoal(header=convert.header(stamp), goals_seq=self.goal_table.goals_seq,
+                                  goal=Point(x=float(goal[0]), y=float(goal[1]), z=0.0),
+                                  center=Point(x=float(center[0]), y=float(center[1]), z=0.0),
+                                  region_seq=int(region_seq)))
 
     def _live(self) -> list[int]:
         """The agents not declared lost (the status's ``lost_agents``), ascending: the rows a re-plan is for."""
@@ -321,6 +393,9 @@ class CentralNode(Node):
         self.region_seq = region.seq
         self._goals_pub.publish(sign_message(convert.plan_to_goal_msg(self.plan, 1, stamp), topics.GOALS, self.key))
         self.goals_seq = 1
+        self._region_in_force = region
+        if self.goal_table is not None:
+            self.goal_table.plan(self.plan, region)
         self.schedule.planned(step)
         if not self.lockstep:
             self._drop_scans()  # real time: no re-plan (faults are lockstep only)
@@ -362,6 +437,9 @@ class CentralNode(Node):
         self.get_logger().info(f"step {step}: formation converged, loading the object")
 
     def _designate(self, stamp, step: int) -> None:
+        if self.central_plans:
+            self._start_phase2(stamp, step)
+            return
         term = first_term(live_master_choice(self.planner.choose_master(), self.n_agents, self._lost), step)
         self._master_pub.publish(sign_message(convert.master_msg(term.master_id, term.number, self.scenario.seed,
                                                                  term.reason, stamp), topics.MASTER, self.key))
@@ -369,6 +447,19 @@ class CentralNode(Node):
         self.schedule.designated(step)
         self.get_logger().info(f"step {step}: designated {agent_name(term.master_id)} as master (term {term.number}, "
                                f"seed {self.scenario.seed})")
+
+    def _start_phase2(self, stamp, step: int) -> None:
+        """Centralized, at k_d: Phase 2 starts from k_d + 1 with no master (term 1 naming :data:`NO_MASTER`, which
+        world_sim and the agents need to place the object and count the phase); this node keeps planning."""
+        assert self.coord is not None
+        self.coord.start_phase2(step, self.planner, lost=self._lost)
+        self._master_pub.publish(sign_message(convert.master_msg(NO_MASTER, 1, self.scenario.seed,
+                                                                 "strategy centralized: no master, the central node "
+                                                                 "plans Phase 2", stamp), topics.MASTER, self.key))
+        self.master_term = 1
+        self.schedule.designated(step)
+        self.get_logger().info(f"step {step}: Phase 2 starts (strategy centralized: the central node plans it, "
+                               "no master)")
 
     def _fail(self, reason: str) -> None:
         """Planning failure: one clear log line, exit code 1 (the sim fails the mission)."""

@@ -30,6 +30,12 @@ at or below the last accepted one is a replay). A region planned under a term ab
 not judged yet but *deferred* until that term's designation is taken (the two travel on different
 topics, so a node can read the region first).
 
+Centralized strategy (``central_plans``, README "Baselines"): there is no master. The central node
+starts Phase 2 with term 1 naming no agent (``master_id`` -1, :data:`NO_MASTER`), the only
+designation accepted then, and every plan, Phase 2 regions included, comes from the central node
+with ``planner_id`` -1; an agent's designation or region is rejected (``wrong_publisher`` /
+``bad_master_id``).
+
 Step acks (``/swarm/step_ack``, :func:`accept_ack`): the ack's ``node`` must be its writer (the sim
 then takes it only from the planner in charge, as before), so nobody can release the lockstep
 barrier on the master's behalf.
@@ -47,8 +53,11 @@ from typing import Iterable
 from swarm_core.protocol import Term, claim_valid, expected_master, plan_term_verdict
 from swarm_core.vocabulary import CENTRAL, agent_name
 
-__all__ = ["Verdict", "Decision", "REASONS", "CLAIM_SILENCE_FRACTION", "accept_designation", "accept_plan",
+__all__ = ["NO_MASTER", "Verdict", "Decision", "REASONS", "CLAIM_SILENCE_FRACTION", "accept_designation", "accept_plan",
            "signature_decision", "publisher_identity", "succession_chain", "accept_ack", "PLAN_KINDS"]
+
+#: ``MasterDesignation.master_id`` of the centralized strategy's Phase 2 start: no master, the central node plans.
+NO_MASTER = -1
 
 #: A successor's claim is accepted once the current master has been silent for this fraction of
 #: ``master_timeout`` as the accepting node sees it.
@@ -153,15 +162,28 @@ def succession_chain(held: Term, number: int, n_agents: int, lost: Iterable[int]
 
 def accept_designation(term: int, master_id: int, publisher: str | None, held: Term | None, n_agents: int,
                        lost: Iterable[int] = (), master_silent_s: float | None = None,
-                       master_timeout_s: float | None = None) -> Decision:
+                       master_timeout_s: float | None = None, central_plans: bool = False) -> Decision:
     """Accept, ignore or reject a ``/swarm/master`` claim: term ``term`` naming agent ``master_id``.
 
     ``publisher``: the identity of the sample's writer (:func:`publisher_identity`, None = unknown);
     ``held``: the highest term this node has accepted (None before any); ``n_agents``: N;
     ``lost``: the agent ids this node knows to be lost (default none); ``master_silent_s``: how
     long (s, the caller's clock) the node has not heard the master of ``held`` (None = no view);
-    ``master_timeout_s``: the liveness timeout on that clock. Rules in the module docstring.
+    ``master_timeout_s``: the liveness timeout on that clock; ``central_plans``: the centralized strategy
+    (only the central node's term 1 naming :data:`NO_MASTER`). Rules in the module docstring.
     """
+    if central_plans:
+        if master_id != NO_MASTER:
+            return _reject("bad_master_id", f"term {term} names agent {master_id}; strategy centralized has no "
+                           f"master (the central node starts Phase 2 with master_id {NO_MASTER})")
+        if publisher is None:
+            return _reject("unknown_publisher", f"term {term} (no master) from a writer the graph does not know")
+        if publisher != CENTRAL:
+            return _reject("wrong_publisher", f"term {term} (no master) from {publisher}; Phase 2 starts by the "
+                           "central node")
+        if term != 1:
+            return _reject("term_gap", f"term {term}: strategy centralized has term 1 only")
+        return ACCEPT if held is None else DUPLICATE
     if not 0 <= master_id < n_agents:
         return _reject("bad_master_id", f"term {term} names agent {master_id}, not one of 0..{n_agents - 1}")
     if publisher is None:
@@ -198,7 +220,7 @@ def accept_designation(term: int, master_id: int, publisher: str | None, held: T
 
 
 def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, held: Term | None,
-                last_seq: int, term: int = 0) -> Decision:
+                last_seq: int, term: int = 0, central_plans: bool = False) -> Decision:
     """Accept or reject a plan of ``kind`` (``region`` | ``goals`` | ``load``) numbered ``seq``.
 
     ``planner_id``: the message's ``planner_id`` (regions; -1 = central; ignored for goals/load);
@@ -210,6 +232,8 @@ def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, hel
     with reason ``term_gap``, for the caller to judge again once it holds that term's designation, which
     travels on another topic and may arrive second; a caller that never gets it rejects the plan as
     ``term_gap``). Exact re-deliveries are the caller's to drop before (they are duplicates, not replays).
+    ``central_plans``: the centralized strategy, every plan (Phase 2 regions too) from the central node
+    with ``planner_id`` -1.
     """
     if kind not in PLAN_KINDS:
         raise ValueError(f"unknown plan kind {kind!r}; one of {PLAN_KINDS}")
@@ -218,12 +242,13 @@ def accept_plan(kind: str, seq: int, planner_id: int, publisher: str | None, hel
         return _reject("malformed", f"{name}: seqs start at 1")
     if publisher is None:
         return _reject("unknown_publisher", f"{name} from a writer the graph does not know")
-    if kind != "region" or seq == 1:
+    if kind != "region" or seq == 1 or central_plans:
         if publisher != CENTRAL:
-            return _reject("wrong_publisher", f"{name} from {publisher}; Phase 1 plans come from the central node")
+            return _reject("wrong_publisher", f"{name} from {publisher}; "
+                           f"{'every plan comes' if central_plans else 'Phase 1 plans come'} from the central node")
         if kind == "region" and planner_id != -1:
-            return _reject("wrong_planner", f"{name} names planner {planner_id}; the Phase 1 region is the "
-                           "central node's (-1)")
+            return _reject("wrong_planner", f"{name} names planner {planner_id}; the "
+                           f"{'region' if central_plans else 'Phase 1 region'} is the central node's (-1)")
     else:
         if term and (held is None or plan_term_verdict(term, held.number) == "ahead"):
             # the designation of its term is on another topic and may come second (seen after a freeze: the

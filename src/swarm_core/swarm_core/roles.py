@@ -121,6 +121,7 @@ class AgentBrain:
         self.goal: np.ndarray | None = None
         self.ref_center: np.ndarray | None = None
         self.region_seq = 0
+        self.goals_seq = 0  # centralized: the Phase 1 plan of the goals the central node sent (take_goal)
         self.speed_limit = float(params.v_max)
         self._sync_pending = False
         #: timed plans (Params.plan_timing "timed"): the Phase 1 goal Omega_i^0 and the circle path
@@ -200,6 +201,29 @@ class AgentBrain:
             return
         self.goal = translate_goals(self.goal, self.ref_center, center)
         self.ref_center = center.copy()
+
+    def take_goal(self, goal: np.ndarray, center: np.ndarray, goals_seq: int, region_seq: int) -> None:
+        """Centralized strategy: execute the goal Omega_i (m) the central node computed (``swarm_msgs/AgentGoal``).
+
+        The agent shifts nothing itself: the central node applied Eqs. 15-16 for every agent with
+        :func:`batch_on_region` (the headless runner's own call, so the goals are the same numbers).
+        The speed rules stay the agent's, as with its own goals: a new ``goals_seq`` (a Phase 1 plan)
+        is :meth:`set_goal` with the plan's ``center`` (the synchronised Phase 1 speed), and the first
+        ``region_seq >= 2`` (Phase 2) switches to the full top speed, as :meth:`on_region` does.
+        """
+        if int(goals_seq) != self.goals_seq:
+            self.set_goal(goal, center=center)
+            self.goals_seq = int(goals_seq)
+        else:
+            g = np.asarray(goal, dtype=np.float64).reshape(2)
+            if not np.all(np.isfinite(g)):
+                raise ConfigError("goal", f"must be finite, got {g.tolist()}", "send a finite [x, y] goal")
+            self.goal = g.copy()
+        if int(region_seq) > self.region_seq:
+            self.region_seq = int(region_seq)
+            if self.region_seq >= 2:  # Phase 2: every agent moves alike at the full top speed (on_region)
+                self.speed_limit = float(self.params.v_max)
+                self._sync_pending = False
 
     def command(self, positions: np.ndarray) -> np.ndarray:
         """Eq. 1 velocity (m/s, world) for this agent's row of ``positions``; zero without a goal."""

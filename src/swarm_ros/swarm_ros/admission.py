@@ -121,14 +121,17 @@ class Admission:
     ``missed_steps(last, k) dt``. With ``realtime`` the master is heard at the stamps of what this gate
     accepts from it (its designation, the Phase 2 regions of its term:
     :func:`swarm_core.protocol.master_heard_s`), and a claim stamped t finds it silent for
-    ``t - heard`` (:meth:`master_silent_s`).
+    ``t - heard`` (:meth:`master_silent_s`). ``central_plans``: the centralized strategy's rules (its
+    Phase 2 start names no master, so :attr:`held` stays None).
     """
 
     def __init__(self, node: Node, n_agents: int, key: bytes | None = None, on_reject: RejectHook | None = None,
                  lost: Callable[[], Iterable[int]] | None = None,
                  master_timeout_s: float = DEFAULT_MASTER_TIMEOUT_S, dt: float = 0.05,
-                 realtime: bool = False) -> None:
+                 realtime: bool = False, central_plans: bool = False) -> None:
         self.node = node
+        #: strategy centralized: no master, every plan from the central node (swarm_core.admission)
+        self.central_plans = bool(central_plans)
         self.n_agents = int(n_agents)
         self.key = key
         self.on_reject = on_reject
@@ -308,15 +311,19 @@ class Admission:
                     missed_steps(self._master_heard, self._step_of(msg.header.stamp)) * self.dt
             lost = () if self.lost is None else list(self.lost())
             return msg, number, rules.accept_designation(number, int(msg.master_id), publisher, self.held,
-                                                         self.n_agents, lost, silent, self.master_timeout_s)
+                                                         self.n_agents, lost, silent, self.master_timeout_s,
+                                                         central_plans=self.central_plans)
         kind = PLAN_KIND[topic]
         planner = int(msg.planner_id) if topic == topics.REGION else -1
         term = int(msg.term) if topic == topics.REGION else 0
-        return msg, number, rules.accept_plan(kind, number, planner, publisher, self.held, self.last_seq[kind], term)
+        return msg, number, rules.accept_plan(kind, number, planner, publisher, self.held, self.last_seq[kind], term,
+                                              central_plans=self.central_plans)
 
     def _record(self, topic: str, msg: Any) -> None:
         if topic == topics.STEP_ACK:
             return
+        if topic == topics.MASTER and self.central_plans:
+            return  # Phase 2 starts with no master: nothing to hold, no master liveness to follow
         if topic == topics.MASTER:
             self.held = Term(number=int(msg.term), master_id=int(msg.master_id), decided_step=0,
                              reason=str(msg.reason))

@@ -16,6 +16,9 @@
 * ``LATCHED_QOS`` goals, regions, master designation, load, obstacles: reliable, transient local,
   depth 1, so a late joiner still receives the plan in force. ``LATCHED_SUB_QOS`` is the matching
   subscriber side with a deeper queue, so two plans published back to back are both delivered.
+* ``AGENT_GOAL_QOS`` ``/robot_<i>/goal`` (strategy centralized: the central node's goal for agent i every
+  period): reliable, transient local, depth 10. Every goal must arrive, and one sent before the agent's
+  reader matched is still delivered (the writer keeps the last 10; lockstep has at most 2 outstanding).
 * ``ACK_QOS`` step acks: reliable, volatile, depth 100; also ``/swarm/rejections`` (``EVENTS_QOS``).
 
 Recorder side (``world_sim``'s raw subscriptions, deep queues so a burst loses nothing):
@@ -60,6 +63,7 @@ STATE_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
 LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
 ACK_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
+AGENT_GOAL_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
 EVENTS_QOS = ACK_QOS
 RECORD_LATCHED_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
 #: ``/swarm/map_delta``: every delta of the master's map, reliable, transient local, deep (map_replica.py)

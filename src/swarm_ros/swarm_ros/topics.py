@@ -52,6 +52,12 @@ def cmd_trajectory_topic(agent_id: int) -> str:
     return f"/{robot_ns(agent_id)}/cmd_trajectory"
 
 
+def goal_topic(agent_id: int) -> str:
+    """``/robot_<i>/goal``: swarm_msgs/AgentGoal, the central node's goal for agent ``i`` every control period
+    (strategy ``centralized`` only; the agent executes it)."""
+    return f"/{robot_ns(agent_id)}/goal"
+
+
 def odom_topic(agent_id: int) -> str:
     """``/robot_<i>/odom``: nav_msgs/Odometry of agent ``i`` (``world`` -> ``robot_<i>/base_link``)."""
     return f"/{robot_ns(agent_id)}/odom"

@@ -22,7 +22,9 @@ Modes (parameter ``mode``):
     Deterministic, as fast as the nodes go. Step k: publish ``/clock`` t_k, odometry, poses, object,
     status; then wait until the recorder holds every agent's step-k ``cmd_vel`` (stamp t_k), the
     step-k ``/swarm/step_ack`` of the planner in charge and every plan that ack names (and, briefly,
-    every step-k scan, so the bag misses nothing); then integrate to t_{k+1}.
+    every step-k scan, so the bag misses nothing); then integrate to t_{k+1}. Strategy ``centralized``:
+    the central node stays the planner in charge all the way (its Phase 2 start names no master), and
+    the barrier also waits for its N ``/robot_<i>/goal`` stamped t_k (recorded in the bag).
 ``realtime``
     A wall-clock timer steps the world every ``dt / rate`` wall seconds. Over the period starting
     at t_k each robot runs the sample in force of its agent's newest command trajectory
@@ -75,8 +77,9 @@ from swarm_core.realtime_margins import realtime_margins
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
+from swarm_core.strategies import check_ros_supported
 from swarm_core.vocabulary import CENTRAL, REGION_MODES, MissionPhase, agent_name
-from swarm_msgs.msg import (CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
+from swarm_msgs.msg import (AgentGoal, CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             Rejection, StepAck, VirtualRegion)
 from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
@@ -121,13 +124,14 @@ def _endpoint_owner(namespace: str, name: str) -> str:
 class _Barrier:
     """What the lockstep barrier of one step still waits for (filled by the recorder hooks)."""
 
-    __slots__ = ("step", "stamp_ns", "cmds", "scans", "ack", "ready_since")
+    __slots__ = ("step", "stamp_ns", "cmds", "scans", "goals", "ack", "ready_since")
 
     def __init__(self, n: int) -> None:
         self.step = -1
         self.stamp_ns = -1
         self.cmds = np.zeros((n, 2))
         self.scans = np.zeros(n, dtype=bool)
+        self.goals = np.zeros(n, dtype=bool)  # centralized: the central node's /robot_<i>/goal of this step
         self.ack: StepAck | None = None
         self.ready_since: float | None = None
 
@@ -136,6 +140,7 @@ class _Barrier:
         self.stamp_ns = stamp_ns
         self.cmds[:] = np.nan
         self.scans[:] = False
+        self.goals[:] = False
         self.ack = None
         self.ready_since = None
 
@@ -216,7 +221,10 @@ class WorldSimNode(Node):
         self.faults = SimFaults(self, self.n, p, self.fault_specs)
         # command messages pass the acceptance rules (swarm_core.admission) before the sim uses them;
         # rejected ones are published on /swarm/rejections and so marked in the bag
+        #: strategy centralized: the central node plans all the way and sends every agent its goal each period
+        self.central_plans = p.strategy == "centralized"
         self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected,
+                                   central_plans=self.central_plans,
                                    master_timeout_s=p.master_timeout if self.mode == "lockstep" else self.rt_master_timeout,
                                    dt=p.dt, lost=lambda: sorted(self.faults.health.lost),
                                    realtime=self.mode == "realtime")
@@ -274,6 +282,7 @@ class WorldSimNode(Node):
         if self.record and not out_dir:
             raise ConfigError("out_dir", "is empty but record is true", "pass out_dir:=runs/my_run or record:=false")
         self.params = self.scenario.params
+        check_ros_supported(self.params, lockstep=self.mode == "lockstep", faults=bool(self.fault_specs.strip()))
         if not (self.rt_master_timeout == -1.0 or (math.isfinite(self.rt_master_timeout) and self.rt_master_timeout > 0)):
             raise ConfigError("realtime_master_timeout", f"must be > 0 s or -1 (derived), got {self.rt_master_timeout}",
                               "pass realtime_master_timeout:=3.0")
@@ -318,6 +327,9 @@ class WorldSimNode(Node):
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
             subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
+            if self.central_plans:
+                subs.append((topics.goal_topic(i), "swarm_msgs/msg/AgentGoal", RECORD_LATCHED_QOS,
+                             lambda _t, data, _ns, i=i: self._on_agent_goal(i, data)))
             if self.mode == "realtime":  # agents send trajectories only in real time
                 subs.append((topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_RELIABLE_QOS,
                              lambda _t, data, _ns, i=i: self._on_trajectory(i, data)))
@@ -472,6 +484,12 @@ class WorldSimNode(Node):
             return
         if read_stamp(data, LaserScan) == self.barrier.stamp_ns:
             self.barrier.scans[i] = True
+            self._try_advance()
+
+    def _on_agent_goal(self, i: int, data: bytes) -> None:
+        """Centralized: the central node's goal for agent ``i``; the barrier waits for the N of its step."""
+        if self.mode == "lockstep" and not self.barrier.goals[i] and read_stamp(data, AgentGoal) == self.barrier.stamp_ns:
+            self.barrier.goals[i] = True
             self._try_advance()
 
     def _on_goals(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -664,9 +682,11 @@ class WorldSimNode(Node):
                 (named["load"] and named["load"] not in self.loads) or \
                 (named["master"] and named["master"] not in self.designations):
             return
+        if self.central_plans and named["goals"] and not b.goals.all():
+            return  # every agent's goal of this step (from the Phase 1 plan on) is in the bag before the step ends
         for seq in range(self.in_force["region"] + 1, named["region"] + 1):
             if self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
-                self._finish_failed(blocked_reason(seq))
+                self._finish_failed(blocked_reason(seq, self.params.strategy))
                 return
         if not b.scans[acting].all():
             now = time.monotonic()
@@ -697,6 +717,8 @@ class WorldSimNode(Node):
     def _master_ack_ready(self, term: int) -> bool:
         """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
         mid = self.designations[term]
+        if mid < 0:
+            return True  # no master (strategy centralized): the central node goes on acking
         ns = "/" + agent_name(mid)
         infos = self.get_publishers_info_by_topic(topics.STEP_ACK)
         if not any(e.node_namespace == ns for e in infos):
@@ -728,7 +750,7 @@ class WorldSimNode(Node):
                  "load": max(self.loads, default=0), "master": max(self.designations, default=0)}
         for seq in range(self.in_force["region"] + 1, named["region"] + 1):
             if seq in self.regions and self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
-                self._finish_failed(blocked_reason(seq))
+                self._finish_failed(blocked_reason(seq, self.params.strategy))
                 return
         self._decide_arrival()
         t_s = self.world.step_index * self.dt_ns * 1e-9

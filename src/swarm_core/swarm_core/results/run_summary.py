@@ -33,6 +33,7 @@ Units: metres, seconds (sim time); frame ``world``.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -186,13 +187,23 @@ def _formation_errors_phase2(run: RunData, steps: np.ndarray, dt: float | None,
     return float(np.mean(errors)), shape
 
 
+#: The centralized strategy's per-agent goal topics, ``/robot_<i>/goal`` (swarm_msgs/AgentGoal).
+AGENT_GOAL_TOPIC = re.compile(r"/robot_\d+/goal")
+
+
 def summary_from_bag(path: str | Path, dt: float | None = None) -> dict[str, Any]:
     """Read the bag at ``path`` (run dir, bag dir or .mcap) and summarise it; raises BagError.
 
     A bag without poses (the mission failed before the clock started, e.g. a discovery timeout)
-    still gives its final status and failure reason.
+    still gives its final status and failure reason. A centralized run's bag also gives
+    ``agent_goal_messages``: the goals the central node sent the agents (``/robot_<i>/goal``, one per
+    agent per period), the headless ``coordination.central_messages`` of that strategy.
     """
     source = open_bag(path)
     present = [t for t in REPORT_TOPICS if t in source.topics]
     msgs = ((raw.topic, raw.log_time_ns * 1e-9, source.decode(raw)) for raw in source.iter_admitted(present))
-    return summary_from_run(run_data_from_messages(msgs, source=str(source.path)), dt)
+    out = summary_from_run(run_data_from_messages(msgs, source=str(source.path)), dt)
+    goal_topics = sorted(t for t in source.topics if AGENT_GOAL_TOPIC.fullmatch(t))
+    if goal_topics:
+        out["agent_goal_messages"] = int(sum(source.topics[t].message_count for t in goal_topics))
+    return out

@@ -13,10 +13,12 @@ from swarm_core.params import STRATEGIES, Params
 from swarm_core.scenario import Scenario
 from swarm_core.strategies.base import Coordinator, Phase2Step
 
-__all__ = ["STRATEGIES", "ROS_STRATEGIES", "Coordinator", "Phase2Step", "make_coordinator", "check_ros_supported"]
+__all__ = ["STRATEGIES", "ROS_STRATEGIES", "LOCKSTEP_ONLY_STRATEGIES", "Coordinator", "Phase2Step", "make_coordinator", "check_ros_supported"]
 
-#: The strategies the ROS nodes run (the baselines are headless only so far: README "Baselines").
-ROS_STRATEGIES = ("proposed",)
+#: The strategies the ROS nodes run (README "Baselines"); ``decentralized`` is headless only so far.
+ROS_STRATEGIES = ("proposed", "centralized")
+#: Of those, the ones built for the lockstep protocol only (``--rate 0``, world_sim, no faults, step timing).
+LOCKSTEP_ONLY_STRATEGIES = ("centralized",)
 
 
 def make_coordinator(scenario: Scenario, seed: int) -> Coordinator:
@@ -33,15 +35,32 @@ def make_coordinator(scenario: Scenario, seed: int) -> Coordinator:
     return kinds[name](scenario, seed)
 
 
-def check_ros_supported(params: Params) -> None:
+def check_ros_supported(params: Params, lockstep: bool | None = None, faults: bool = False,
+                        network: bool = False) -> None:
     """Raise :class:`ConfigError` for a mission the ROS nodes cannot run as asked, instead of silently
-    running the proposed scheme: a baseline strategy (headless only), or a modelled ``msg_latency``
-    (a ROS run has its real network; the model is for the headless runner)."""
-    if params.strategy not in ROS_STRATEGIES:
-        raise ConfigError("strategy", f"'{params.strategy}' runs headless only; the ROS nodes implement "
+    running something else: a strategy the nodes do not implement (``decentralized``: headless only), a
+    lockstep-only strategy (``centralized``) in real time (``lockstep`` False; None = not known here, the
+    node checks it once it has read its ``lockstep`` parameter), with injected ``faults``, or with timed
+    plans or a ``network`` model (``--net``); or a modelled ``msg_latency`` (a ROS run has its real network; the model
+    is for the headless runner)."""
+    name = params.strategy
+    if name not in ROS_STRATEGIES:
+        raise ConfigError("strategy", f"'{name}' runs headless only; the ROS nodes implement "
                           f"{', '.join(ROS_STRATEGIES)}",
-                          f"run it with scripts/simulate.py --set strategy={params.strategy} or "
+                          f"run it with scripts/simulate.py --set strategy={name} or "
                           "scripts/experiment.py (headless, without --ros), or drop the setting for ROS")
+    if name in LOCKSTEP_ONLY_STRATEGIES:
+        if lockstep is False:
+            raise ConfigError("strategy", f"'{name}' runs through ROS in lockstep only (its real-time mode, "
+                              "standalone robots included, is not built)",
+                              f"run it with --rate 0 (lockstep), or headless with scripts/simulate.py --set strategy={name}")
+        if faults:
+            raise ConfigError("--fault", f"faults are injected into the proposed protocol only, not strategy '{name}'",
+                              "drop the --fault options, or the strategy setting")
+        if params.plan_timing != "step" or network:
+            raise ConfigError("plan_timing", f"'{params.plan_timing}' with strategy '{name}': its ROS lockstep runs "
+                              "step timing only (no --net network model)",
+                              "drop plan_timing / --net for this strategy, or use strategy proposed")
     if params.msg_latency != 0:
         raise ConfigError("msg_latency", f"{params.msg_latency} s is a headless model; a ROS run has its real network",
                           "drop msg_latency for ROS runs (use it with scripts/simulate.py or scripts/experiment.py)")

@@ -10,6 +10,11 @@ step) is in force once the goals that carry it have reached every agent, i.e. af
 2N-message exchange (``2 N msg_latency``). When that exchange is longer than dt the centre's period
 stretches to ``ceil(2 N msg_latency / dt)`` steps (the agents hold their last goal meanwhile), so the
 traffic is counted once per such period. There is no master.
+
+Through ROS (lockstep only, README "Baselines"): the central node calls this coordinator for Phase 2
+(:meth:`CentralizedCoordinator.start_phase2`, :meth:`~CentralizedCoordinator.phase2`), keeps every
+agent's goal in a :class:`GoalTable` and sends each agent its goal every period on
+``/robot_<i>/goal`` (``swarm_msgs/AgentGoal``); the agents execute it (:meth:`AgentBrain.take_goal`).
 """
 
 from __future__ import annotations
@@ -18,11 +23,13 @@ from typing import Iterable
 
 import numpy as np
 
+from swarm_core.params import Params
 from swarm_core.protocol import Term
-from swarm_core.roles import CentralPlanner, MasterPlanner
+from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, batch_on_region
 from swarm_core.scenario import Scenario
 from swarm_core.strategies.base import Coordinator, Phase2Step
 from swarm_core.strategies.costs import GOAL_BYTES, Decision, scan_bytes
+from swarm_core.vocabulary import Phase1Plan, RegionResult
 
 
 class CentralizedCoordinator(Coordinator):
@@ -62,3 +69,35 @@ class CentralizedCoordinator(Coordinator):
         region = self.planner.plan(points)
         return Phase2Step(region=region, per_agent=None, delay=self._decided("step", step),
                           blocked_reason=self.planner.blocked_reason)
+
+
+class GoalTable:
+    """Every agent's goal Omega_i (m, ``world``) as the centralized central node sends it each period.
+
+    The same calls on the same :class:`AgentBrain` state as the headless runner makes on the agents'
+    brains (:class:`swarm_core.mission.HeadlessMission` step 1): a Phase 1 plan sets every goal with
+    the plan's centre, then the Phase 1 circle (region seq 1) is applied; every Phase 2 region shifts
+    all goals by Eqs. 15-16 (:func:`swarm_core.roles.batch_on_region`). So the goals the agents
+    execute are bit for bit those the headless agents compute themselves.
+    """
+
+    def __init__(self, params: Params, n_agents: int) -> None:
+        self.brains = [AgentBrain(i, params) for i in range(int(n_agents))]
+        self.goals_seq = 0
+
+    def plan(self, plan: Phase1Plan, first_region: RegionResult) -> None:
+        """A Phase 1 plan (goals seq + 1) and its circle (seq 1) are in force from the next step."""
+        for b in self.brains:
+            b.set_goal(plan.goals[b.agent_id], center=plan.center)
+        batch_on_region(self.brains, first_region)
+        self.goals_seq += 1
+
+    def region(self, region: RegionResult) -> None:
+        """A Phase 2 region decided now (in force from the next step): Eqs. 15-16 for every agent."""
+        batch_on_region(self.brains, region)
+
+    def goal(self, agent_id: int) -> tuple[np.ndarray, np.ndarray, int]:
+        """Agent ``agent_id``'s (goal, reference centre, region seq); the goal is None before any plan."""
+        b = self.brains[int(agent_id)]
+        assert b.goal is not None and b.ref_center is not None, "GoalTable.plan() first"
+        return b.goal, b.ref_center, b.region_seq

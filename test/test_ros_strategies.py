@@ -1,0 +1,147 @@
+"""The baseline strategies through ROS (issue 9): ``centralized`` in lockstep agrees with its headless run.
+
+* the pure parts: which strategy / mode the ROS nodes run (``check_ros_supported``), the centralized
+  acceptance rules (no master, every plan from the central node), and that the goals the central node
+  computes (``GoalTable``) and the agents execute (``AgentBrain.take_goal``) are the headless agents'
+  own, bit for bit, with the same speed limits;
+* end to end: ``scripts/experiment.py --ros --strategies centralized`` flies open_field N = 3 (target
+  (30, 30): 47 s of sim time, Phase 1 and 69 Phase 2 circles) through the
+  real launcher (world_sim, central_node, 3 agent_node processes) in its own session and ROS domain
+  (``ros_harness.domain_id``), ended by its PID in a finally block; the run must agree with the headless
+  one (times to 1e-9 s, steps, regions, outcome, and the goals the centre sent: N per period), the bag
+  must hold every ``/robot_<i>/goal``, and no node may be left behind.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from launcher_harness import child_pids, kill_group, launcher_env, pid_alive  # noqa: E402
+
+import experiment_ros  # noqa: E402
+from swarm_core import admission as rules  # noqa: E402
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_core.roles import AgentBrain, CentralPlanner, batch_on_region  # noqa: E402
+from swarm_core.scenario import load_scenario  # noqa: E402
+from swarm_core.strategies import check_ros_supported  # noqa: E402
+from swarm_core.strategies.centralized import GoalTable  # noqa: E402
+from swarm_core.vocabulary import RegionResult  # noqa: E402
+
+
+def _params(**overrides):
+    return load_scenario("open_field", n_agents=3, overrides=overrides).params
+
+
+def test_ros_runs_centralized_in_lockstep_only_and_refuses_decentralized():
+    check_ros_supported(_params(strategy="centralized"), lockstep=True)
+    check_ros_supported(_params(strategy="centralized"))  # mode not known yet (the node checks it later)
+    check_ros_supported(_params(strategy="proposed"), lockstep=False, faults=True)
+    for kwargs, field, words in (({"lockstep": False}, "strategy", "lockstep only"),
+                                 ({"lockstep": True, "faults": True}, "--fault", "proposed protocol only"),
+                                 ({"lockstep": True, "network": True}, "plan_timing", "step timing only")):
+        with pytest.raises(ConfigError) as err:
+            check_ros_supported(_params(strategy="centralized"), **kwargs)
+        assert err.value.field == field and words in str(err.value), str(err.value)
+    with pytest.raises(ConfigError) as err:
+        check_ros_supported(_params(strategy="decentralized"), lockstep=True)
+    assert "headless only" in str(err.value)
+
+
+def test_centralized_admission_has_no_master_and_only_central_plans():
+    central = dict(central_plans=True)
+    assert rules.accept_designation(1, rules.NO_MASTER, "central", None, 3, **central).accepted
+    assert rules.accept_designation(1, 0, "central", None, 3, **central).reason == "bad_master_id"
+    assert rules.accept_designation(1, rules.NO_MASTER, "robot_1", None, 3, **central).reason == "wrong_publisher"
+    assert rules.accept_designation(2, rules.NO_MASTER, "central", None, 3, **central).reason == "term_gap"
+    assert rules.accept_designation(1, rules.NO_MASTER, "central", None, 3).reason == "bad_master_id"  # proposed
+    assert rules.accept_plan("region", 7, -1, "central", None, 6, term=1, **central).accepted
+    assert rules.accept_plan("region", 7, 0, "robot_0", None, 6, term=1, **central).reason == "wrong_publisher"
+    assert rules.accept_plan("region", 7, 0, "central", None, 6, term=1, **central).reason == "wrong_planner"
+    assert rules.accept_plan("region", 6, -1, "central", None, 6, **central).reason == "stale_seq"
+    assert not rules.accept_plan("region", 7, -1, "central", None, 6, term=1).accepted  # proposed: the master's
+
+
+def test_goals_the_centre_sends_are_the_headless_agents_own():
+    """GoalTable + AgentBrain.take_goal (ROS) against the headless agents' set_goal + batch_on_region."""
+    s = load_scenario("open_field", n_agents=3, overrides={"strategy": "centralized"})
+    p = s.params
+    central = CentralPlanner(s, s.seed)
+    positions = s.starts.copy()
+    plan = central.plan(positions, np.zeros((0, 2)))
+    first = central.first_region()
+    head = [AgentBrain(i, p) for i in range(s.n_agents)]  # headless: HeadlessMission step 1
+    for b in head:
+        b.set_goal(plan.goals[b.agent_id], center=plan.center)
+    batch_on_region(head, first)
+    table = GoalTable(p, s.n_agents)
+    table.plan(plan, first)
+    ros = [AgentBrain(i, p) for i in range(s.n_agents)]
+    rng = np.random.default_rng(3)
+    regions = [RegionResult(center=first.center + rng.normal(size=2) * 0.1 * j, radius=p.r_c, seq=j + 1, mode="direct")
+               for j in range(1, 6)]
+    for step in range(8):
+        for b in ros:  # the goal stamped t_{k-1}, executed at step k
+            goal, center, seq = table.goal(b.agent_id)
+            b.take_goal(goal.copy(), center.copy(), table.goals_seq, seq)
+        for h, r in zip(head, ros):
+            assert np.array_equal(h.goal, r.goal) and h.speed_limit == r.speed_limit and h.region_seq == r.region_seq
+            assert np.array_equal(h.command(positions), r.command(positions))
+        positions = positions + 0.05 * np.array([h.command(positions) for h in head])
+        if step >= 2 and step - 2 < len(regions):  # a Phase 2 region decided now, in force next step
+            batch_on_region(head, regions[step - 2])
+            table.region(regions[step - 2])
+    assert ros[0].region_seq == 6 and ros[0].speed_limit == p.v_max
+
+
+def test_compare_checks_the_goals_the_centre_sent():
+    head = {"strategy": "centralized", "reached_target": True, "steps": 10, "coordination": {"central_messages": 30}}
+    assert experiment_ros.compare(head, dict(head, agent_goal_messages=30)) == []
+    assert experiment_ros.compare(head, dict(head, agent_goal_messages=27))[0].startswith("agent_goal_messages")
+    assert experiment_ros.compare(head, dict(head))[0].startswith("agent_goal_messages")  # none in the bag
+    assert experiment_ros.compare(dict(head, strategy="proposed"), dict(head)) == []  # not counted for proposed
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_centralized_through_ros_lockstep_agrees_with_headless(tmp_path):
+    from ros_harness import domain_id
+    from swarm_core.results.report_data import open_bag
+
+    out = tmp_path / "exp"
+    cmd = [sys.executable, str(ROOT / "scripts" / "experiment.py"), "--ros", "--strategies", "centralized", "--agents",
+           "3", "--scenarios", "open_field", "--seeds", "1", "--set", "target=[30, 30]",  # 47 s of sim, 69 circles
+           "--out", str(out), "--domain-id", str(domain_id(87))]
+    proc = subprocess.Popen(cmd, env=launcher_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=900)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 0, stderr[-3000:]
+    rows = json.loads((out / "ros_check.json").read_text())
+    assert len(rows) == 1 and rows[0]["agree"] is True, rows
+    r = rows[0]
+    assert r["headless_outcome"] == r["ros_outcome"] == "arrived" and r["abs_diff_total_s"] <= 1e-9
+    assert r["steps"] > 900 and r["launcher_exit"] == 0
+    assert "| centralized | open_field | 3 | 1 | arrived | arrived |" in stdout and "1/1 agree" in stdout
+    run = next(p for p in (out / "ros").iterdir() if p.is_dir())
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["strategy"] == "centralized" and summary["master_id"] == -1 and summary["rejected"] == {}
+    assert summary["agent_goal_messages"] == 3 * summary["steps"]  # every agent's goal, every period
+    bag = open_bag(run / "bag")
+    counts = {t: bag.topics[t].message_count for t in (f"/robot_{i}/goal" for i in range(3))}
+    assert set(counts.values()) == {summary["steps"]}, counts
+    assert bag.topics["/robot_0/goal"].msgtype == "swarm_msgs/msg/AgentGoal"
+    logs = list((out / "ros").glob("*.launcher.txt"))
+    pids = child_pids(logs[0].read_text())
+    assert len(pids) == 5, logs[0].read_text()[-2000:]  # world_sim, central_node, 3 agents
+    assert not [p for p in pids if pid_alive(p)], "node processes left behind"
