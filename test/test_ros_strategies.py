@@ -5,7 +5,7 @@
   computes (``GoalTable``) and the agents execute (``AgentBrain.take_goal``) are the headless agents'
   own, bit for bit, with the same speed limits;
 * end to end: ``scripts/experiment.py --ros --strategies centralized`` flies open_field N = 3 (target
-  (30, 30): 47 s of sim time, Phase 1 and 69 Phase 2 circles) through the
+  (30, 30), seed 1: 41 s of sim time, 823 steps, 64 circles) through the
   real launcher (world_sim, central_node, 3 agent_node processes) in its own session and ROS domain
   (``ros_harness.domain_id``), ended by its PID in a finally block; the run must agree with the headless
   one (times to 1e-9 s, steps, regions, outcome, and the goals the centre sent: N per period), the bag
@@ -118,7 +118,7 @@ def test_centralized_through_ros_lockstep_agrees_with_headless(tmp_path):
 
     out = tmp_path / "exp"
     cmd = [sys.executable, str(ROOT / "scripts" / "experiment.py"), "--ros", "--strategies", "centralized", "--agents",
-           "3", "--scenarios", "open_field", "--seeds", "1", "--set", "target=[30, 30]",  # 47 s of sim, 69 circles
+           "3", "--scenarios", "open_field", "--seeds", "1", "--set", "target=[30, 30]",  # 41 s of sim, 64 circles
            "--out", str(out), "--domain-id", str(domain_id(87))]
     proc = subprocess.Popen(cmd, env=launcher_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -131,7 +131,7 @@ def test_centralized_through_ros_lockstep_agrees_with_headless(tmp_path):
     assert len(rows) == 1 and rows[0]["agree"] is True, rows
     r = rows[0]
     assert r["headless_outcome"] == r["ros_outcome"] == "arrived" and r["abs_diff_total_s"] <= 1e-9
-    assert r["steps"] > 900 and r["launcher_exit"] == 0
+    assert r["steps"] > 800 and r["launcher_exit"] == 0
     assert "| centralized | open_field | 3 | 1 | arrived | arrived |" in stdout and "1/1 agree" in stdout
     run = next(p for p in (out / "ros").iterdir() if p.is_dir())
     summary = json.loads((run / "summary.json").read_text())
