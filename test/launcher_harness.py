@@ -71,3 +71,26 @@ def pid_alive(pid: int) -> bool:
         return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
     except (OSError, IndexError):
         return False
+
+
+def experiment_ros(args: list[str], out: Path, domain: int, timeout: float = 900) -> tuple[str, dict]:
+    """``scripts/experiment.py --ros ARGS --out OUT --domain-id DOMAIN`` in its own session (cleaned up by
+    :func:`kill_group`); (its stdout, its one ``ros_check.json`` row). Fails unless it exited 0 with one
+    run in which headless and ROS agree (same outcome, total time within 1e-9 s)."""
+    import json  # noqa: PLC0415
+
+    cmd = [sys.executable, str(ROOT / "scripts" / "experiment.py"), "--ros", *args, "--out", str(out),
+           "--domain-id", str(domain)]
+    proc = subprocess.Popen(cmd, env=launcher_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    finally:
+        kill_group(proc)
+    assert proc.returncode == 0, stderr[-3000:]
+    rows = json.loads((out / "ros_check.json").read_text())
+    assert len(rows) == 1 and rows[0]["agree"] is True, rows
+    r = rows[0]
+    assert r["headless_outcome"] == r["ros_outcome"] == "arrived" and r["abs_diff_total_s"] <= 1e-9
+    assert r["launcher_exit"] == 0 and "1/1 agree" in stdout
+    return stdout, r

@@ -7,8 +7,6 @@ its PID in a finally block; afterwards every node PID the launcher printed must 
 
 from __future__ import annotations
 
-import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -18,7 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from launcher_harness import child_pids, kill_group, launcher_env, pid_alive  # noqa: E402
+from launcher_harness import child_pids, pid_alive  # noqa: E402
+from launcher_harness import experiment_ros as experiment_ros_row  # noqa: E402
 
 import experiment_ros  # noqa: E402
 
@@ -54,21 +53,10 @@ def test_ros_subset_agrees_with_headless_and_leaves_no_process(tmp_path):
     from ros_harness import domain_id
 
     out = tmp_path / "exp"
-    cmd = [sys.executable, str(ROOT / "scripts" / "experiment.py"), "--ros", "--strategies", "proposed", "--agents", "4",
-           "--scenarios", "open_field", "--seeds", "1", "--out", str(out), "--domain-id", str(domain_id(83))]
-    proc = subprocess.Popen(cmd, env=launcher_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    try:
-        stdout, stderr = proc.communicate(timeout=900)
-    finally:
-        kill_group(proc)
-    assert proc.returncode == 0, stderr[-3000:]
-    rows = json.loads((out / "ros_check.json").read_text())
-    assert len(rows) == 1 and rows[0]["agree"] is True, rows
-    r = rows[0]
-    assert r["headless_outcome"] == r["ros_outcome"] == "arrived" and r["abs_diff_total_s"] <= 1e-9
-    assert r["steps"] > 1000 and r["launcher_exit"] == 0
-    assert "| proposed | open_field | 4 | 1 | arrived | arrived |" in stdout and "1/1 agree" in stdout
+    stdout, r = experiment_ros_row(["--strategies", "proposed", "--agents", "4", "--scenarios", "open_field",
+                                    "--seeds", "1"], out, domain_id(83))
+    assert r["steps"] > 1000
+    assert "| proposed | open_field | 4 | 1 | arrived | arrived |" in stdout
     logs = list((out / "ros").glob("*.launcher.txt"))
     assert len(logs) == 1
     pids = child_pids(logs[0].read_text())

@@ -15,7 +15,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
 import sys
 from pathlib import Path
 
@@ -26,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from launcher_harness import child_pids, kill_group, launcher_env, pid_alive  # noqa: E402
+from launcher_harness import child_pids, pid_alive  # noqa: E402
+from launcher_harness import experiment_ros as experiment_ros_row  # noqa: E402
 
 import experiment_ros  # noqa: E402
 from swarm_core import admission as rules  # noqa: E402
@@ -117,22 +117,11 @@ def test_centralized_through_ros_lockstep_agrees_with_headless(tmp_path):
     from swarm_core.results.report_data import open_bag
 
     out = tmp_path / "exp"
-    cmd = [sys.executable, str(ROOT / "scripts" / "experiment.py"), "--ros", "--strategies", "centralized", "--agents",
-           "3", "--scenarios", "open_field", "--seeds", "1", "--set", "target=[30, 30]",  # 41 s of sim, 64 circles
-           "--out", str(out), "--domain-id", str(domain_id(87))]
-    proc = subprocess.Popen(cmd, env=launcher_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    try:
-        stdout, stderr = proc.communicate(timeout=900)
-    finally:
-        kill_group(proc)
-    assert proc.returncode == 0, stderr[-3000:]
-    rows = json.loads((out / "ros_check.json").read_text())
-    assert len(rows) == 1 and rows[0]["agree"] is True, rows
-    r = rows[0]
-    assert r["headless_outcome"] == r["ros_outcome"] == "arrived" and r["abs_diff_total_s"] <= 1e-9
-    assert r["steps"] > 800 and r["launcher_exit"] == 0
-    assert "| centralized | open_field | 3 | 1 | arrived | arrived |" in stdout and "1/1 agree" in stdout
+    stdout, r = experiment_ros_row(["--strategies", "centralized", "--agents", "3", "--scenarios", "open_field",
+                                    "--seeds", "1", "--set", "target=[30, 30]"],  # 41 s of sim, 64 circles
+                                   out, domain_id(87))
+    assert r["steps"] > 800
+    assert "| centralized | open_field | 3 | 1 | arrived | arrived |" in stdout
     run = next(p for p in (out / "ros").iterdir() if p.is_dir())
     summary = json.loads((run / "summary.json").read_text())
     assert summary["strategy"] == "centralized" and summary["master_id"] == -1 and summary["rejected"] == {}
