@@ -205,8 +205,35 @@ def test_agent_group_builds_members():
         assert sorted(m.get_namespace() for m in group.members) == ["/robot_2", "/robot_3", "/robot_4"]
         h.spin_until(lambda: len(h.fake.get_publishers_info_by_topic("/robot_4/cmd_vel")) == 1,
                      what="member topics")
+        assert group.get_name() == "agent_group_2to4" and topics.group_members(group.get_name()) == [2, 3, 4]
+        # the shared per-step topics: one reader for the whole group (its own node), none per member
+        s = load_scenario("narrow_corners", check_path=False)
+        world = FakeWorld(h, s, agents=[2, 3, 4])
+        h.spin_until(lambda: world.status.get_subscription_count() == 1 and world.poses.get_subscription_count() == 1
+                     and all(world.h.fake.count_publishers(topics.cmd_vel_topic(i)) == 1 for i in (2, 3, 4)),
+                     what="group matched")
+        for topic in (topics.POSES, topics.STATUS):
+            readers = h.fake.get_subscriptions_info_by_topic(topic)
+            assert [(e.node_namespace, e.node_name) for e in readers] == [("/", "agent_group_2to4")], topic
+        # ... fanned out: every member acts on each step, once, from the one delivery
+        world.publish_map()
+        pos = np.asarray(s.starts, dtype=np.float64).copy()
+        for k in range(3):
+            world.publish_step(k, pos + 0.01 * k)
+            h.spin_until(lambda k=k: all(len(world.cmds_at(k, i)) == 1 for i in (2, 3, 4)), what=f"step-{k} cmd_vel")
+        assert [m.steps_done for m in group.members] == [3, 3, 3]
+        assert group.samples == {topics.POSES: 3, topics.STATUS: 3}
     finally:
         h.close()
+
+
+def test_group_node_name_round_trip():
+    assert topics.group_node_name([0, 1, 2, 3]) == "agent_group_0to3"
+    assert topics.group_node_name([7, 2, 3, 9, 8]) == "agent_group_2to3_7to9"
+    assert topics.group_members("agent_group_2to3_7to9") == [2, 3, 7, 8, 9]
+    assert topics.group_members("agent") == [] and topics.group_members("agent_group_x") == []
+    with pytest.raises(ValueError, match="255"):
+        topics.group_node_name(list(range(0, 400, 2)))
 
 
 def _run(exe: str, *ros_args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:

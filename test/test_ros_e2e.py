@@ -123,6 +123,35 @@ def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_reada
     assert startup_problems(out / "bag") == []  # every agent and the central node reached step 0
 
 
+def test_lockstep_run_of_agent_groups_matches_headless(tmp_path):
+    """``--agents-per-process 2``: each group process reads ``/swarm/poses`` and ``/swarm/status`` once for its
+    members (issue 10.3); the sim sees whose readers those are and starts, and the figures are the headless ones."""
+    out = tmp_path / "run"
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
+                                "--agents-per-process", "2", "--out", str(out), "--domain-id", str(_domain(72))],
+                               tmp_path / "stderr.txt")
+    try:
+        code = proc.wait(timeout=600)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text()
+    assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
+    pids = child_pids(text)
+    assert len(pids) == 4, text[-2000:]  # world_sim, central, 2 groups
+    assert not [p for p in pids if pid_alive(p)], "child processes left behind"
+    ros = json.loads((out / "summary.json").read_text())
+    head = HeadlessMission(load_scenario("open_field", n_agents=4, seed=1), seed=1).run().summary
+    assert ros["reached_target"] is True and head["reached_target"] is True
+    for key in ("agents", "reached_target", "object_broken", "failure_reason", "collisions", "steps", "master_id",
+                "regions"):
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    for key in TIME_KEYS:
+        assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
+    for key in FLOAT_KEYS:
+        assert math.isclose(ros[key], head[key], rel_tol=1e-9, abs_tol=1e-12), (key, ros[key], head[key])
+
+
 def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):
     from ros_harness import wait_until
 

@@ -3,7 +3,16 @@
 Each member is a full :class:`~swarm_agent.agent_node.AgentNode` (node ``agent`` in namespace
 ``robot_<i>``) with the same topics and behaviour as a single-agent process; they share one
 process, one DDS participant and one single-threaded executor, which saves memory and discovery
-traffic. Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
+traffic.
+
+The per-step topics every member reads alike, ``/swarm/poses`` and ``/swarm/status``, are subscribed once
+per process by the group's own node (named by :func:`swarm_ros.topics.group_node_name`, e.g.
+``agent_group_0to9``, so world_sim knows whose reader it is before it starts the clock): one DDS delivery
+and one decode per step instead of one per member, handed to every member in id order
+(:meth:`AgentNode.feed_poses`, :meth:`AgentNode.feed_status`). The plans (goals, region, designation) stay
+per member: each passes its own admission (signature, sender, term) and they are rare.
+
+Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
 other parameter (scenario, n_agents, seed, overrides, sensing_source, lockstep, use_sim_time ...)
 applies to all members. ``sensing_source`` "topic" needs one input topic per robot, so groups
 support simulated sensing only.
@@ -12,13 +21,19 @@ support simulated sensing only.
 from __future__ import annotations
 
 import sys
+from typing import Any
 
+import rclpy
+from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
+from swarm_msgs.msg import MissionStatus
 
 from swarm_agent.agent_node import AgentNode
+from swarm_ros import convert, topics
 from swarm_ros.node_common import run_node_main
+from swarm_ros.qos import STATE_QOS
 
 
 class AgentGroupNode(Node):
@@ -29,17 +44,14 @@ class AgentGroupNode(Node):
     """
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("agent_group", **kwargs)
-        ids = list(self.declare_parameter("agent_ids", Parameter.Type.INTEGER_ARRAY).value or [])
-        first = self.declare_parameter("first_id", 0).value
-        count = self.declare_parameter("count", 0).value
-        if not ids:
-            if first < 0 or count < 1:
-                raise ConfigError("agent_ids", f"no members: agent_ids is empty and first_id = {first}, count = {count}",
-                                  "pass agent_ids:=[0,1,2] or first_id:=0 count:=10")
-            ids = list(range(first, first + count))
-        if len(set(ids)) != len(ids):
-            raise ConfigError("agent_ids", f"ids repeat: {ids}", "list each agent id once")
+        ids = _member_ids(kwargs.get("parameter_overrides"), kwargs.get("context"))
+        try:
+            name = topics.group_node_name(ids)
+        except ValueError as exc:
+            raise ConfigError("agent_ids", str(exc), "give a group runs of consecutive ids (first_id:=0 count:=10)") from None
+        super().__init__(name, **kwargs)
+        for pname, kind in (("agent_ids", Parameter.Type.INTEGER_ARRAY), ("first_id", 0), ("count", 0)):
+            self.declare_parameter(pname, kind)  # read already (_member_ids); declared so `ros2 param` shows them
         sensing = self.declare_parameter("sensing_source", "simulated").value
         if sensing != "simulated":
             raise ConfigError("sensing_source", f"'{sensing}' is not supported in a group",
@@ -47,13 +59,71 @@ class AgentGroupNode(Node):
         self.agent_ids: list[int] = [int(i) for i in ids]
         self.members: list[AgentNode] = []
         for i in self.agent_ids:
-            self.members.append(AgentNode(i, context=self.context,
+            self.members.append(AgentNode(i, shared_inputs=True, context=self.context,
                                           parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
-        self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}")
+        self.n_agents = self.members[0].n_agents
+        self.lockstep = self.members[0].lockstep
+        #: samples taken by the shared subscriptions (each handed to every member)
+        self.samples = {topics.POSES: 0, topics.STATUS: 0}
+        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
+        self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
+        self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}; one {topics.POSES} and one "
+                               f"{topics.STATUS} reader for all")
+
+    def _put_poses(self, data: bytes) -> bool:
+        try:
+            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
+        except ConfigError as exc:
+            self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
+            return False
+        pos.setflags(write=False)  # one array for every member: a write would be a bug, so it raises
+        self.samples[topics.POSES] += 1
+        for m in self.members:
+            m.feed_poses(stamp_ns, pos)
+        return True
+
+    def _on_poses(self, data: bytes) -> None:
+        if not self._put_poses(data):
+            return
+        if not self.lockstep:
+            # real time: a stalled process has newer samples queued; every member takes them all and acts on
+            # the newest (AgentNode.poses_arrived), as a single agent drains its own subscription
+            sub = self._poses_sub
+            with sub.handle:
+                while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    self._put_poses(info[0])
+        for m in self.members:
+            m.poses_arrived()
+
+    def _on_status(self, msg: MissionStatus) -> None:
+        self.samples[topics.STATUS] += 1
+        for m in self.members:
+            m.feed_status(msg)
 
     @property
     def exit_code(self) -> int:
         return max([m.exit_code for m in self.members], default=0)
+
+
+def _member_ids(overrides: list[Parameter] | None, context: Any = None) -> list[int]:
+    """The members from ``agent_ids`` (wins when non-empty) or ``first_id`` + ``count``, read before the node
+    exists (its name says who they are): from ``parameter_overrides`` and the command line's ``-p``."""
+    probe = rclpy.create_node("_agent_group_probe", context=context, start_parameter_services=False,
+                              enable_rosout=False, parameter_overrides=list(overrides or []))  # hidden name
+    try:
+        ids = list(probe.declare_parameter("agent_ids", Parameter.Type.INTEGER_ARRAY).value or [])
+        first = probe.declare_parameter("first_id", 0).value
+        count = probe.declare_parameter("count", 0).value
+    finally:
+        probe.destroy_node()
+    if not ids:
+        if first < 0 or count < 1:
+            raise ConfigError("agent_ids", f"no members: agent_ids is empty and first_id = {first}, count = {count}",
+                              "pass agent_ids:=[0,1,2] or first_id:=0 count:=10")
+        ids = list(range(first, first + count))
+    if len(set(ids)) != len(ids):
+        raise ConfigError("agent_ids", f"ids repeat: {ids}", "list each agent id once")
+    return [int(i) for i in ids]
 
 
 def _build() -> list[Node]:

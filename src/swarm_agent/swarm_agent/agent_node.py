@@ -98,7 +98,13 @@ class AgentNode(Node):
     value); in real time ``/robot_<i>/odom`` (pose in ``world``) when it arrives, else the poses row.
     """
 
-    def __init__(self, agent_id: int | None = None, **kwargs) -> None:
+    def __init__(self, agent_id: int | None = None, shared_inputs: bool = False, **kwargs) -> None:
+        """``agent_id`` names the node ``/robot_<i>/agent`` (None: the ``agent_id`` parameter decides).
+
+        ``shared_inputs``: the node does not subscribe to the per-step topics ``/swarm/poses`` and
+        ``/swarm/status``; its owner (:class:`~swarm_agent.agent_group.AgentGroupNode`) reads them once
+        per process and hands every sample to :meth:`feed_poses` and :meth:`feed_status`.
+        """
         namespace = kwargs.pop("namespace", None)
         if namespace is None and agent_id is not None:
             namespace = "/" + topics.robot_ns(agent_id)
@@ -201,8 +207,10 @@ class AgentNode(Node):
         #: real time: the command as a short trajectory the robot side follows between messages (issue 7.3)
         self._traj_pub = None if self.lockstep else self.create_publisher(
             CommandTrajectory, topics.cmd_trajectory_topic(self.agent_id), COMMAND_QOS)
-        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
-        self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
+        self._poses_sub: Subscription | None = None
+        if not shared_inputs:
+            self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
+            self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
         self._latched_subs: list[Subscription] = [
             self._admitted_subscription(GoalAssignment, topics.GOALS, self._on_goals),
             self._admitted_subscription(VirtualRegion, topics.REGION, self._on_region),
@@ -262,8 +270,21 @@ class AgentNode(Node):
         self._odoms.put(self._own_odom[0], self._own_odom[1:])
 
     def _on_poses(self, data: bytes) -> None:
-        if not self._put_poses(data):
-            return
+        if self._put_poses(data):
+            self.poses_arrived()
+
+    def feed_poses(self, stamp_ns: int, positions: np.ndarray) -> None:
+        """Shared inputs: the ``/swarm/poses`` sample stamped ``stamp_ns`` (ns), ``(N, 2)`` positions (m, world),
+        decoded once by the owner and shared by its members (read-only; every use here copies before writing).
+        Call :meth:`poses_arrived` after feeding a batch."""
+        self._poses.put(stamp_ns, positions)
+
+    def feed_status(self, msg: MissionStatus) -> None:
+        """Shared inputs: one ``/swarm/status`` sample (the same message object for every member; not changed)."""
+        self._on_status(msg)
+
+    def poses_arrived(self) -> None:
+        """Act on the poses held: lockstep, the step if it is ready; real time, a control tick on the newest."""
         if self.lockstep:
             self._try_step()
             return
@@ -294,8 +315,11 @@ class AgentNode(Node):
                 self._on_odom(info[0])
 
     def _drain_queued_poses(self) -> int:
-        """Take every ``/swarm/poses`` sample already queued on the subscription (real time); returns the count."""
+        """Take every ``/swarm/poses`` sample already queued on the subscription (real time); returns the count.
+        With shared inputs the owner has drained its subscription before feeding (0 here)."""
         sub, taken = self._poses_sub, 0
+        if sub is None:
+            return 0
         with sub.handle:
             while (info := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
                 taken += int(self._put_poses(info[0]))

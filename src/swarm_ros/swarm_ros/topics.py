@@ -36,6 +36,47 @@ def robot_ns(agent_id: int) -> str:
     return agent_name(agent_id)
 
 
+#: Node-name prefix of an ``agent_group`` process's own node (:func:`group_node_name`).
+GROUP_NODE_PREFIX = "agent_group"
+#: rmw's longest node name (RMW_NODE_NAME_MAX_NAME_LENGTH).
+NODE_NAME_MAX = 255
+
+
+def group_node_name(agent_ids: list[int]) -> str:
+    """Name of the own node of an ``agent_group`` process holding ``agent_ids``: ``agent_group_<a>to<b>[_<c>to<d>...]``,
+    one ``<first>to<last>`` per run of consecutive ids (sorted). The group node alone subscribes to the shared
+    per-step topics (``/swarm/poses``, ``/swarm/status``) for its members, so the sim reads from this name whose
+    readers those are (:func:`group_members`). ValueError when the name would pass rmw's 255 characters (ids
+    scattered over many runs)."""
+    ids = sorted(int(i) for i in agent_ids)
+    if not ids or ids[0] < 0:
+        raise ValueError(f"agent ids must be >= 0 and not empty, got {agent_ids}")
+    runs: list[list[int]] = []
+    for i in ids:
+        if runs and i == runs[-1][1] + 1:
+            runs[-1][1] = i
+        else:
+            runs.append([i, i])
+    name = GROUP_NODE_PREFIX + "".join(f"_{a}to{b}" for a, b in runs)
+    if len(name) > NODE_NAME_MAX:
+        raise ValueError(f"{len(runs)} runs of consecutive ids make a {len(name)}-character node name (rmw allows "
+                         f"{NODE_NAME_MAX})")
+    return name
+
+
+def group_members(node_name: str) -> list[int]:
+    """The agent ids of an ``agent_group`` node named by :func:`group_node_name` (sorted); [] for any other name."""
+    if not node_name.startswith(GROUP_NODE_PREFIX + "_"):
+        return []
+    out: list[int] = []
+    for run in node_name[len(GROUP_NODE_PREFIX) + 1:].split("_"):
+        a, sep, b = run.partition("to")
+        if not (sep and a.isdigit() and b.isdigit()) or int(b) < int(a):
+            return []
+        out.extend(range(int(a), int(b) + 1))
+    return out
+
+
 def scan_topic(agent_id: int) -> str:
     """``/robot_<i>/scan``: sensor_msgs/LaserScan of agent ``i`` (simulated, or its real lidar republished)."""
     return f"/{robot_ns(agent_id)}/scan"

@@ -112,10 +112,17 @@ def _stamp_s(stamp: Time) -> float:
     return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
-def _endpoint_owner(namespace: str, name: str) -> str:
-    """``/robot_<i>`` for an agent (its namespace), ``/central`` for the central node, else the full name."""
+def _endpoint_owners(namespace: str, name: str) -> list[str]:
+    """Whom a reader serves: ``/robot_<i>`` for an agent (its namespace), every member ``/robot_<i>`` for an
+    ``agent_group`` process's own node (it reads the shared per-step topics for its members,
+    :func:`swarm_ros.topics.group_members`), ``/central`` for the central node, else the full name."""
     namespace = "/" + namespace.strip("/")
-    return namespace if namespace.startswith("/robot_") else (namespace.rstrip("/") + "/" + name)
+    if namespace.startswith("/robot_"):
+        return [namespace]
+    members = topics.group_members(name)
+    if members:
+        return ["/" + agent_name(i) for i in members]
+    return [namespace.rstrip("/") + "/" + name]
 
 
 class _Barrier:
@@ -411,7 +418,7 @@ class WorldSimNode(Node):
             need.add("/" + CENTRAL)
         for topic, pub in ((topics.STATUS, self.status_pub), (topics.POSES, self.poses_pub)):
             infos = self.get_subscriptions_info_by_topic(topic)
-            present = {_endpoint_owner(e.node_namespace, e.node_name) for e in infos}
+            present = {o for e in infos for o in _endpoint_owners(e.node_namespace, e.node_name)}
             absent = sorted(need - present, key=lambda x: (len(x), x))
             if absent:
                 missing.append(f"{', '.join(a.strip('/') for a in absent[:5])}{' ...' if len(absent) > 5 else ''} "
