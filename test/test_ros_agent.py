@@ -19,6 +19,7 @@ from workspace_check import executable  # noqa: E402
 from lockstep_world import FakePeers, FakeWorld  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
@@ -212,9 +213,16 @@ def test_agent_group_builds_members():
         h.spin_until(lambda: world.status.get_subscription_count() == 1 and world.poses.get_subscription_count() == 1
                      and all(world.h.fake.count_publishers(topics.cmd_vel_topic(i)) == 1 for i in (2, 3, 4)),
                      what="group matched")
-        for topic in (topics.POSES, topics.STATUS):
+        h.spin_until(lambda: h.fake.count_subscribers(topics.CLOCK) == 1, what="one /clock reader")
+        for topic in (topics.POSES, topics.STATUS, topics.CLOCK):
             readers = h.fake.get_subscriptions_info_by_topic(topic)
             assert [(e.node_namespace, e.node_name) for e in readers] == [("/", "agent_group_2to4")], topic
+        # the members' clocks follow the group's one /clock reader
+        clock_pub = h.fake.create_publisher(ClockMsg, topics.CLOCK, 10)
+        h.spin_until(lambda: clock_pub.get_subscription_count() == 1, what="/clock matched")
+        clock_pub.publish(ClockMsg(clock=convert.ns_to_stamp(1_234_500_000)))
+        h.spin_until(lambda: all(m.get_clock().now().nanoseconds == 1_234_500_000 for m in group.members),
+                     what="members' clocks at the published time")
         # ... fanned out: every member acts on each step, once, from the one delivery
         world.publish_map()
         pos = np.asarray(s.starts, dtype=np.float64).copy()
