@@ -283,6 +283,10 @@ class _IndentDumper(yaml.SafeDumper):
         return super().increase_indent(flow, False)
 
 
+#: A placeholder of :meth:`BagWriter._metadata_text`'s template as the dumper quotes it.
+_HOLE = re.compile(r"'@@(\d+)@@'")
+
+
 def _dump_yaml(data: Any) -> str:
     return yaml.dump(data, Dumper=_IndentDumper, sort_keys=False, default_flow_style=False,
                      allow_unicode=True, width=4096)
@@ -599,8 +603,36 @@ class BagWriter:
             "ros_distro": self.ros_distro,
         }
 
+    def _metadata_text(self) -> str:
+        """metadata.yaml's text, equal to ``_dump_yaml({"rosbag2_bagfile_information": self._metadata_dict()})``.
+
+        The dump (pure-Python PyYAML: libyaml cannot indent block sequences the yaml-cpp way) is built
+        once per set of topics, with placeholders where the counts and times go, which each flush
+        fills in: a full dump of the 4 topics per robot took about 7 % of world_sim's wall time at
+        N = 10 (every 2 s flush; py-spy, README "Where the step time goes"), and the GIL it holds
+        stalls the stepping thread."""
+        key = (len(self._topics), repr(dict(self.custom_data)), self.ros_distro, self.file_name)
+        if getattr(self, "_meta_key", None) != key:
+            d = self._metadata_dict()
+            slots = iter(range(10**6))
+            holes = {"duration": {"nanoseconds": f"@@{next(slots)}@@"},
+                     "starting_time": {"nanoseconds_since_epoch": f"@@{next(slots)}@@"},
+                     "message_count": f"@@{next(slots)}@@"}
+            d.update(holes)
+            d["files"][0].update(starting_time={"nanoseconds_since_epoch": f"@@{next(slots)}@@"},
+                                 duration={"nanoseconds": f"@@{next(slots)}@@"}, message_count=f"@@{next(slots)}@@")
+            for t in d["topics_with_message_count"]:
+                t["message_count"] = f"@@{next(slots)}@@"
+            self._meta_template = _dump_yaml({"rosbag2_bagfile_information": d})
+            self._meta_key = key
+        d = self._metadata_dict()
+        values = [d["duration"]["nanoseconds"], d["starting_time"]["nanoseconds_since_epoch"], d["message_count"],
+                  d["files"][0]["starting_time"]["nanoseconds_since_epoch"], d["files"][0]["duration"]["nanoseconds"],
+                  d["files"][0]["message_count"], *(t["message_count"] for t in d["topics_with_message_count"])]
+        return _HOLE.sub(lambda m: str(int(values[int(m.group(1))])), self._meta_template)
+
     def _write_metadata_yaml(self) -> None:
-        text = _dump_yaml({"rosbag2_bagfile_information": self._metadata_dict()})
+        text = self._metadata_text()
         tmp = self.metadata_path.with_name(".metadata.yaml.tmp")
         tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, self.metadata_path)
