@@ -332,3 +332,27 @@ def test_cli_prints_one_line_errors(tmp_path):
     assert proc.returncode == 1
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().startswith("error: ") and "Fix:" in proc.stderr
+
+
+def test_metadata_yaml_from_the_template_equals_the_full_dump(tmp_path, resolver):
+    """The flush's metadata.yaml text (a template rendered once per set of topics, counts and times filled
+    in) is the full dump of the metadata, byte for byte, as topics, messages and custom data change."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import serialize_message
+    from swarm_core.results import bagio
+
+    cdr = serialize_message(TwistStamped())
+    w = BagWriter(tmp_path / "bag", flush_interval_s=-1, resolver=resolver)
+    full = lambda: bagio._dump_yaml({"rosbag2_bagfile_information": w._metadata_dict()})  # noqa: E731, SLF001
+    assert w._metadata_text() == full()  # noqa: SLF001 - no topic yet
+    for i in range(30):
+        w.add_topic(f"/robot_{i}/cmd_vel", "geometry_msgs/msg/TwistStamped", [qos_dict(depth=10 + i)])
+        for k in range(i % 4):
+            w.write(f"/robot_{(i * 7) % (i + 1)}/cmd_vel", cdr, (i * 4 + k) * 50_000_000)
+        assert w._metadata_text() == full(), i  # noqa: SLF001
+    w.custom_data = {"run": "a", "note": "'@@x:1@@' stays text"}
+    w.write("/robot_3/cmd_vel", cdr, 10**12)
+    assert w._metadata_text() == full()  # noqa: SLF001
+    w.close()
+    assert yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())["rosbag2_bagfile_information"][
+        "custom_data"]["note"] == "'@@x:1@@' stays text"

@@ -283,8 +283,11 @@ class _IndentDumper(yaml.SafeDumper):
         return super().increase_indent(flow, False)
 
 
-#: A placeholder of :meth:`BagWriter._metadata_text`'s template as the dumper quotes it.
-_HOLE = re.compile(r"'@@(\d+)@@'")
+#: The placeholders of :meth:`BagWriter._metadata_text`'s template carry this per-process random token,
+#: so no text a topic name or custom data holds can pass for one.
+_HOLE_TOKEN = os.urandom(8).hex()
+#: A placeholder as the dumper quotes it.
+_HOLE = re.compile(r"'@@" + _HOLE_TOKEN + r":(\d+)@@'")
 
 
 def _dump_yaml(data: Any) -> str:
@@ -615,14 +618,14 @@ class BagWriter:
         if getattr(self, "_meta_key", None) != key:
             d = self._metadata_dict()
             slots = iter(range(10**6))
-            holes = {"duration": {"nanoseconds": f"@@{next(slots)}@@"},
-                     "starting_time": {"nanoseconds_since_epoch": f"@@{next(slots)}@@"},
-                     "message_count": f"@@{next(slots)}@@"}
+            holes = {"duration": {"nanoseconds": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
+                     "starting_time": {"nanoseconds_since_epoch": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
+                     "message_count": f"@@{_HOLE_TOKEN}:{next(slots)}@@"}
             d.update(holes)
-            d["files"][0].update(starting_time={"nanoseconds_since_epoch": f"@@{next(slots)}@@"},
-                                 duration={"nanoseconds": f"@@{next(slots)}@@"}, message_count=f"@@{next(slots)}@@")
+            d["files"][0].update(starting_time={"nanoseconds_since_epoch": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
+                                 duration={"nanoseconds": f"@@{_HOLE_TOKEN}:{next(slots)}@@"}, message_count=f"@@{_HOLE_TOKEN}:{next(slots)}@@")
             for t in d["topics_with_message_count"]:
-                t["message_count"] = f"@@{next(slots)}@@"
+                t["message_count"] = f"@@{_HOLE_TOKEN}:{next(slots)}@@"
             self._meta_template = _dump_yaml({"rosbag2_bagfile_information": d})
             self._meta_key = key
         d = self._metadata_dict()
