@@ -1,18 +1,27 @@
 #!/usr/bin/env python3
-"""Benchmark of the full multi-process ROS 2 system (prints figures; not a test).
+"""Benchmark of the full multi-process ROS 2 system against the issue-10 targets (prints a table; not a test).
 
-    scripts/benchmark_ros.py [--runs 10:1,30:5,100:10] [--scenario narrow_corners] [--seed 1] [--out DIR]
+    scripts/benchmark_ros.py [--runs 10:1,100:10] [--full] [--quick] [--scenario narrow_corners] [--seed 1]
+                             [--out DIR]
 
-Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``) with N agents and K agent nodes
-per process (``N:K``; K = 1 is one ``agent_node`` process per agent, K > 1 uses ``agent_group``).
-Figures per run:
+Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``, recording on, as the launcher
+runs by default) with N agents and K agent nodes per process (``N:K[:scenario]``; K = 1 is one
+``agent_node`` process per agent, K > 1 uses ``agent_group``). ``--full`` adds
+``1000:100:open_field``; ``--quick`` runs ``4:1:open_field,4:2:open_field`` only (a smoke check of
+the measuring, minutes not tens of minutes). Figures per run:
 
 * real-time factor: sim time / wall time of the stepping (first to last ``/swarm/status`` the
-  launcher saw; discovery and start-up are reported separately) - target >= 10x at N = 10;
+  launcher saw; discovery and start-up are reported separately);
 * memory of every child process, sampled every 0.25 s from ``/proc/<pid>/status`` (VmRSS, the
   peak is reported) and ``/proc/<pid>/smaps_rollup`` (Pss: shared library pages split between the
-  processes that map them) - target <= 100 MB RSS per agent process;
+  processes that map them);
 * CPU seconds (user + system) of the sim, the central node and the agent processes.
+
+The table compares them with the targets (2-core machine, quiet; issue 10 part 3): N = 10 at
+>= 20x real time, N = 100 at >= 5x, N = 1000 (``open_field``, agent groups) arrives at >= 0.5x;
+<= 100 MB RSS for a one-agent process (median of the K = 1 runs) and <= 5 MB per additional agent
+in a group process ((median group RSS - one-agent RSS) / (K - 1), needs a K = 1 run in the same
+invocation). The load average is printed with every run: figures under load are not the quiet ones.
 
 Run it through the built workspace (``. scripts/env.sh`` first, or ``scripts/run``'s environment).
 """
@@ -79,9 +88,11 @@ def _kind(pid: int) -> str:
     return "?"
 
 
-def run_one(n: int, k: int, scenario: str, seed: int, out: Path) -> dict:
+def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float | None = None) -> dict:
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", scenario, "--agents", str(n),
            "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out)]
+    if max_time is not None:
+        cmd += ["--set", f"max_time={max_time:g}"]
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -134,23 +145,87 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path) -> dict:
     }
 
 
+#: Real-time factor targets by N (issue 10 part 3); N = 1000 must also arrive.
+RTF_TARGETS = {10: 20.0, 100: 5.0, 1000: 0.5}
+#: Memory targets (MB): one-agent process RSS, and each additional agent of a group process.
+RSS_ONE_AGENT_MB = 100.0
+RSS_PER_EXTRA_AGENT_MB = 5.0
+QUICK_RUNS = "4:1:open_field,4:2:open_field"
+FULL_RUN = "1000:100:open_field"
+
+
+def parse_runs(text: str, scenario: str) -> list[tuple[int, int, str]]:
+    """``N:K[:scenario],...`` -> [(N, K, scenario)]; a bad item exits with one line naming it."""
+    out = []
+    for item in text.split(","):
+        parts = item.strip().split(":")
+        try:
+            if len(parts) not in (2, 3):
+                raise ValueError
+            out.append((int(parts[0]), int(parts[1]), parts[2] if len(parts) == 3 else scenario))
+        except ValueError:
+            sys.exit(f"benchmark_ros: --runs item '{item}' is not N:K[:scenario] (e.g. 100:10 or 1000:100:open_field)")
+    return out
+
+
+def _ok(value: float | None, target: float, larger_better: bool) -> str:
+    if value is None:
+        return "-"
+    return "yes" if (value >= target if larger_better else value <= target) else "NO"
+
+
+def table(results: list[dict]) -> str:
+    """The targets table (markdown): one row per run, then the memory rows."""
+    rows = ["| N | K | scenario | outcome | steps | stepping wall s | RTF | target | met | agent RSS MB (median) | "
+            "load 1 min |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in results:
+        target = RTF_TARGETS.get(r["agents"])
+        capped = r.get("max_time") is not None  # a time-capped run ends failed (timeout); its rate still counts
+        rtf = r["rtf"] if r["outcome"] == "arrived" or (capped and r["rtf"]) else None
+        rss = statistics.median(r["agent_rss_mb"]) if r["agent_rss_mb"] else None
+        outcome = f"capped at {r['max_time']:g} s" if capped and r["outcome"] != "arrived" else r["outcome"]
+        rows.append(f"| {r['agents']} | {r['per_process']} | {r['scenario']} | {outcome} | {r['steps']} | "
+                    f"{r['stepping_wall_s'] or 0:.1f} | {r['rtf'] or 0:.2f}x | "
+                    f"{f'>= {target:g}x' if target else '-'} | {_ok(rtf, target, True) if target else '-'} | "
+                    f"{rss or 0:.0f} | {r['load'][0]:.1f} -> {r['load'][1]:.1f} |")
+    singles = [v for r in results if r["per_process"] == 1 for v in r["agent_rss_mb"]]
+    one = statistics.median(singles) if singles else None
+    rows.append("")
+    rows.append("| memory | measured | target | met |")
+    rows.append("|---|---|---|---|")
+    rows.append(f"| one-agent process RSS (median of the K = 1 runs) | "
+                f"{f'{one:.0f} MB' if one is not None else 'no K = 1 run'} | <= {RSS_ONE_AGENT_MB:g} MB | "
+                f"{_ok(one, RSS_ONE_AGENT_MB, False)} |")
+    for r in results:
+        if r["per_process"] > 1 and r["agent_rss_mb"] and one is not None:
+            extra = (statistics.median(r["agent_rss_mb"]) - one) / (r["per_process"] - 1)
+            rows.append(f"| per additional agent, N = {r['agents']}, K = {r['per_process']} | {extra:.1f} MB | "
+                        f"<= {RSS_PER_EXTRA_AGENT_MB:g} MB | {_ok(extra, RSS_PER_EXTRA_AGENT_MB, False)} |")
+    return "\n".join(rows)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--runs", default="10:1,30:5,100:10", help="comma-separated N:K (agents : agents per process)")
-    ap.add_argument("--scenario", default="narrow_corners")
+    ap.add_argument("--runs", default="10:1,100:10", help="comma-separated N:K[:scenario] (agents : agents per process)")
+    ap.add_argument("--full", action="store_true", help=f"also {FULL_RUN} (long)")
+    ap.add_argument("--quick", action="store_true", help=f"only {QUICK_RUNS} (checks the measuring)")
+    ap.add_argument("--scenario", default="narrow_corners", help="scenario of the runs that name none")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--max-time", type=float, help="cap every run at this sim time (s; --set max_time): the run "
+                    "ends failed by timeout, its real-time factor is still reported (a shorter measurement)")
     ap.add_argument("--out", help="keep the runs here (default: a temporary directory)")
     args = ap.parse_args()
+    runs = parse_runs(QUICK_RUNS if args.quick else args.runs + ("," + FULL_RUN if args.full else ""), args.scenario)
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="benchmark_ros_"))
-    print(f"benchmark_ros: scenario {args.scenario}, seed {args.seed}, lockstep; machine: {os.cpu_count()} CPUs; "
-          f"runs in {base}")
+    print(f"benchmark_ros: seed {args.seed}, lockstep, recording; machine: {os.cpu_count()} CPUs; runs in {base}")
     results = []
-    for idx, item in enumerate(args.runs.split(",")):
-        n, k = (int(x) for x in item.split(":"))
-        r = run_one(n, k, args.scenario, args.seed, base / f"{idx}_n{n}_k{k}")
+    for idx, (n, k, scenario) in enumerate(runs):
+        load0 = os.getloadavg()[0]
+        r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}", args.max_time)
+        r["scenario"], r["load"], r["max_time"] = scenario, (load0, os.getloadavg()[0]), args.max_time
         results.append(r)
         rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]
-        print(f"\nN = {n:3d}, {k} agent(s)/process ({r['agent_processes']} agent processes): {r['outcome']} "
+        print(f"\nN = {n:3d} ({scenario}, load {r['load'][0]:.1f} -> {r['load'][1]:.1f}), {k} agent(s)/process ({r['agent_processes']} agent processes): {r['outcome']} "
               f"{('(' + r['failure'] + ')') if r['failure'] else ''}")
         if r["rtf"]:
             print(f"  sim {r['sim_time_s']:.1f} s in {r['steps']} steps, stepping wall {r['stepping_wall_s']:.1f} s "
@@ -163,9 +238,10 @@ def main() -> int:
               f"agents {r['cpu_agents_s']:.1f} in total")
         if r["exit"] not in (0,):
             print(f"  launcher exit {r['exit']}: {' / '.join(r['stderr_tail'])}")
+    print("\n" + table(results))
     (base / "benchmark_ros.json").write_text(json.dumps(results, indent=2))
     print(f"\nfigures also in {base / 'benchmark_ros.json'}")
-    failed = [r for r in results if r["exit"] != 0]
+    failed = [r for r in results if r["exit"] != 0 and not (r["max_time"] is not None and r["rtf"])]
     if failed:
         print(f"benchmark_ros: {len(failed)} of {len(results)} runs did not arrive; their figures are not valid",
               file=sys.stderr)
