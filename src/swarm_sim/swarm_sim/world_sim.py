@@ -128,12 +128,13 @@ def _endpoint_owners(namespace: str, name: str) -> list[str]:
 class _Barrier:
     """What the lockstep barrier of one step still waits for (filled by the recorder hooks)."""
 
-    __slots__ = ("step", "stamp_ns", "cmds", "scans", "ack", "ready_since")
+    __slots__ = ("step", "stamp_ns", "cmds", "n_cmds", "scans", "ack", "ready_since")
 
     def __init__(self, n: int) -> None:
         self.step = -1
         self.stamp_ns = -1
         self.cmds = np.zeros((n, 2))
+        self.n_cmds = 0  # agents whose step command is in (NaN rows of cmds are the others)
         self.scans = np.zeros(n, dtype=bool)
         self.ack: StepAck | None = None
         self.ready_since: float | None = None
@@ -142,6 +143,7 @@ class _Barrier:
         self.step = step
         self.stamp_ns = stamp_ns
         self.cmds[:] = np.nan
+        self.n_cmds = 0
         self.scans[:] = False
         self.ack = None
         self.ready_since = None
@@ -213,6 +215,7 @@ class WorldSimNode(Node):
         #: real time: the robots follow their agents' command trajectories between messages
         self.follower = TrajectoryFollower(self.n)
         self.barrier = _Barrier(self.n)
+        self._all_ids: list[int] = list(range(self.n))  # the barrier's acting agents when no fault silences one
         self._waiting_master_pub = False
         self._hold_timer: Timer | None = None
         self._fault_step_done = -1  # the last step whose faults and liveness were decided
@@ -462,6 +465,8 @@ class WorldSimNode(Node):
             v = (0.0, 0.0)
         self.latest_cmds[i] = v
         if self.mode == "lockstep" and stamp_ns == self.barrier.stamp_ns:
+            if math.isnan(self.barrier.cmds[i, 0]):
+                self.barrier.n_cmds += 1  # v is finite: the row is set for good
             self.barrier.cmds[i] = v
             self._try_advance()
 
@@ -654,9 +659,16 @@ class WorldSimNode(Node):
         b = self.barrier
         if b.step < 0 or self._hold_timer is not None or b.step != self._published_step:
             return
-        acting = self._acting()
-        if np.isnan(b.cmds[acting]).any():
-            return
+        if not self.faults.active:
+            # every agent acts: count the commands in, no O(N) scan at each of the N commands (py-spy at N = 100:
+            # the scan was 12 % of world_sim's wall time)
+            if b.n_cmds < self.n:
+                return
+            acting = self._all_ids
+        else:
+            acting = self._acting()
+            if np.isnan(b.cmds[acting]).any():
+                return
         planner = self._planner_in_charge()
         if b.ack is None and (self.faults.claim is not None or self.faults.planner_acts(planner)):
             return
@@ -699,7 +711,7 @@ class WorldSimNode(Node):
 
     def _acting(self) -> list[int]:
         """The agents the barrier waits for at this step (all, unless faults silenced some)."""
-        return [i for i in range(self.n) if self.faults.acts(i)] if self.faults.active else list(range(self.n))
+        return [i for i in range(self.n) if self.faults.acts(i)] if self.faults.active else list(self._all_ids)
 
     def _master_ack_ready(self, term: int) -> bool:
         """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
