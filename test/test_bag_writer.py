@@ -350,6 +350,10 @@ def test_metadata_yaml_from_the_template_equals_the_full_dump(tmp_path, resolver
         for k in range(i % 4):
             w.write(f"/robot_{(i * 7) % (i + 1)}/cmd_vel", cdr, (i * 4 + k) * 50_000_000)
         assert w._metadata_text() == full(), i  # noqa: SLF001
+    shared = qos_dict(depth=5)  # one profile object for two topics: no YAML alias in either text
+    w.add_topic("/shared_a", "geometry_msgs/msg/TwistStamped", [shared])
+    w.add_topic("/shared_b", "geometry_msgs/msg/TwistStamped", [shared])
+    assert w._metadata_text() == full() and "&id" not in full()  # noqa: SLF001
     w.custom_data = {"run": "a", "note": "'@@x:1@@' stays text"}
     w.write("/robot_3/cmd_vel", cdr, 10**12)
     assert w._metadata_text() == full()  # noqa: SLF001

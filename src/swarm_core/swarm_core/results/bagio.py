@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import copy
 import os
 import re
 import struct
@@ -290,6 +291,11 @@ _HOLE_TOKEN = os.urandom(8).hex()
 _HOLE = re.compile(r"'@@" + _HOLE_TOKEN + r":(\d+)@@'")
 
 
+def _hole(slot: int | str) -> str:
+    """Placeholder ``slot`` of :meth:`BagWriter._metadata_text`'s templates (as a value to dump)."""
+    return f"@@{_HOLE_TOKEN}:{slot}@@"
+
+
 def _dump_yaml(data: Any) -> str:
     return yaml.dump(data, Dumper=_IndentDumper, sort_keys=False, default_flow_style=False,
                      allow_unicode=True, width=4096)
@@ -405,7 +411,7 @@ class BagWriter:
             text = None
             if msgtype not in self._schemas:
                 text = definition if definition is not None else self._resolver.full_text(msgtype)
-            profiles = [dict(p) for p in (qos_profiles or [])]
+            profiles = copy.deepcopy([dict(p) for p in (qos_profiles or [])])  # nothing shared: no YAML aliases
             if type_hash is None:
                 type_hash = self._resolver.type_hash(msgtype)
             try:
@@ -609,30 +615,40 @@ class BagWriter:
     def _metadata_text(self) -> str:
         """metadata.yaml's text, equal to ``_dump_yaml({"rosbag2_bagfile_information": self._metadata_dict()})``.
 
-        The dump (pure-Python PyYAML: libyaml cannot indent block sequences the yaml-cpp way) is built
-        once per set of topics, with placeholders where the counts and times go, which each flush
-        fills in: a full dump of the 4 topics per robot took about 7 % of world_sim's wall time at
-        N = 10 (every 2 s flush; py-spy, README "Where the step time goes"), and the GIL it holds
-        stalls the stepping thread."""
-        key = (len(self._topics), repr(dict(self.custom_data)), self.ros_distro, self.file_name)
-        if getattr(self, "_meta_key", None) != key:
-            d = self._metadata_dict()
-            slots = iter(range(10**6))
-            holes = {"duration": {"nanoseconds": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
-                     "starting_time": {"nanoseconds_since_epoch": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
-                     "message_count": f"@@{_HOLE_TOKEN}:{next(slots)}@@"}
-            d.update(holes)
-            d["files"][0].update(starting_time={"nanoseconds_since_epoch": f"@@{_HOLE_TOKEN}:{next(slots)}@@"},
-                                 duration={"nanoseconds": f"@@{_HOLE_TOKEN}:{next(slots)}@@"}, message_count=f"@@{_HOLE_TOKEN}:{next(slots)}@@")
-            for t in d["topics_with_message_count"]:
-                t["message_count"] = f"@@{_HOLE_TOKEN}:{next(slots)}@@"
-            self._meta_template = _dump_yaml({"rosbag2_bagfile_information": d})
-            self._meta_key = key
+        The dump (pure-Python PyYAML: libyaml cannot indent block sequences the yaml-cpp way) is built from
+        templates with placeholders where the counts and times go, which each flush fills in: one for the
+        document around the topic list (rendered again only when custom data change) and one block per
+        topic (rendered once, when the topic is added; topics are never removed). A full dump of the 4
+        topics per robot took about 7 % of world_sim's wall time at N = 10 and seconds at N = 100 (every
+        2 s flush, and whenever a topic was added; py-spy, README "A lockstep that scales"), holding the
+        GIL the stepping thread needs."""
         d = self._metadata_dict()
+        items = d["topics_with_message_count"]
+        if not items:
+            return _dump_yaml({"rosbag2_bagfile_information": d})
+        key = (repr(dict(self.custom_data)), self.ros_distro, self.file_name)
+        if getattr(self, "_meta_key", None) != key:
+            outer = dict(d)
+            outer.update(duration={"nanoseconds": _hole(0)}, starting_time={"nanoseconds_since_epoch": _hole(1)},
+                         message_count=_hole(2), topics_with_message_count=[_hole("topics")])
+            outer["files"] = [dict(d["files"][0], starting_time={"nanoseconds_since_epoch": _hole(3)},
+                                   duration={"nanoseconds": _hole(4)}, message_count=_hole(5))]
+            self._meta_outer = _dump_yaml({"rosbag2_bagfile_information": outer})
+            self._meta_key = key
+            self._meta_blocks: list[str] = []
+        blocks = self._meta_blocks
+        for i in range(len(blocks), len(items)):  # a new topic: its block, cut out of a one-topic dump
+            one = dict(items[i], message_count=_hole(6 + i))
+            text = _dump_yaml({"rosbag2_bagfile_information": dict(d, topics_with_message_count=[one])})
+            head = text.index("\n  topics_with_message_count:\n") + len("\n  topics_with_message_count:\n")
+            blocks.append(text[head:text.index("\n  compression_format:", head) + 1])
+        files = d["files"][0]
         values = [d["duration"]["nanoseconds"], d["starting_time"]["nanoseconds_since_epoch"], d["message_count"],
-                  d["files"][0]["starting_time"]["nanoseconds_since_epoch"], d["files"][0]["duration"]["nanoseconds"],
-                  d["files"][0]["message_count"], *(t["message_count"] for t in d["topics_with_message_count"])]
-        return _HOLE.sub(lambda m: str(int(values[int(m.group(1))])), self._meta_template)
+                  files["starting_time"]["nanoseconds_since_epoch"], files["duration"]["nanoseconds"],
+                  files["message_count"], *(t["message_count"] for t in items)]
+        slot = next(line for line in self._meta_outer.splitlines(True) if _hole("topics") in line)
+        text = self._meta_outer.replace(slot, "".join(blocks), 1)
+        return _HOLE.sub(lambda m: str(int(values[int(m.group(1))])), text)
 
     def _write_metadata_yaml(self) -> None:
         text = self._metadata_text()
