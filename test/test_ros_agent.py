@@ -19,6 +19,7 @@ from workspace_check import executable  # noqa: E402
 from lockstep_world import FakePeers, FakeWorld  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
+from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
@@ -205,8 +206,42 @@ def test_agent_group_builds_members():
         assert sorted(m.get_namespace() for m in group.members) == ["/robot_2", "/robot_3", "/robot_4"]
         h.spin_until(lambda: len(h.fake.get_publishers_info_by_topic("/robot_4/cmd_vel")) == 1,
                      what="member topics")
+        assert group.get_name() == "agent_group_2to4" and topics.group_members(group.get_name()) == [2, 3, 4]
+        # the shared per-step topics: one reader for the whole group (its own node), none per member
+        s = load_scenario("narrow_corners", check_path=False)
+        world = FakeWorld(h, s, agents=[2, 3, 4])
+        h.spin_until(lambda: world.status.get_subscription_count() == 1 and world.poses.get_subscription_count() == 1
+                     and all(world.h.fake.count_publishers(topics.cmd_vel_topic(i)) == 1 for i in (2, 3, 4)),
+                     what="group matched")
+        h.spin_until(lambda: h.fake.count_subscribers(topics.CLOCK) == 1, what="one /clock reader")
+        for topic in (topics.POSES, topics.STATUS, topics.CLOCK):
+            readers = h.fake.get_subscriptions_info_by_topic(topic)
+            assert [(e.node_namespace, e.node_name) for e in readers] == [("/", "agent_group_2to4")], topic
+        # the members' clocks follow the group's one /clock reader
+        clock_pub = h.fake.create_publisher(ClockMsg, topics.CLOCK, 10)
+        h.spin_until(lambda: clock_pub.get_subscription_count() == 1, what="/clock matched")
+        clock_pub.publish(ClockMsg(clock=convert.ns_to_stamp(1_234_500_000)))
+        h.spin_until(lambda: all(m.get_clock().now().nanoseconds == 1_234_500_000 for m in group.members),
+                     what="members' clocks at the published time")
+        # ... fanned out: every member acts on each step, once, from the one delivery
+        world.publish_map()
+        pos = np.asarray(s.starts, dtype=np.float64).copy()
+        for k in range(3):
+            world.publish_step(k, pos + 0.01 * k)
+            h.spin_until(lambda k=k: all(len(world.cmds_at(k, i)) == 1 for i in (2, 3, 4)), what=f"step-{k} cmd_vel")
+        assert [m.steps_done for m in group.members] == [3, 3, 3]
+        assert group.samples == {topics.POSES: 3, topics.STATUS: 3}
     finally:
         h.close()
+
+
+def test_group_node_name_round_trip():
+    assert topics.group_node_name([0, 1, 2, 3]) == "agent_group_0to3"
+    assert topics.group_node_name([7, 2, 3, 9, 8]) == "agent_group_2to3_7to9"
+    assert topics.group_members("agent_group_2to3_7to9") == [2, 3, 7, 8, 9]
+    assert topics.group_members("agent") == [] and topics.group_members("agent_group_x") == []
+    with pytest.raises(ValueError, match="255"):
+        topics.group_node_name(list(range(0, 400, 2)))
 
 
 def _run(exe: str, *ros_args: str, timeout: float = 60.0) -> subprocess.CompletedProcess:

@@ -115,21 +115,29 @@ def _stamp_s(stamp: Time) -> float:
     return float(stamp.sec) + float(stamp.nanosec) * 1e-9
 
 
-def _endpoint_owner(namespace: str, name: str) -> str:
-    """``/robot_<i>`` for an agent (its namespace), ``/central`` for the central node, else the full name."""
+def _endpoint_owners(namespace: str, name: str) -> list[str]:
+    """Whom a reader serves: ``/robot_<i>`` for an agent (its namespace), every member ``/robot_<i>`` for an
+    ``agent_group`` process's own node (it reads the shared per-step topics for its members,
+    :func:`swarm_ros.topics.group_members`), ``/central`` for the central node, else the full name."""
     namespace = "/" + namespace.strip("/")
-    return namespace if namespace.startswith("/robot_") else (namespace.rstrip("/") + "/" + name)
+    if namespace.startswith("/robot_"):
+        return [namespace]
+    members = topics.group_members(name)
+    if members:
+        return ["/" + agent_name(i) for i in members]
+    return [namespace.rstrip("/") + "/" + name]
 
 
 class _Barrier:
     """What the lockstep barrier of one step still waits for (filled by the recorder hooks)."""
 
-    __slots__ = ("step", "stamp_ns", "cmds", "scans", "goals", "ack", "ready_since")
+    __slots__ = ("step", "stamp_ns", "cmds", "n_cmds", "scans", "goals", "ack", "ready_since")
 
     def __init__(self, n: int) -> None:
         self.step = -1
         self.stamp_ns = -1
         self.cmds = np.zeros((n, 2))
+        self.n_cmds = 0  # agents whose step command is in (NaN rows of cmds are the others)
         self.scans = np.zeros(n, dtype=bool)
         self.goals = np.zeros(n, dtype=bool)  # centralized: the central node's /robot_<i>/goal of this step
         self.ack: StepAck | None = None
@@ -139,6 +147,7 @@ class _Barrier:
         self.step = step
         self.stamp_ns = stamp_ns
         self.cmds[:] = np.nan
+        self.n_cmds = 0
         self.scans[:] = False
         self.goals[:] = False
         self.ack = None
@@ -211,6 +220,7 @@ class WorldSimNode(Node):
         #: real time: the robots follow their agents' command trajectories between messages
         self.follower = TrajectoryFollower(self.n)
         self.barrier = _Barrier(self.n)
+        self._all_ids: list[int] = list(range(self.n))  # the barrier's acting agents when no fault silences one
         self._waiting_master_pub = False
         self._hold_timer: Timer | None = None
         self._fault_step_done = -1  # the last step whose faults and liveness were decided
@@ -423,7 +433,7 @@ class WorldSimNode(Node):
             need.add("/" + CENTRAL)
         for topic, pub in ((topics.STATUS, self.status_pub), (topics.POSES, self.poses_pub)):
             infos = self.get_subscriptions_info_by_topic(topic)
-            present = {_endpoint_owner(e.node_namespace, e.node_name) for e in infos}
+            present = {o for e in infos for o in _endpoint_owners(e.node_namespace, e.node_name)}
             absent = sorted(need - present, key=lambda x: (len(x), x))
             if absent:
                 missing.append(f"{', '.join(a.strip('/') for a in absent[:5])}{' ...' if len(absent) > 5 else ''} "
@@ -467,6 +477,8 @@ class WorldSimNode(Node):
             v = (0.0, 0.0)
         self.latest_cmds[i] = v
         if self.mode == "lockstep" and stamp_ns == self.barrier.stamp_ns:
+            if math.isnan(self.barrier.cmds[i, 0]):
+                self.barrier.n_cmds += 1  # v is finite: the row is set for good
             self.barrier.cmds[i] = v
             self._try_advance()
 
@@ -665,9 +677,16 @@ class WorldSimNode(Node):
         b = self.barrier
         if b.step < 0 or self._hold_timer is not None or b.step != self._published_step:
             return
-        acting = self._acting()
-        if np.isnan(b.cmds[acting]).any():
-            return
+        if not self.faults.active:
+            # every agent acts: count the commands in, no O(N) scan at each of the N commands (py-spy at N = 100:
+            # the scan was 12 % of world_sim's wall time)
+            if b.n_cmds < self.n:
+                return
+            acting = self._all_ids
+        else:
+            acting = self._acting()
+            if np.isnan(b.cmds[acting]).any():
+                return
         planner = self._planner_in_charge()
         if b.ack is None and (self.faults.claim is not None or self.faults.planner_acts(planner)):
             return
@@ -712,7 +731,7 @@ class WorldSimNode(Node):
 
     def _acting(self) -> list[int]:
         """The agents the barrier waits for at this step (all, unless faults silenced some)."""
-        return [i for i in range(self.n) if self.faults.acts(i)] if self.faults.active else list(range(self.n))
+        return [i for i in range(self.n) if self.faults.acts(i)] if self.faults.active else list(self._all_ids)
 
     def _master_ack_ready(self, term: int) -> bool:
         """Before the master is in charge, make sure its ack publisher is matched (volatile topic)."""
