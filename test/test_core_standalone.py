@@ -74,8 +74,8 @@ def test_pose_table_extrapolates_each_robot_from_its_own_stamp_capped():
 
 
 # --- MissionMonitor -------------------------------------------------------------------------------
-def _mission():
-    scenario = load_scenario("open_field", n_agents=4)
+def _mission(overrides=None):
+    scenario = load_scenario("open_field", n_agents=4, overrides=overrides)
     mon = MissionMonitor(scenario)
     center = np.array([0.0, 0.0])
     formation = center + np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
@@ -116,21 +116,24 @@ def test_monitor_follows_the_phases_and_decides_arrival_with_the_protocol_rule()
     assert mon.observe(1000.0 + 10 * 0.05, pos + 5.0).phase == MissionPhase.ARRIVED  # final
 
 
-def test_monitor_breaks_the_object_on_strain_and_ignores_old_samples():
-    _scenario, mon, formation = _mission()
+@pytest.mark.parametrize("criterion, reason", [("rigid_fit", "object broken: support robot_0 moved"),
+                                               ("strain", "object broken: strain")])
+def test_monitor_breaks_the_object_by_the_missions_criterion_and_ignores_old_samples(criterion, reason):
+    _scenario, mon, formation = _mission({"break_criterion": criterion})
+    assert mon.object.criterion == criterion  # the monitor judges as world_sim does (ObjectModel.of_scenario)
     mon.on_load(1, np.zeros(2))
     mon.on_master(1, 0)
     _drive(mon, formation, steps=3)
     before = mon.observe(1000.0 + 0.05, formation + 3.0)  # older than the last sample: ignored
     assert before.phase == MissionPhase.TRANSPORTING and not before.object.broken
 
-    def pull(k):  # robot 0 drifts 0.1 m away from the others: 5 % strain over a 2 m side
+    def pull(k):  # robot 0 drifts 0.1 m away from the others: 5 % strain over a 2 m side, 64 mm off the rigid fit
         out = np.zeros((4, 2))
         out[0] = [-0.1, 0.0]
         return out
 
     obs = _drive(mon, formation, start=3, steps=1, offset=pull)
-    assert obs.phase == MissionPhase.FAILED and obs.failure.startswith("object broken: strain")
+    assert obs.phase == MissionPhase.FAILED and obs.failure.startswith(reason), obs.failure
 
 
 def test_monitor_fails_on_timeout_and_on_a_reason_given_by_the_caller():
