@@ -77,7 +77,8 @@ def _cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / _TICK
 
 
-def _kind(pid: int) -> str:
+def process_kind(pid: int) -> str:
+    """Which node executable process ``pid`` runs (world_sim, central_node, agent_group, agent_node), or "?"."""
     try:
         cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
     except OSError:
@@ -104,7 +105,7 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
         while proc.poll() is None:
             for pid in _children(proc.pid):
                 if pid not in kinds:
-                    kinds[pid] = _kind(pid)
+                    kinds[pid] = process_kind(pid)
                 rss = _kb(f"/proc/{pid}/status", "VmRSS")
                 pss = _kb(f"/proc/{pid}/smaps_rollup", "Pss")
                 c = _cpu_s(pid)

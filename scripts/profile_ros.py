@@ -32,6 +32,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))
+from benchmark_ros import process_kind  # noqa: E402 - one place that tells the node processes apart
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
 #: py-spy's sampling rate (Hz).
 RATE = 100
@@ -48,17 +50,6 @@ def _children(ppid: int) -> list[int]:
             if int(fields[1]) == ppid:
                 out.append(int(d))
     return out
-
-
-def _kind(pid: int) -> str:
-    try:
-        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
-    except OSError:
-        return "?"
-    for exe in ("world_sim", "central_node", "agent_group", "agent_node"):
-        if f"/{exe} " in cmd or cmd.rstrip().endswith(f"/{exe}"):
-            return exe
-    return "?"
 
 
 def _frame_name(frame: str) -> str:
@@ -130,7 +121,7 @@ def main() -> int:
         deadline = time.monotonic() + 120.0
         while proc.poll() is None and time.monotonic() < deadline and set(pids) != want:
             for pid in sorted(_children(proc.pid)):
-                kind = _kind(pid)
+                kind = process_kind(pid)
                 if kind in want and kind not in pids:
                     pids[kind] = pid
             time.sleep(0.2)

@@ -36,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from launcher_harness import child_pids, kill_group, pid_alive, start_launcher  # noqa: E402
+from launcher_harness import child_pids, finish_launcher, kill_group, pid_alive, start_launcher  # noqa: E402
 
 from swarm_core.results.bagcheck import bag_problems, startup_problems  # noqa: E402
 from swarm_core.mission import HeadlessMission  # noqa: E402
@@ -81,16 +81,9 @@ def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_reada
     out = tmp_path / "run"
     proc, err = start_launcher(["--agents", "10", "--seed", "1", "--rate", "0", "--out", str(out),
                         "--domain-id", str(_domain(71))], tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=600)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text()
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt", timeout=600)  # fails on a child left behind
     assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
-    pids = child_pids(text)
-    assert len(pids) == 12, text[-2000:]
-    assert not [p for p in pids if pid_alive(p)], "child processes left behind"
+    assert len(child_pids(text)) == 12, text[-2000:]
 
     ros = json.loads((out / "summary.json").read_text())
     assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
@@ -130,16 +123,9 @@ def test_lockstep_run_of_agent_groups_matches_headless(tmp_path):
     proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
                                 "--agents-per-process", "2", "--out", str(out), "--domain-id", str(_domain(72))],
                                tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=600)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text()
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt", timeout=600)  # fails on a child left behind
     assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
-    pids = child_pids(text)
-    assert len(pids) == 4, text[-2000:]  # world_sim, central, 2 groups
-    assert not [p for p in pids if pid_alive(p)], "child processes left behind"
+    assert len(child_pids(text)) == 4, text[-2000:]  # world_sim, central, 2 groups
     ros = json.loads((out / "summary.json").read_text())
     head = HeadlessMission(load_scenario("open_field", n_agents=4, seed=1), seed=1).run().summary
     assert ros["reached_target"] is True and head["reached_target"] is True

@@ -211,7 +211,7 @@ def test_a_region_carries_its_path_knots_exactly_and_an_empty_path_still_decodes
 
 @pytest.mark.usefixtures("ros_workspace")
 def test_lockstep_run_with_net_arrives_and_agrees_with_headless(tmp_path):
-    from launcher_harness import child_pids, kill_group, pid_alive, start_launcher
+    from launcher_harness import finish_launcher, start_launcher
     from ros_harness import domain_id
     from swarm_core.mission import HeadlessMission
     from swarm_core.scenario import load_scenario
@@ -221,14 +221,8 @@ def test_lockstep_run_with_net_arrives_and_agrees_with_headless(tmp_path):
                                 "--net", LOCKSTEP_NET, "--out", str(out), "--domain-id", str(domain_id(83)),
                                 "--no-progress"],
                                tmp_path / "stderr.txt")
-    try:
-        code = proc.wait(timeout=900)
-    finally:
-        kill_group(proc)
-        err.close()
-    text = (tmp_path / "stderr.txt").read_text()
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt", timeout=900)  # fails on a child left behind
     assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
     ros = json.loads((out / "summary.json").read_text())
     assert ros["reached_target"] is True and ros["object_broken"] is False and ros["collisions"] == 0
 

@@ -33,8 +33,8 @@ from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
 from swarm_msgs.msg import MissionStatus
 
-from swarm_agent.agent_node import AgentNode
-from swarm_ros import convert, topics
+from swarm_agent.agent_node import AgentNode, decode_pose_sample
+from swarm_ros import topics
 from swarm_ros.node_common import default_sim_time, run_node_main
 from swarm_ros.qos import STATE_QOS
 
@@ -86,11 +86,10 @@ class AgentGroupNode(Node):
         self._time_source.attach_clock(clock)  # noqa: SLF001
 
     def _put_poses(self, data: bytes) -> bool:
-        try:
-            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
-        except ConfigError as exc:
-            self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
+        sample = decode_pose_sample(self, data, self.n_agents)
+        if sample is None:
             return False
+        stamp_ns, pos = sample
         pos.setflags(write=False)  # one array for every member: a write would be a bug, so it raises
         self.samples[topics.POSES] += 1
         for m in self.members:

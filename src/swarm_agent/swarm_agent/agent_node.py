@@ -81,6 +81,16 @@ ODOM_LEAD_MAX_S = 0.25
 DEFAULT_CMD_HORIZON = 20
 
 
+def decode_pose_sample(node: Node, data: bytes, n_agents: int) -> tuple[int, np.ndarray] | None:
+    """A raw ``/swarm/poses`` sample -> (stamp ns, (N, 2) positions, m, world), or None after logging (throttled on
+    ``node``) why it is ignored; one decoder for a single agent and an agent group's shared reader."""
+    try:
+        return convert.pose_array_cdr_to_array(data, n_agents)
+    except ConfigError as exc:
+        node.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
+        return None
+
+
 class AgentNode(Node):
     """One agent: sensing, Eq. 1 control, Phase 2 goal update, optional master role.
 
@@ -314,12 +324,10 @@ class AgentNode(Node):
             self._control_tick(newest)
 
     def _put_poses(self, data: bytes) -> bool:
-        try:
-            stamp_ns, pos = convert.pose_array_cdr_to_array(data, self.n_agents)
-        except ConfigError as exc:
-            self.get_logger().error(f"ignoring {topics.POSES}: {exc}", throttle_duration_sec=5.0)
+        sample = decode_pose_sample(self, data, self.n_agents)
+        if sample is None:
             return False
-        self._poses.put(stamp_ns, pos)
+        self._poses.put(*sample)
         return True
 
     def _drain_queued_odom(self) -> None:
