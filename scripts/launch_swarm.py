@@ -17,7 +17,8 @@ any ``AMENT_PREFIX_PATH`` prefix on a stock install):
 each in its own process group, with a fresh ``ROS_DOMAIN_ID`` (``--domain-id``, default derived
 from this process's PID) and ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``; the Fast DDS shared-memory
 files of that domain that dead processes left are removed first (:func:`swarm_ros.shm.clean_domain_files`),
-and a node whose shared-memory port is deleted while it runs is named (:class:`ShmWatch`). Node logs go to
+and a node whose shared-memory port is deleted while it runs is restarted if the mission has not started
+yet, else named (:mod:`launcher.shm_watch`). Node logs go to
 ``<out>/logs/``. ``--rate 0`` (default) is lockstep: deterministic, as fast as the nodes go;
 ``--rate R > 0`` runs in real time times R.
 
@@ -56,6 +57,7 @@ for _path in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", ROOT / "s
     if str(_path) not in sys.path:
         sys.path.insert(0, str(_path))
 
+from launcher.shm_watch import ShmWatch  # noqa: E402
 from launcher.topology import Topology, add_arguments as add_topology_arguments  # noqa: E402
 from swarm_core import launch_defaults  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
@@ -257,11 +259,36 @@ class Child:
 
     def __init__(self, name: str, cmd: list[str], env: dict[str, str], log_dir: Path) -> None:
         self.name = name
+        self.cmd, self.env = cmd, env
         self.log_path = log_dir / f"{name}.log"
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in close()
-        self.proc = subprocess.Popen(cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT,
+        self._start()
+
+    def _start(self) -> None:
+        self.proc = subprocess.Popen(self.cmd, env=self.env, stdout=self._log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True, preexec_fn=_die_with_parent)
         self.pid = self.proc.pid
+
+    def restart(self, reason: str, timeout: float = 10.0) -> None:
+        """Stop the child (SIGTERM to its group, SIGKILL after ``timeout`` s) and start the same command again.
+
+        Only before the mission starts (launcher.shm_watch): the new process appends to the same log,
+        after a line giving ``reason``.
+        """
+        for sig, wait in ((signal.SIGTERM, timeout), (signal.SIGKILL, 5.0)):
+            self.signal(sig)
+            try:
+                self.proc.wait(timeout=wait)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        try:
+            os.killpg(self.pid, signal.SIGKILL)  # stragglers of the old group, by its id
+        except (ProcessLookupError, PermissionError):
+            pass
+        self._log.write(f"\n[launch_swarm] restarting {self.name} (PID {self.pid}): {reason}\n".encode())
+        self._log.flush()
+        self._start()
 
     def poll(self) -> int | None:
         return self.proc.poll()
@@ -323,33 +350,6 @@ def dump_stacks(children: list[Child], reason: str) -> None:
         print(f"launch_swarm: {c.name} stalled; its thread stacks are in {c.log_path}", file=sys.stderr)
     if named:
         time.sleep(0.5)
-
-
-class ShmWatch:
-    """Names any node whose Fast DDS shared-memory port was deleted while it runs (the stall's cause).
-
-    Checks every ``period`` s (wall) during the run, and once more when a stall is reported; each
-    node is named once, on stderr and in ``summary.json`` (``dds_shm_deleted_in_use``). See
-    :mod:`swarm_ros.shm` for why a deleted port stalls its owner.
-    """
-
-    def __init__(self, period: float = 2.0) -> None:
-        self.period = period
-        self.found: dict[str, list[str]] = {}
-        self._next = time.monotonic() + period
-
-    def check(self, children: list[Child], force: bool = False) -> None:
-        now = time.monotonic()
-        if not force and now < self._next:
-            return
-        self._next = now + self.period
-        for c in children:
-            if c.name in self.found or c.poll() is not None:
-                continue
-            names = shm.deleted_in_use(c.pid)
-            if names:
-                self.found[c.name] = names
-                print(f"launch_swarm: {shm.describe_deleted(c.name, names)}", file=sys.stderr)
 
 
 def _data(msg: Any) -> str:
@@ -662,7 +662,7 @@ def run(argv: list[str] | None = None) -> int:
             if sim_code is not None:
                 break
             watcher.spin(0.05)
-            shm_watch.check(children)
+            shm_watch.check(children, before_start=watcher.first_wall is None)
         if not interrupted and watcher.final is not None and "stalled" in watcher.final.failure_reason:
             shm_watch.check(children, force=True)
             dump_stacks(children[1:], watcher.final.failure_reason)
@@ -735,6 +735,8 @@ def run(argv: list[str] | None = None) -> int:
         summary["network"] = network_summary(cfg["net"], scenario.seed, out / "net")
     if shm_watch.found:
         summary["dds_shm_deleted_in_use"] = shm_watch.found
+    if shm_watch.restarted:
+        summary["dds_shm_restarted_before_start"] = shm_watch.restarted
     spath = write_summary(out, summary)
     ok = bool(summary.get("reached_target"))
     if ok:

@@ -55,7 +55,7 @@ def finish_launcher(proc: subprocess.Popen, err: IO[bytes], stderr_path: Path, t
         kill_group(proc)
         err.close()
     text = stderr_path.read_text(errors="replace")
-    assert not [p for p in child_pids(text) if pid_alive(p)], "child processes left behind"
+    assert not [p for p in child_pids(text) + restarted_pids(text) if pid_alive(p)], "child processes left behind"
     return code, text
 
 
@@ -63,6 +63,11 @@ def child_pids(stderr_text: str) -> list[int]:
     """The node PIDs the launcher printed ("(PIDs 1, 2, ...)") in its stderr."""
     m = re.search(r"\(PIDs ([0-9, ]+)\)", stderr_text)
     return [int(x) for x in m.group(1).split(",")] if m else []
+
+
+def restarted_pids(stderr_text: str) -> list[int]:
+    """The PIDs of the nodes the launcher restarted before the start ("(PID 1 -> PID 2, restart ...")."""
+    return [int(x) for x in re.findall(r"-> PID (\d+), restart", stderr_text)]
 
 
 def pid_alive(pid: int) -> bool:

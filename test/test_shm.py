@@ -148,19 +148,34 @@ def test_clean_removes_only_this_domains_unheld_ports(tmp_path: Path) -> None:
     assert sorted(os.listdir(tmp_path)) == sorted(held + other)
 
 
-def test_deleted_in_use_names_an_unlinked_mapping(tmp_path: Path) -> None:
-    path = tmp_path / "fastrtps_port31999"
+def _own_port(path: Path) -> tuple[mmap.mmap, int]:
+    """Map a fake port segment at ``path`` and hold its ``_el`` lock file open, as the port's listener does."""
     path.write_bytes(b"\0" * mmap.PAGESIZE)
     with open(path, "r+b") as f:
         m = mmap.mmap(f.fileno(), mmap.PAGESIZE)
+    lock = path.with_name(path.name + "_el")
+    lock.write_bytes(b"")
+    return m, os.open(lock, os.O_RDWR)
+
+
+def test_deleted_in_use_names_an_unlinked_mapping(tmp_path: Path) -> None:
+    path = tmp_path / "fastrtps_port31999"
+    m, fd = _own_port(path)
+    peer = tmp_path / "fastrtps_port31998"  # a peer's port this process writes to: mapped, lock file not held
+    peer.write_bytes(b"\0" * mmap.PAGESIZE)
+    with open(peer, "r+b") as f:
+        m2 = mmap.mmap(f.fileno(), mmap.PAGESIZE)
     try:
         assert shm.deleted_in_use() == []
         path.unlink()
+        peer.unlink()
         assert shm.deleted_in_use() == ["fastrtps_port31999"]
         assert shm.deleted_in_use(os.getpid()) == ["fastrtps_port31999"]
         assert "fastrtps_port31999" in shm.describe_deleted("robot_3", ["fastrtps_port31999"])
     finally:
         m.close()
+        m2.close()
+        os.close(fd)
     assert shm.deleted_in_use(99999999) == []
 
 
@@ -178,9 +193,7 @@ def test_launcher_names_a_node_whose_port_was_deleted(tmp_path: Path, capsys: py
             return None
 
     path = tmp_path / "fastrtps_port31997"
-    path.write_bytes(b"\0" * mmap.PAGESIZE)
-    with open(path, "r+b") as f:
-        m = mmap.mmap(f.fileno(), mmap.PAGESIZE)
+    m, fd = _own_port(path)
     try:
         watch = launcher.ShmWatch(period=0.0)
         watch.check([_Me()])
@@ -193,6 +206,68 @@ def test_launcher_names_a_node_whose_port_was_deleted(tmp_path: Path, capsys: py
         assert err.count("robot_3: its Fast DDS shared-memory file(s) fastrtps_port31997 were deleted") == 1
     finally:
         m.close()
+        os.close(fd)
+
+
+def test_launcher_restarts_an_agent_before_the_start_and_only_names_the_sim(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Before the start an agent (or central) is restarted, at most ``max_restarts`` times; the sim only named."""
+    from ros_harness import script_module  # noqa: PLC0415
+
+    launcher = script_module("launch_swarm")
+    restartable = sys.modules["launcher.shm_watch"].restartable
+    assert [restartable(n) for n in ("robot_12", "central", "agents_0-4", "world_sim", "object_monitor",
+                                              "bag_recorder", "robot_1_driver", "pose_source")] == \
+        [True, True, True, False, False, False, False, False]
+
+    class _Child:  # a stand-in child: this test process, whose restarts are counted
+        def __init__(self, name: str) -> None:
+            self.name, self.pid, self.reasons = name, os.getpid(), []
+
+        def poll(self) -> None:
+            return None
+
+        def restart(self, reason: str) -> None:
+            self.reasons.append(reason)
+
+    path = tmp_path / "fastrtps_port31996"
+    m, fd = _own_port(path)
+    try:
+        path.unlink()
+        agent, sim = _Child("robot_1"), _Child("world_sim")
+        watch = launcher.ShmWatch(period=0.0, max_restarts=2)
+        for _ in range(3):
+            watch.check([sim, agent], before_start=True)
+        assert len(agent.reasons) == 2 and "fastrtps_port31996" in agent.reasons[0]
+        assert watch.restarted == {"robot_1": [["fastrtps_port31996"], ["fastrtps_port31996"]]}
+        assert watch.found == {"world_sim": ["fastrtps_port31996"], "robot_1": ["fastrtps_port31996"]}
+        assert sim.reasons == []
+        err = capsys.readouterr().err
+        assert err.count("restarted it before the mission started") == 2 and "restart 2 of 2" in err
+        late = _Child("robot_2")
+        watch.check([late], before_start=False)  # the mission runs: a restart would change it
+        assert late.reasons == [] and watch.found["robot_2"] == ["fastrtps_port31996"]
+    finally:
+        m.close()
+        os.close(fd)
+
+
+def test_listening_ports_are_the_ports_whose_lock_file_a_process_holds_open(tmp_path: Path) -> None:
+    """A port is ``pid``'s own when ``pid`` holds its ``_el``/``_sl`` lock file open (a writer only maps it)."""
+    for name in ("fastrtps_port31990_el", "fastrtps_port31992_sl", "fastrtps_port31993"):
+        (tmp_path / name).write_bytes(b"")
+    assert shm.listening_ports() == []
+    fds = [os.open(tmp_path / n, os.O_RDWR) for n in ("fastrtps_port31990_el", "fastrtps_port31992_sl",
+                                                      "fastrtps_port31993")]
+    try:
+        assert shm.listening_ports() == ["fastrtps_port31990", "fastrtps_port31992"]
+        assert shm.listening_ports(os.getpid()) == ["fastrtps_port31990", "fastrtps_port31992"]
+        (tmp_path / "fastrtps_port31990_el").unlink()  # Fast DDS's zombie reset removes the lock file too
+        assert shm.listening_ports() == ["fastrtps_port31990", "fastrtps_port31992"]
+        assert shm.listening_ports(99999999) == []
+    finally:
+        for fd in fds:
+            os.close(fd)
 
 
 def test_deleted_data_segments_are_not_reported(tmp_path: Path) -> None:

@@ -52,6 +52,7 @@ DOMAIN_GAIN = 250
 
 _PORT_FILE = re.compile(r"^(?:sem\.)?fastrtps_port(\d+)(?:_el|_sl|_mutex)?$")
 _DELETED_MAP = re.compile(r"\s(/\S*?fastrtps_port\d+) \(deleted\)$")
+_OWN_LOCK = re.compile(r"/fastrtps_port(\d+)_[es]l(?: \(deleted\))?$")
 
 
 def domain_ports(domain: int) -> range:
@@ -109,20 +110,53 @@ def clean_domain_files(domain: int, shm_dir: Path = SHM_DIR) -> list[str]:
     return removed
 
 
-def deleted_in_use(pid: int | str = "self") -> list[str]:
-    """Fast DDS shared-memory *ports* that process ``pid`` maps but that are no longer in the file system.
+def _own_ports(pid: int | str) -> set[str]:
+    """Ports ``pid`` listens on: it keeps its own ports' ``_el``/``_sl`` lock files open (a writer only maps a peer's)."""
+    found: set[str] = set()
+    try:
+        fds = os.listdir(f"/proc/{pid}/fd")
+    except OSError:
+        return found
+    for fd in fds:
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        m = _OWN_LOCK.search(target)
+        if m:
+            found.add(m.group(1))
+    return found
 
-    Reads ``/proc/<pid>/maps`` (Linux); returns the sorted base names (``fastrtps_port31663``, ...),
-    empty when there are none or the process is gone. Data segments (``fastrtps_<16 hex>``) are
-    not reported: a writer's participant removes its segment's file when it ends while its readers
-    still map it, so a deleted one is normal (seen in every launcher run).
+
+def deleted_in_use(pid: int | str = "self") -> list[str]:
+    """Fast DDS shared-memory *ports* that process ``pid`` listens on but that are no longer in the file system.
+
+    Reads ``/proc/<pid>/maps`` (Linux): a segment it maps whose file is gone shows as ``(deleted)``;
+    and ``/proc/<pid>/fd``: only a port whose ``_el``/``_sl`` lock file ``pid`` holds open is its own
+    (a participant also maps the ports of the peers it writes to, and a peer's deleted port does not
+    make ``pid`` deaf). Returns the sorted base names (``fastrtps_port31663``, ...), empty when there
+    are none or the process is gone. Data segments (``fastrtps_<16 hex>``) are not reported: a
+    writer's participant removes its segment's file when it ends while its readers still map it, so
+    a deleted one is normal (seen in every launcher run).
     """
     try:
         text = Path(f"/proc/{pid}/maps").read_text(errors="replace")
     except OSError:
         return []
-    found = {Path(m.group(1)).name for line in text.splitlines() if (m := _DELETED_MAP.search(line))}
-    return sorted(found)
+    mapped = {Path(m.group(1)).name for line in text.splitlines() if (m := _DELETED_MAP.search(line))}
+    if not mapped:
+        return []
+    own = _own_ports(pid)
+    return sorted(name for name in mapped if name.removeprefix("fastrtps_port") in own)
+
+
+def listening_ports(pid: int | str = "self") -> list[str]:
+    """The Fast DDS shared-memory ports process ``pid`` listens on (``fastrtps_port7000``, ...), sorted.
+
+    Its own ports are those whose ``_el`` (unicast) or ``_sl`` (multicast) lock file it keeps open
+    (and locked) while it runs; empty when there are none or the process is gone.
+    """
+    return sorted(f"fastrtps_port{p}" for p in _own_ports(pid))
 
 
 def describe_deleted(node: str, names: list[str]) -> str:

@@ -424,6 +424,9 @@ class WorldSimNode(Node):
                 missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)})")
             elif self._subs[topics.scan_topic(i)].get_publisher_count() < 1:
                 missing.append(f"{agent_name(i)} (no publisher on {topics.scan_topic(i)})")
+            elif i in self._not_alive_since:  # e.g. restarted by the launcher: the graph may still list the old one
+                missing.append(f"{agent_name(i)} (its {topics.cmd_vel_topic(i)} writer lost its liveliness and has "
+                               "not asserted it again)")
         need = {"/" + agent_name(i) for i in range(self.n)}
         if self.expect_central:
             if self._subs[topics.GOALS].get_publisher_count() < 1:
