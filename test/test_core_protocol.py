@@ -14,8 +14,8 @@ from swarm_core.errors import ConfigError
 from swarm_core.mission import HeadlessMission
 from swarm_core.protocol import (LOAD_SLACK_S, CentralAction, Phase1Schedule, Planner, Schedule, Term,
                                  agent_timeout, designation_due, distance_to_target, first_term, load_held,
-                                 master_heard_s, master_timeout, phase_in_force, planner_in_charge, silent,
-                                 successor, timed_out)
+                                 master_heard_s, master_timeout, phase_in_force, planner_in_charge,
+                                 realtime_gone_before_loading, silent, successor, timed_out)
 from swarm_core.params import Params
 from swarm_core.reasons import broken_reason, collision_reason, timeout_reason
 from swarm_core.scenario import load_scenario
@@ -232,3 +232,12 @@ def test_headless_mission_follows_the_protocol():
     assert list(plan_steps) == expected[:len(plan_steps)] and len(expected) - len(plan_steps) <= 1
     assert regions[-1, 3] == 3  # the last region is centred on T ("arrived")
     assert r.summary["phase1_time_s"] == pytest.approx((k_d + 1) * p.dt)
+
+
+def test_realtime_agent_gone_before_loading_stops_and_after_loading_goes_on():
+    reason = realtime_gone_before_loading({5: "left the graph (no publisher on /robot_5/cmd_vel)"}, 44.15, False)
+    assert reason == ("agent 5 gone before loading (t = 44.15 s: robot_5 left the graph (no publisher on "
+                      "/robot_5/cmd_vel)); real time does not re-plan Phase 1 for the rest: stopped safely")
+    assert realtime_gone_before_loading({3: "x", 1: "y"}, 2.0, False).startswith("agents 1, 3 gone before loading")
+    assert realtime_gone_before_loading({5: "left the graph"}, 44.15, True) == ""
+    assert realtime_gone_before_loading({}, 1.0, False) == ""

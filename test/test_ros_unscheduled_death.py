@@ -111,3 +111,34 @@ def test_master_sigkilled_by_hand_fails_over_and_arrives_as_headless_with_that_k
     (hf,) = head["faults"]
     assert {k: v for k, v in fault.items() if k != "observed"} == {**hf, "spec": spec}
     assert [(e["kind"], e["step"]) for e in ros["events"]] == [(e["kind"], e["step"]) for e in head["events"]]
+
+
+def test_agent_sigkilled_by_hand_before_loading_in_real_time_is_a_safe_stop_at_once(tmp_path):
+    """Real time does not re-plan Phase 1 for the rest (``protocol.realtime_gone_before_loading``): an agent whose
+    node dies before the object is loaded stops the mission at once with its name, instead of the central node
+    waiting for it until ``t_max`` (seen: a node made deaf at the start ran into the 900-s timeout)."""
+    from ros_harness import domain_id
+
+    out = tmp_path / "run"
+    args = ["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "1", "--agents-per-process",
+            "1", "--out", str(out), "--domain-id", str(domain_id(72))]
+    proc, err = start_launcher(args, tmp_path / "stderr.txt")
+    try:
+        stderr = tmp_path / "stderr.txt"
+        text = _wait_for(lambda: (t := stderr.read_text(errors="replace")) and "(PIDs " in t and t, 240,
+                         "the launcher's PID line")
+        pids = _agent_pids(child_pids(text))
+        sim_log = out / "logs" / "world_sim.log"
+        _wait_for(lambda: sim_log.is_file() and "starting the clock" in sim_log.read_text(errors="replace"), 240,
+                  "the clock to start")
+        os.kill(pids[2], signal.SIGKILL)
+    except BaseException:
+        kill_group(proc)
+        err.close()
+        raise
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt", timeout=300)
+    ros = json.loads((out / "summary.json").read_text())
+    assert code == 1, text[-3000:]
+    assert ros["failure_reason"].startswith("agent 2 gone before loading (t = "), ros["failure_reason"]
+    assert "real time does not re-plan Phase 1 for the rest: stopped safely" in ros["failure_reason"]
+    assert ros["object_intact"] and ros["sim_time_s"] < 20.0, ros["sim_time_s"]  # Phase 1 alone lasts ~10 s

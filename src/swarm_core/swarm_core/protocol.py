@@ -565,3 +565,22 @@ def agent_loss_decision(lost: Iterable[int], t_s: float, remaining: Iterable[int
         where = "not inside (fewer than 3 supports)"
     return LossDecision(LossAction.SAFE_STOP, f"{head}; the remaining supports cannot hold the object "
                         f"(centre of mass {where} their hull, margin {margin:g} m needed)")
+
+
+def realtime_gone_before_loading(gone: Mapping[int, str], t_s: float, loaded: bool) -> str:
+    """Real time: the failure reason when agent nodes are gone (id -> how it was seen) before loading, else "".
+
+    In real time agent loss is not decided (README "Faults"): the central node's Phase 1 waits for a
+    scan of every agent, then for every agent at its goal, so one whose node died or went deaf
+    before the object is loaded would keep the mission waiting until ``t_max`` (seen on 2026-12-20
+    at rate 4, load 14: a node whose Fast DDS port was removed at the start ran into the 900-s
+    timeout). No object rests on the robots yet, so stopping at once is safe; a loaded object goes
+    on with the remaining supports as before (its pads are the break criterion's business).
+    ``t_s``: sim time s at which the sim saw it.
+    """
+    if loaded or not gone:
+        return ""
+    ids = sorted(int(a) for a in gone)
+    seen = "; ".join(f"robot_{i} {gone[i]}" for i in ids)
+    return (f"agent{'s' if len(ids) > 1 else ''} {', '.join(str(i) for i in ids)} gone before loading "
+            f"(t = {t_s:.2f} s: {seen}); real time does not re-plan Phase 1 for the rest: stopped safely")

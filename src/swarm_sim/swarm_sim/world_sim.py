@@ -72,7 +72,7 @@ from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
 from swarm_core.phase2 import translate_goals
 from swarm_core.protocol import (LossAction, Schedule, Term, distance_to_target, load_counts, master_heard_s,
-                                 phase_after_replan, phase_in_force, planner_in_charge)
+                                 phase_after_replan, phase_in_force, planner_in_charge, realtime_gone_before_loading)
 from swarm_core.realtime_margins import realtime_margins
 from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
 from swarm_core.roles import WorldModel
@@ -938,6 +938,11 @@ class WorldSimNode(Node):
             self.get_logger().warning(f"{agent_name(i)} {gone[i]} and no fault injected it: taken as killed from "
                                       f"step {k} (t = {k * self.params.dt:.2f} s)")
         self.faults.publish(lambda pub, msg: self._pub(pub, msg, step * self.dt_ns))
+        if not lockstep:
+            reason = realtime_gone_before_loading(gone, self.world.t, self.world.object_status().loaded)
+            if reason:
+                self._finish_failed(reason)
+                return
         if lockstep:
             self._try_advance()
 
