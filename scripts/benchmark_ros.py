@@ -104,7 +104,7 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
     try:
         while proc.poll() is None:
             for pid in _children(proc.pid):
-                if pid not in kinds:
+                if kinds.get(pid, "?") == "?":  # again until known: seen between fork and exec, it is still the launcher
                     kinds[pid] = process_kind(pid)
                 rss = _kb(f"/proc/{pid}/status", "VmRSS")
                 pss = _kb(f"/proc/{pid}/smaps_rollup", "Pss")
