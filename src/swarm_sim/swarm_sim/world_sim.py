@@ -207,6 +207,7 @@ class WorldSimNode(Node):
         self.plan_center: np.ndarray | None = None
         self._goals_region = -1
         self._published_step = -1
+        self._next_behind_log = 0.0  # wall s (monotonic) of the next "not sustained" warning
         self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
         self._last_wait_log = 0.0
         self.last_publish_wall = time.monotonic()
@@ -786,11 +787,12 @@ class WorldSimNode(Node):
         self._advance(velocities, named)
         assert self.wall_start is not None  # set before the real-time timer starts
         behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
-        if behind > 1.0:
+        if behind > 1.0 and time.monotonic() >= self._next_behind_log:
+            # every 10 s, timed here: rclpy's throttle inspects the caller's frame on every call (7 % of the sim at rate 4)
+            self._next_behind_log = time.monotonic() + 10.0
             self.get_logger().warning(
                 f"real time x{self.rate:g} is not sustained: the sim is {behind:.1f} sim s behind the wall clock "
-                "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep",
-                throttle_duration_sec=10.0)
+                "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep")
 
     # ------------------------------------------------------------------------------ outputs
     def _publish_state(self, t_ns: int, failure: str = "") -> None:
