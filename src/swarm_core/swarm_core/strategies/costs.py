@@ -33,6 +33,12 @@ FLAG_BYTES = HEADER_BYTES + 8  # header, agent id, bit
 POSE_BYTES = 16
 
 
+def consensus_bytes(n_agents: int, window: int) -> int:
+    """A consensus message: :data:`STATE_BYTES` plus every agent's proposal mode (1 B each, flooded) and the
+    stopping bits of the last ``window`` rounds (1 B per agent per round)."""
+    return STATE_BYTES + int(n_agents) * (1 + int(window))
+
+
 def scan_bytes(m: int) -> int:
     """A LaserScan of ``m`` float32 ranges (7 float32 fields, header) plus the sender's pose (x, y float64)."""
     return HEADER_BYTES + 28 + 4 * int(m) + 8 + POSE_BYTES

@@ -18,16 +18,20 @@ No central node and no master. Agents closer than ``comm_range`` talk directly
   circle (a one-bit flag that travels with the consensus values) and ``arrived`` when all did.
 * A communication graph that is not connected cannot agree: the mission fails, naming the split.
 
-Agents whose closed neighbourhoods have been identical at every decision so far hold identical
-local maps and fitter states; they share one fitter object here (an exact shortcut: the same inputs
-give the same outputs), which is what makes N fitters affordable in the headless sweep.
+Agents whose closed neighbourhoods have been identical at every decision so far, and whose agreed
+centres are bit-identical, hold identical local maps and fitter states; they share one fitter object
+here (an exact shortcut: the same inputs give the same outputs), which is what makes N fitters
+affordable in the headless sweep. Through ROS every agent runs its own (:func:`propose`, the same call).
+
+Traffic counted: the consensus runs ``q + diameter`` rounds (the stopping bits flood on the value
+messages, :mod:`~swarm_core.strategies.graph`), each message :func:`~swarm_core.strategies.costs.consensus_bytes`.
 """
 
 from __future__ import annotations
 
 import copy
 
-from typing import Iterable
+from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -36,9 +40,36 @@ from swarm_core.roles import CentralPlanner, MasterPlanner
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import scan_points
 from swarm_core.strategies.base import Coordinator, Phase2Step
-from swarm_core.strategies.costs import FLAG_BYTES, HEADER_BYTES, STATE_BYTES, scan_bytes
+from swarm_core.strategies.costs import FLAG_BYTES, HEADER_BYTES, consensus_bytes, scan_bytes
 from swarm_core.strategies.graph import average_consensus, comm_graph, components, flood
 from swarm_core.vocabulary import RegionResult
+
+
+def propose(planner: MasterPlanner, center: np.ndarray, seq: int, local_points: np.ndarray) -> RegionResult:
+    """One agent's Phase 2 proposal (step (2)): its planner, told the agent's own agreed centre (m) and the
+    region seq in force, fits the next circle on its local map ``local_points`` ``(K, 2)`` (m, ``world``)."""
+    planner.region = RegionResult(center=np.array(center, dtype=np.float64), radius=float(planner.params.r_c),
+                                  seq=int(seq), mode=planner.region.mode)
+    return planner.plan(local_points)
+
+
+def split_reason(adjacency: np.ndarray, comm_range: float) -> str:
+    """"" for a connected communication graph, else the failure text naming its parts (every agent can
+    compute it: the graph follows from the step's poses)."""
+    comps = components(adjacency)
+    return "" if len(comps) == 1 else f"communication graph split into {len(comps)} parts {comps} (comm_range {comm_range} m)"
+
+
+def swarm_mode(modes: Sequence[str]) -> str:
+    """The swarm's region mode from every agent's proposal mode (the flag that travels with the consensus
+    values): blocked when any agent is, arrived when all are, else boundary when any is, else direct."""
+    if any(m == "blocked" for m in modes):
+        return "blocked"
+    if all(m == "arrived" for m in modes):
+        return "arrived"
+    if any(m == "boundary" for m in modes):
+        return "boundary"
+    return "direct"
 
 
 class DecentralizedCoordinator(Coordinator):
@@ -54,9 +85,7 @@ class DecentralizedCoordinator(Coordinator):
     # ------------------------------------------------------------------ helpers
     def _graph(self, positions: np.ndarray) -> np.ndarray:
         adj = comm_graph(positions, self.params.comm_range)
-        comps = components(adj)
-        self.split = "" if len(comps) == 1 else (
-            f"communication graph split into {len(comps)} parts {comps} (comm_range {self.params.comm_range} m)")
+        self.split = split_reason(adj, self.params.comm_range)
         return adj
 
     def _flood(self, kind: str, step: int, adj: np.ndarray, item_bytes: int) -> int:
@@ -83,12 +112,13 @@ class DecentralizedCoordinator(Coordinator):
 
     # ------------------------------------------------------------------ Phase 2
     def _regroup(self, adj: np.ndarray) -> list[frozenset[int]]:
+        assert self.centers is not None  # start_phase2 ran
         hood = [frozenset(np.flatnonzero(adj[i]).tolist() + [i]) for i in range(self.n)]
         groups = []
         for members, planner in self.groups:
-            parts: dict[frozenset[int], list[int]] = {}
-            for i in sorted(members):
-                parts.setdefault(hood[i], []).append(i)
+            parts: dict[tuple[frozenset[int], bytes], list[int]] = {}
+            for i in sorted(members):  # same neighbourhood and bit-identical agreed centre: same planner input
+                parts.setdefault((hood[i], self.centers[i].tobytes()), []).append(i)
             for k, (_h, ids) in enumerate(sorted(parts.items(), key=lambda kv: min(kv[1]))):
                 groups.append((frozenset(ids), planner if k == 0 else copy.deepcopy(planner)))
         self.groups = groups
@@ -112,28 +142,21 @@ class DecentralizedCoordinator(Coordinator):
             ids = sorted(hood[min(members)])
             local = scan_points(positions[ids], ranges[ids], beta[ids], p.sensor_range)
             i0 = min(members)
-            planner.region = RegionResult(center=self.centers[i0].copy(), radius=float(p.r_c), seq=self.seq,
-                                          mode=planner.region.mode)
-            r = planner.plan(local)  # (2) own proposal from the local map
+            r = propose(planner, self.centers[i0], self.seq, local)  # (2) own proposal from the local map
             if r.mode == "blocked":
                 reasons.append(planner.blocked_reason)
             for i in members:
                 proposals[i] = r.center
                 modes[i] = r.mode
         cons = average_consensus(proposals, adj, p.consensus_tol, p.consensus_max_rounds)  # (3)
-        for _ in range(cons.rounds):
-            self.ledger.exchange(adj, STATE_BYTES)
-        delay = self._delay(self.ledger.close("step", step, rounds=1 + cons.rounds, agreed=cons.agreed))
+        nbytes = consensus_bytes(self.n, cons.extra_rounds)
+        for _ in range(cons.rounds + cons.extra_rounds):  # the stopping bits' flood rides on extra rounds
+            self.ledger.exchange(adj, nbytes)
+        delay = self._delay(self.ledger.close("step", step, rounds=1 + cons.rounds + cons.extra_rounds,
+                                              agreed=cons.agreed))
         self.seq += 1
         self.centers = cons.values.copy()
-        if any(m == "blocked" for m in modes):
-            mode = "blocked"
-        elif all(m == "arrived" for m in modes):
-            mode = "arrived"
-        elif any(m == "boundary" for m in modes):
-            mode = "boundary"
-        else:
-            mode = "direct"
+        mode = swarm_mode(modes)
         region = RegionResult(center=cons.values.mean(axis=0), radius=float(p.r_c), seq=self.seq, mode=mode)
         return Phase2Step(region=region, per_agent=cons.values.copy(), delay=delay,
                           blocked_reason="; ".join(sorted(set(reasons))))
