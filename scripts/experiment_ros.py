@@ -12,9 +12,11 @@ collisions, step and region counts and the master must be *equal*, the times (``
 ``phase2_time_s``, ``total_time_s``, s) equal to 1e-9 s, ``max_strain`` to a relative 1e-9 and the
 mean Phase 2 formation error to 1e-9 m (the bag-side mean sums in another order). Traffic both runs
 count (:data:`COUNTER_KEYS`) must be equal too: for ``centralized`` the goals the central node sent
-(the bag's ``/robot_<i>/goal`` messages vs the headless ledger's ``central_messages``, N per period).
-A strategy the ROS nodes do not run (``decentralized``) is refused before anything starts, with the
-nodes' own ConfigError (:func:`swarm_core.strategies.check_ros_supported`).
+(the bag's ``/robot_<i>/goal`` messages vs the headless ledger's ``central_messages``, N per period);
+for ``decentralized`` the agents' neighbour messages (the bag's ``/robot_<i>/flood`` and
+``/robot_<i>/consensus`` messages, one per receiver, vs the ledger's ``messages``). A mission the ROS
+nodes do not run is refused before anything starts, with the nodes' own ConfigError
+(:func:`swarm_core.strategies.check_ros_supported`).
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ TIME_TOL = 1e-9
 #: (key, relative tolerance, absolute tolerance) for the float figures.
 FLOAT_KEYS = (("max_strain", 1e-9, 1e-12), ("mean_formation_error_phase2", 0.0, 1e-9))
 #: (ROS summary key, headless ``coordination`` key, the strategies it applies to): counters equal in both.
-COUNTER_KEYS = (("agent_goal_messages", "central_messages", ("centralized",)),)
+COUNTER_KEYS = (("agent_goal_messages", "central_messages", ("centralized",)),
+                ("neighbour_messages", "messages", ("decentralized",)))
 
 
 def check_supported(specs: list[dict]) -> None:

@@ -481,6 +481,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
         agents.update(plan_latency=margins.plan_latency, cmd_horizon=margins.cmd_horizon,
                       realtime_master_timeout=margins.master_timeout)
         sim_params["realtime_master_timeout"] = margins.master_timeout  # the sim's admission judges claims alike
+    if scenario.params.strategy == "decentralized":
+        sim_params["expect_central"] = False
     if cfg.get("faults"):
         sim_params["faults"] = ",".join(cfg["faults"])  # lockstep: the sim holds each fault's step (launcher/faults.py)
     files = {
@@ -490,9 +492,10 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
     for name, data in files.items():
         (pdir / f"{name}.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     mission_file, sim_file = str(pdir / "mission.yaml"), str(pdir / "world_sim.yaml")
-    cmds = [("world_sim", [str(find_executable("swarm_sim", "world_sim")), "--ros-args", "--params-file", sim_file]),
-            ("central", [str(find_executable("swarm_central", "central_node")), "--ros-args",
-                         "--params-file", mission_file])]
+    cmds = [("world_sim", [str(find_executable("swarm_sim", "world_sim")), "--ros-args", "--params-file", sim_file])]
+    if scenario.params.strategy != "decentralized":  # decentralized: no central node (the agents decide)
+        cmds.append(("central", [str(find_executable("swarm_central", "central_node")), "--ros-args",
+                                 "--params-file", mission_file]))
     n, k = scenario.n_agents, int(cfg["agents_per_process"])
     if k <= 1:
         exe = str(find_executable("swarm_agent", "agent_node"))
@@ -549,6 +552,9 @@ def run(argv: list[str] | None = None) -> int:
                             faults=bool(cfg["faults"]), network=bool(cfg["net"]))
         from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
+        if scenario.params.strategy == "decentralized" and int(cfg["agents_per_process"]) != 1:
+            raise ConfigError("--agents-per-process", "strategy 'decentralized' runs one agent per process through ROS "
+                              "(agent groups are not built for it)", "run with --agents-per-process 1")
         if cfg["net"] and cfg["faults"]:
             raise ConfigError("--net", "the network model runs without faults so far",
                               "drop the --fault options, or --net")

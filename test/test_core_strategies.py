@@ -117,7 +117,12 @@ def test_decentralized_fails_naming_the_split_when_the_range_is_too_short():
 
 
 @pytest.mark.parametrize("setting, extra, word", [
-    ("strategy=decentralized", [], "strategy"), ("msg_latency=0.01", [], "msg_latency"),
+    ("msg_latency=0.01", [], "msg_latency"),
+    ("strategy=decentralized", ["--rate", "1"], "lockstep only"),  # decentralized through ROS: lockstep only
+    ("strategy=decentralized", ["--fault", "kill:agent=1@20"], "--fault"),
+    ("strategy=decentralized", ["--net", "loss=0.1"], "plan_timing"),
+    ("strategy=decentralized", ["--agents-per-process", "3"], "--agents-per-process"),
+    ("strategy=decentralized", ["--set", "msg_latency=0.01"], "msg_latency"),
     ("strategy=centralized", ["--rate", "1"], "lockstep only"),  # centralized through ROS: lockstep only
     ("strategy=centralized", ["--robots", "standalone"], "lockstep only"),
     ("strategy=centralized", ["--fault", "kill:master@20"], "--fault"),
@@ -201,13 +206,15 @@ def test_experiment_worlds_lists_every_failure_with_its_reason(tmp_path):
     assert "(0/2 ok)" in table  # no successful run: no time, success 0/2
 
 
-def test_experiment_ros_refuses_a_strategy_the_nodes_do_not_run(tmp_path):
-    """``--ros`` with a headless-only baseline: the nodes' ConfigError, exit 2, nothing started or written."""
+def test_experiment_ros_refuses_a_mission_the_nodes_do_not_run(tmp_path):
+    """``--ros`` with a headless-only setting (a modelled message latency): the nodes' ConfigError, exit 2,
+    nothing started or written."""
     out = tmp_path / "r"
-    proc = _experiment(["--ros", "--strategies", "decentralized", "--out", str(out)], timeout=120)
+    proc = _experiment(["--ros", "--strategies", "decentralized", "--set", "msg_latency=0.01", "--out", str(out)],
+                       timeout=120)
     assert proc.returncode == 2, proc.stderr
     line = proc.stderr.strip().splitlines()[-1]
-    assert "strategy" in line and "decentralized" in line and "headless only" in line and "Fix:" in line
+    assert "msg_latency" in line and "headless model" in line and "Fix:" in line
     assert "Traceback" not in proc.stderr and not out.exists()
 
 
@@ -240,3 +247,135 @@ def test_a_cached_run_is_reused_only_by_the_code_that_made_it(tmp_path):
     assert experiment.code_version.__wrapped__(tree) != before  # a scenario edit is another version
     spec = {"strategy": "proposed", "scenario": "open_field", "agents": 3, "seed": 1, "overrides": {}}
     assert experiment.run_key(spec).endswith(f"__c{experiment.code_version()}")
+
+
+# --- the decentralized agent's own protocol (what each ROS agent runs) -------------------------------------------
+
+def _random_graph(rng, n, comm_range=9.0):
+    while True:
+        adj = comm_graph(rng.uniform(0, 20, (n, 2)), comm_range)
+        if len(components(adj)) == 1:
+            return adj
+
+
+def test_per_agent_consensus_equals_the_headless_iteration_bit_for_bit():
+    """N ConsensusAgents that only see their neighbours' messages end with average_consensus's values, bit for
+    bit, at its stopping round, after diameter more rounds (the stopping bits' flood)."""
+    from swarm_core.strategies.graph import ConsensusAgent, diameter
+
+    rng = np.random.default_rng(3)
+    for _ in range(150):
+        n = int(rng.integers(1, 9))
+        adj = _random_graph(rng, n)
+        x = rng.normal(size=(n, 2)) * rng.choice([1e-4, 1e-2, 1.0])
+        tol, max_rounds = 1e-3, int(rng.integers(1, 30))
+        head = average_consensus(x, adj, tol, max_rounds)
+        assert head.extra_rounds == diameter(adj)
+        agents = [ConsensusAgent(i, adj, x[i], "direct", tol, max_rounds) for i in range(n)]
+        while not all(a.done for a in agents):
+            out = {a.agent_id: a.outgoing() for a in agents}
+            for a in agents:
+                a.receive({j: out[j] for j in a.senders()})
+        for a in agents:
+            assert a.result is not None and a.round == head.rounds + head.extra_rounds
+            assert np.array_equal(a.result.values, head.values[a.agent_id])
+            assert a.result.rounds == head.rounds and a.result.agreed == head.agreed
+            assert a.modes == {j: "direct" for j in range(n)}  # every proposal mode reached every agent
+
+
+def test_per_agent_flood_learns_everything_in_the_headless_rounds_and_messages():
+    from swarm_core.strategies.graph import FloodAgent
+
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        n = int(rng.integers(1, 9))
+        adj = _random_graph(rng, n)
+        head = flood(adj, max_rounds=n + 1)
+        agents = [FloodAgent(i, adj, f"input {i}") for i in range(n)]
+        sent = []
+        while not all(a.done for a in agents):
+            out = {a.agent_id: a.outgoing() for a in agents}
+            sent.append(np.array([len(out[i]) if out[i] is not None else 0 for i in range(n)]))
+            for a in agents:
+                a.receive({j: out[j] for j in a.senders()})
+        assert len(sent) == head.rounds
+        for r, items in enumerate(head.sent_items):  # the ledger's counts: nothing new, nothing sent
+            assert np.array_equal(np.where(adj.any(axis=1), items, 0), sent[r])
+        assert all(a.known == {j: f"input {j}" for j in range(n)} for a in agents)
+
+
+def _fly_agents(s):
+    """Lockstep with N DecentralizedAgents that talk only through the messages handed over here (the world's
+    side of world_sim's decentralized barrier); returns (final phase, failure, steps, positions, messages)."""
+    from swarm_core.protocol import Schedule, distance_to_target, phase_in_force
+    from swarm_core.reasons import blocked_reason
+    from swarm_core.roles import AgentBrain, WorldModel
+    from swarm_core.strategies.decentralized_agent import DecentralizedAgent
+    from swarm_core.vocabulary import MissionPhase
+
+    p, n = s.params, s.n_agents
+    world = WorldModel(s, s.seed)
+    brains = [AgentBrain(i, p) for i in range(n)]
+    agents = [DecentralizedAgent(s, s.seed, i, brains[i]) for i in range(n)]
+    schedule = Schedule.of(p)
+    phase, failure, arrival, mode, plan_center, k, messages = MissionPhase.PLANNING, "", False, None, None, 0, 0
+    while not phase.ended and k < int(math.ceil(p.max_time / p.dt)):
+        ranges, _ = world.sense()
+        pos, st = world.positions, world.object_status()
+        dist = distance_to_target(s.target, st.center if st.loaded else None, plan_center, pos)
+        if phase == MissionPhase.TRANSPORTING and schedule.arrived(mode, dist):
+            arrival = True
+        v = np.array([b.command(pos) for b in brains])
+        for a in agents:
+            a.begin(k, pos, ranges[a.agent_id], dist)
+        while not all(a.done for a in agents):
+            out = {a.agent_id: a.outgoing() for a in agents}
+            for a in agents:
+                if not a.done:
+                    got = {}
+                    for j in a.senders():
+                        assert out[j] is not None and a.agent_id in out[j][3] and out[j][:2] == (a.stage, a.round)
+                        got[j] = out[j][2]
+                    a.receive(got)
+        outs = [a.outcome() for a in agents]
+        messages += sum(o.messages for o in outs)
+        assert len({(o.goals_seq, o.load_seq, o.master_term, o.region_seq, o.region_mode, o.failure)
+                    for o in outs}) == 1  # every agent decided the same
+        o = outs[0]
+        if o.failure or o.region_mode == "blocked":
+            failure = o.failure or blocked_reason(o.region_seq, p.strategy)
+            return MissionPhase.FAILED, failure, k, world.positions, messages
+        world.step(v)
+        k += 1
+        if o.goals_seq:
+            world.goals, plan_center = np.array([x.goal for x in outs]), o.plan_center
+        mode = o.region_mode or None
+        new = phase_in_force(phase, o.goals_seq, o.load_seq, o.master_term, arrival)
+        if new == MissionPhase.TRANSPORTING and phase != MissionPhase.TRANSPORTING:
+            world.load_object(o.plan_center)
+        phase = world.phase = new
+    return phase, failure, k, world.positions, messages
+
+
+@pytest.mark.parametrize("name, n, overrides", [
+    ("open_field", 3, {"target": [30, 30]}),
+    ("open_field", 4, {"comm_range": 9.0}),  # split at the plan
+    ("nonconvex_hexagon", 10, {"comm_range": 8.0})])  # split at the load
+def test_agents_deciding_from_messages_take_the_headless_trajectory(name, n, overrides):
+    """DecentralizedAgent (ROS's rules) vs DecentralizedCoordinator (headless): same steps, outcome, reason,
+    final positions bit for bit, and the messages they send are the ledger's."""
+    s = load_scenario(name, n_agents=n, overrides={"strategy": "decentralized", **overrides})
+    head = HeadlessMission(s).run()
+    phase, failure, steps, positions, messages = _fly_agents(s)
+    m = head.summary
+    assert (phase.label, failure, steps) == (m["final_phase"], m["failure_reason"], m["steps"])
+    assert np.array_equal(positions, head.trajectories["positions"][-1])
+    assert messages == m["coordination"]["messages"]
+
+
+def test_decentralized_ledger_counts_the_stopping_bits_rounds():
+    """Complete graph (diameter 1): a Phase 2 step is the scan round, the consensus round that finds agreement
+    and one more in which the agents learn that everyone agreed."""
+    s = load_scenario("open_field", n_agents=3, overrides={"strategy": "decentralized", "target": [30, 30]})
+    c = HeadlessMission(s, record_every=50).run().summary["coordination"]
+    assert c["decisions"]["step"]["rounds_max"] == 3 and c["decisions"]["step"]["rounds_mean"] == 3.0

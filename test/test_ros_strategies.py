@@ -1,4 +1,5 @@
-"""The baseline strategies through ROS (issue 9): ``centralized`` in lockstep agrees with its headless run.
+"""The baseline strategies through ROS (issue 9): ``centralized`` and ``decentralized`` in lockstep agree with
+their headless runs.
 
 * the pure parts: which strategy / mode the ROS nodes run (``check_ros_supported``), the centralized
   acceptance rules (no master, every plan from the central node), and that the goals the central node
@@ -9,7 +10,11 @@
   real launcher (world_sim, central_node, 3 agent_node processes) in its own session and ROS domain
   (``ros_harness.domain_id``), ended by its PID in a finally block; the run must agree with the headless
   one (times to 1e-9 s, steps, regions, outcome, and the goals the centre sent: N per period), the bag
-  must hold every ``/robot_<i>/goal``, and no node may be left behind.
+  must hold every ``/robot_<i>/goal``, and no node may be left behind;
+* ``decentralized``: the message conversions of its neighbour topics, and the same open_field run through
+  the launcher with no central node (world_sim and 3 agent_node processes): it must agree with the
+  headless run, with the same neighbour messages as the headless ledger, every round and decision in
+  the bag (the per-agent rules themselves are tested ROS-free in test_core_strategies.py).
 """
 
 from __future__ import annotations
@@ -42,19 +47,21 @@ def _params(**overrides):
     return load_scenario("open_field", n_agents=3, overrides=overrides).params
 
 
-def test_ros_runs_centralized_in_lockstep_only_and_refuses_decentralized():
+def test_ros_runs_the_baselines_in_lockstep_only():
     check_ros_supported(_params(strategy="centralized"), lockstep=True)
     check_ros_supported(_params(strategy="centralized"))  # mode not known yet (the node checks it later)
+    check_ros_supported(_params(strategy="decentralized"), lockstep=True)
     check_ros_supported(_params(strategy="proposed"), lockstep=False, faults=True)
-    for kwargs, field, words in (({"lockstep": False}, "strategy", "lockstep only"),
-                                 ({"lockstep": True, "faults": True}, "--fault", "proposed protocol only"),
-                                 ({"lockstep": True, "network": True}, "plan_timing", "step timing only")):
-        with pytest.raises(ConfigError) as err:
-            check_ros_supported(_params(strategy="centralized"), **kwargs)
-        assert err.value.field == field and words in str(err.value), str(err.value)
+    for strategy in ("centralized", "decentralized"):
+        for kwargs, field, words in (({"lockstep": False}, "strategy", "lockstep only"),
+                                     ({"lockstep": True, "faults": True}, "--fault", "proposed protocol only"),
+                                     ({"lockstep": True, "network": True}, "plan_timing", "step timing only")):
+            with pytest.raises(ConfigError) as err:
+                check_ros_supported(_params(strategy=strategy), **kwargs)
+            assert err.value.field == field and words in str(err.value), str(err.value)
     with pytest.raises(ConfigError) as err:
-        check_ros_supported(_params(strategy="decentralized"), lockstep=True)
-    assert "headless only" in str(err.value)
+        check_ros_supported(_params(strategy="decentralized", msg_latency=0.01), lockstep=True)
+    assert err.value.field == "msg_latency"
 
 
 def test_centralized_admission_has_no_master_and_only_central_plans():
@@ -109,6 +116,65 @@ def test_compare_checks_the_goals_the_centre_sent():
     assert experiment_ros.compare(head, dict(head, agent_goal_messages=27))[0].startswith("agent_goal_messages")
     assert experiment_ros.compare(head, dict(head))[0].startswith("agent_goal_messages")  # none in the bag
     assert experiment_ros.compare(dict(head, strategy="proposed"), dict(head)) == []  # not counted for proposed
+
+
+def test_compare_checks_the_decentralized_neighbour_messages():
+    head = {"strategy": "decentralized", "reached_target": True, "steps": 10, "coordination": {"messages": 40}}
+    assert experiment_ros.compare(head, dict(head, neighbour_messages=40)) == []
+    assert experiment_ros.compare(head, dict(head, neighbour_messages=38))[0].startswith("neighbour_messages")
+    assert experiment_ros.compare(head, dict(head))[0].startswith("neighbour_messages")  # none in the bag
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_neighbour_messages_carry_the_agents_payloads_exactly():
+    """swarm_agent.decentral_role's message conversions lose nothing (float64 poses, ranges, centres), through CDR."""
+    from rclpy.serialization import deserialize_message, serialize_message  # noqa: PLC0415
+    from swarm_agent.decentral_role import consensus_to_msg, flood_to_msg, msg_to_consensus, msg_to_flood  # noqa: PLC0415
+    from swarm_msgs.msg import ConsensusState, NeighbourFlood  # noqa: PLC0415
+
+    def cdr(msg, typ):
+        return deserialize_message(serialize_message(msg), typ)
+
+    rng = np.random.default_rng(2)
+    scan = {0: (rng.normal(size=2), rng.uniform(0, 10, 8)), 2: (rng.normal(size=2), rng.uniform(0, 10, 8))}
+    msg = cdr(flood_to_msg(5, 250_000_000, 1, "scan", 1, [0, 2], scan), NeighbourFlood)
+    assert (msg.step, msg.agent_id, msg.kind, msg.round, list(msg.to)) == (5, 1, "scan", 1, [0, 2])
+    got = msg_to_flood(msg, 8)
+    assert sorted(got) == [0, 2] and all(np.array_equal(got[j][0], scan[j][0]) and np.array_equal(got[j][1], scan[j][1])
+                                         for j in scan)
+    flags = cdr(flood_to_msg(5, 250_000_000, 1, "load", 2, [0], {1: True, 0: True}), NeighbourFlood)
+    assert msg_to_flood(flags, 8) == {0: True, 1: True}
+    cons = {"round": 4, "x": rng.normal(size=2), "modes": {0: "direct", 2: "boundary"}, "agree": {2: {0, 1}, 3: {1}}}
+    back = msg_to_consensus(cdr(consensus_to_msg(5, 250_000_000, 1, 4, [0, 2], cons, 3), ConsensusState), 3)
+    assert back["round"] == 4 and np.array_equal(back["x"], cons["x"]) and back["modes"] == cons["modes"]
+    assert back["agree"] == cons["agree"]
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_decentralized_through_ros_lockstep_agrees_with_headless(tmp_path):
+    """No central node, no master: 3 agent processes flood, plan, propose and agree among themselves."""
+    from ros_harness import domain_id
+    from swarm_core.results.report_data import open_bag
+
+    out = tmp_path / "exp"
+    stdout, r = experiment_ros_row(["--strategies", "decentralized", "--agents", "3", "--scenarios", "open_field",
+                                    "--seeds", "1", "--set", "target=[30, 30]"],  # 41 s of sim, 64 circles
+                                   out, domain_id(88))
+    assert r["steps"] > 800
+    assert "| decentralized | open_field | 3 | 1 | arrived | arrived |" in stdout
+    run = next(p for p in (out / "ros").iterdir() if p.is_dir())
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["strategy"] == "decentralized" and summary["master_id"] == -1 and summary["regions"] == 64
+    bag = open_bag(run / "bag")
+    for i in range(3):  # every agent's rounds and decisions are in the bag; nothing on the central topics
+        assert bag.topics[f"/robot_{i}/decision"].message_count == summary["steps"]
+        assert bag.topics[f"/robot_{i}/flood"].msgtype == "swarm_msgs/msg/NeighbourFlood"
+        assert bag.topics[f"/robot_{i}/consensus"].message_count > 0
+    assert "/swarm/goals" not in bag.topics or bag.topics["/swarm/goals"].message_count == 0
+    logs = list((out / "ros").glob("*.launcher.txt"))
+    pids = child_pids(logs[0].read_text())
+    assert len(pids) == 4, logs[0].read_text()[-2000:]  # world_sim and 3 agents: no central node
+    assert not [p for p in pids if pid_alive(p)], "node processes left behind"
 
 
 @pytest.mark.usefixtures("ros_workspace")

@@ -20,6 +20,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CommandTrajectory.msg"
   "msg/PathKnot.msg"
   "msg/AgentGoal.msg"
+  "msg/NeighbourFlood.msg"
+  "msg/ConsensusState.msg"
+  "msg/AgentDecision.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -18,6 +18,11 @@ after the Phase 1 plan on, step k waits for its own ``/robot_<i>/goal`` stamped 
 node's goal for it, ``swarm_msgs/AgentGoal``) and takes it (:meth:`AgentBrain.take_goal`) instead of
 applying goals and regions itself; it senses and commands as above, and is never the master.
 
+Strategy ``decentralized`` (lockstep only, README "Baselines"): no central node and no master. The agent
+decides itself (:class:`~swarm_agent.decentral_role.DecentralRole`): step k applies what it decided at
+step k - 1, senses, commands, then runs the step's rounds with its neighbours (``/robot_<i>/flood``,
+``/robot_<i>/consensus``) and publishes its decision (``/robot_<i>/decision``, its step ack).
+
 Outside lockstep (real robots, ``lockstep:=false``) the node acts on each new ``/swarm/poses``
 sample (at most once per dt of sample time; after a stall, on the newest one queued, with every plan
 queued before it) with the latest data instead; plans switch over at their stamp + ``plan_latency``
@@ -65,6 +70,7 @@ from swarm_ros.node_common import check_positive, declare_mission, default_sim_t
 from swarm_ros.qos import AGENT_GOAL_QOS, AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
 from swarm_ros.step_cache import StepCache
 
+from swarm_agent.decentral_role import DecentralRole
 from swarm_agent.map_replica import MapReplica
 from swarm_agent.master_role import MasterRole
 
@@ -148,6 +154,9 @@ class AgentNode(Node):
         check_ros_supported(self.params, lockstep=self.lockstep)  # centralized: lockstep only
         #: strategy centralized: execute the central node's goal of every period (/robot_<i>/goal)
         self.central_plans = self.params.strategy == "centralized"
+        if self.params.strategy == "decentralized" and self.sensing_source != "simulated":
+            raise ConfigError("sensing_source", f"'{self.sensing_source}' with strategy decentralized: its agents "
+                              "flood their simulated scans", "use sensing_source simulated, or another strategy")
         self.resend_period = check_positive("scan_resend_period", self.declare_parameter("scan_resend_period", 1.0).value,
                                             "pass scan_resend_period:=1.0 (wall seconds)")
         latency = float(self.declare_parameter("plan_latency", -1.0).value)
@@ -250,6 +259,11 @@ class AgentNode(Node):
         #: lockstep: the first step waits until cmd_vel's writer has matched its subscribers (the sim):
         #: a volatile command published before that is lost (swarm_ros.matched)
         self._cmd_gate = MatchGate(self, self._cmd_pub, open=not self.lockstep)
+        #: strategy decentralized: the agent's own decisions and its rounds with its neighbours
+        self.decentral: DecentralRole | None = None
+        if self.params.strategy == "decentralized":
+            self.decentral = DecentralRole(self, self.scenario, int(self.scenario.seed), self.agent_id, self.brain,
+                                           on_done=lambda _step: self._try_step())
         self._startup_timer = None
         self._last_drain = -float("inf")
         self._started_wall = time.monotonic()
@@ -281,6 +295,8 @@ class AgentNode(Node):
 
     def destroy_node(self) -> None:
         self.admission.destroy()
+        if self.decentral is not None:
+            self.decentral.destroy()
         try:
             self.net.write_report(self.net_report_dir)
         except OSError as exc:
@@ -589,6 +605,8 @@ class AgentNode(Node):
             return False
         if self.timed and not self._ready_timed(status):
             return False
+        if self.decentral is not None:  # it holds its own plans; the step before must be decided
+            return not self.decentral.busy and self._cmd_gate.ready() and self._sensor is not None
         if self.central_plans:
             due = self._goal_due(status)
             if due is not None and due not in self._own_goals:
@@ -631,6 +649,9 @@ class AgentNode(Node):
             return
         stamp_ns = convert.stamp_to_ns(status.header.stamp)
         positions = self._poses[stamp_ns]
+        if self.decentral is not None:
+            self._do_step_decentral(step, status, stamp_ns, positions)
+            return
         if self.central_plans:
             self._take_own_goal(status)
         else:
@@ -651,6 +672,27 @@ class AgentNode(Node):
         if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+
+    def _do_step_decentral(self, step: int, status: MissionStatus, stamp_ns: int, positions: np.ndarray) -> None:
+        """Decentralized: sense, command with what it decided before, then the step's rounds (DecentralRole)."""
+        assert self.decentral is not None and self._sensor is not None  # _ready
+        ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
+        scan = convert.ranges_to_scan(ranges, convert.ns_to_stamp(stamp_ns), self.agent_id, self.params.beta,
+                                      self.params.sensor_range, scan_time=self.params.dt)
+        if self._scan_pub is not None:
+            self._scan_pub.publish(scan)
+        self._command(positions, stamp_ns)
+        self.last_step = step
+        self.steps_done += 1
+        self._last_scan = scan
+        self._resends = 0
+        self._last_progress = time.monotonic()
+        if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED):
+            if not self._ended_logged:
+                self._ended_logged = True
+                self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+            return
+        self.decentral.on_step(step, stamp_ns, positions, ranges, float(status.distance_to_target))
 
     def _take_own_goal(self, status: MissionStatus) -> None:
         """Centralized: execute the central node's goal for this step (stamped t_{k-1}, :meth:`_goal_due`)."""
@@ -854,7 +896,7 @@ class AgentNode(Node):
                 waits.append(f"the {topics.goal_topic(self.agent_id)} stamped {due * 1e-9:.2f} s")
             for name, seq, have in (("goals", status.goals_seq, self._goal_plans), ("region", status.region_seq,
                                     self._regions), ("master", status.master_term, self._designations)):
-                if seq and seq not in have and not self.central_plans:
+                if seq and seq not in have and not self.central_plans and self.decentral is None:
                     waits.append(f"/swarm/{name} {seq}")
             if (self.master is not None and not self.master.active and status.master_term >= self.master.term
                     and (self._map_points is None
@@ -862,6 +904,8 @@ class AgentNode(Node):
                 waits.append(f"the {topics.MAP_POINTS} of the goals in force")
         if self.master is not None and self.master.active:
             waits.extend(self.master.waits())
+        if self.decentral is not None:
+            waits.extend(self.decentral.waits())
         if self.sensing_source == "simulated" and self._sensor is None:
             waits.append(f"the {topics.OBSTACLES} map")
         if not self._cmd_gate.ready():

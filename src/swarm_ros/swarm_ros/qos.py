@@ -19,6 +19,10 @@
 * ``AGENT_GOAL_QOS`` ``/robot_<i>/goal`` (strategy centralized: the central node's goal for agent i every
   period): reliable, transient local, depth 10. Every goal must arrive, and one sent before the agent's
   reader matched is still delivered (the writer keeps the last 10; lockstep has at most 2 outstanding).
+* ``NEIGHBOUR_QOS`` ``/robot_<i>/flood`` and ``/robot_<i>/consensus`` (strategy decentralized: the rounds an
+  agent sends its neighbours inside a held lockstep step): reliable, transient local, depth 50, so no
+  round is lost, one sent before a reader matched included (a sender is at most one round ahead).
+  ``/robot_<i>/decision`` (an agent's decided state, its step ack) uses ``AGENT_GOAL_QOS``.
 * ``ACK_QOS`` step acks: reliable, volatile, depth 100; also ``/swarm/rejections`` (``EVENTS_QOS``).
 
 Recorder side (``world_sim``'s raw subscriptions, deep queues so a burst loses nothing):
@@ -64,6 +68,7 @@ LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
 ACK_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
 AGENT_GOAL_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
+NEIGHBOUR_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
 EVENTS_QOS = ACK_QOS
 RECORD_LATCHED_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
 #: ``/swarm/map_delta``: every delta of the master's map, reliable, transient local, deep (map_replica.py)

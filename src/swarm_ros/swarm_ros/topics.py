@@ -99,6 +99,23 @@ def goal_topic(agent_id: int) -> str:
     return f"/{robot_ns(agent_id)}/goal"
 
 
+def flood_topic(agent_id: int) -> str:
+    """``/robot_<i>/flood``: swarm_msgs/NeighbourFlood, agent ``i``'s flood rounds to its neighbours (strategy
+    ``decentralized``: Phase 1 scans and flags, the Phase 2 scan round)."""
+    return f"/{robot_ns(agent_id)}/flood"
+
+
+def consensus_topic(agent_id: int) -> str:
+    """``/robot_<i>/consensus``: swarm_msgs/ConsensusState, agent ``i``'s consensus rounds (strategy ``decentralized``)."""
+    return f"/{robot_ns(agent_id)}/consensus"
+
+
+def decision_topic(agent_id: int) -> str:
+    """``/robot_<i>/decision``: swarm_msgs/AgentDecision, what agent ``i`` holds from the next step (strategy
+    ``decentralized``; its step ack, world_sim's barrier waits for it)."""
+    return f"/{robot_ns(agent_id)}/decision"
+
+
 def odom_topic(agent_id: int) -> str:
     """``/robot_<i>/odom``: nav_msgs/Odometry of agent ``i`` (``world`` -> ``robot_<i>/base_link``)."""
     return f"/{robot_ns(agent_id)}/odom"

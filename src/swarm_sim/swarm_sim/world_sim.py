@@ -24,7 +24,12 @@ Modes (parameter ``mode``):
     step-k ``/swarm/step_ack`` of the planner in charge and every plan that ack names (and, briefly,
     every step-k scan, so the bag misses nothing); then integrate to t_{k+1}. Strategy ``centralized``:
     the central node stays the planner in charge all the way (its Phase 2 start names no master), and
-    the barrier also waits for its N ``/robot_<i>/goal`` stamped t_k (recorded in the bag).
+    the barrier also waits for its N ``/robot_<i>/goal`` stamped t_k (recorded in the bag). Strategy
+    ``decentralized`` (no central node, ``expect_central:=false``): no planner acks; the barrier waits for
+    the N ``/robot_<i>/decision`` of step k (each agent's ack, sent once its rounds with its neighbours are
+    over), checks they agree, fails the mission with their failure reason or a blocked circle, and takes
+    what they hold from k + 1 (each agent's own goal, the load centre, the Phase 2 start, the region mode);
+    the agents' ``/robot_<i>/flood`` and ``/robot_<i>/consensus`` rounds are recorded in the bag.
 ``realtime``
     A wall-clock timer steps the world every ``dt / rate`` wall seconds. Over the period starting
     at t_k each robot runs the sample in force of its agent's newest command trajectory
@@ -67,6 +72,7 @@ from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
+from swarm_core.admission import NO_MASTER
 from swarm_core.command_trajectory import TrajectoryFollower
 from swarm_core.errors import ConfigError
 from swarm_core.launch_defaults import WORLD_SIM as SIM_DEFAULTS
@@ -79,7 +85,7 @@ from swarm_core.roles import WorldModel
 from swarm_core.scenario import Scenario
 from swarm_core.strategies import check_ros_supported
 from swarm_core.vocabulary import CENTRAL, REGION_MODES, MissionPhase, agent_name
-from swarm_msgs.msg import (AgentGoal, CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
+from swarm_msgs.msg import (AgentDecision, AgentGoal, CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, ObjectState, ObstacleMap,
                             Rejection, StepAck, VirtualRegion)
 from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
@@ -131,7 +137,7 @@ def _endpoint_owners(namespace: str, name: str) -> list[str]:
 class _Barrier:
     """What the lockstep barrier of one step still waits for (filled by the recorder hooks)."""
 
-    __slots__ = ("step", "stamp_ns", "cmds", "n_cmds", "scans", "goals", "ack", "ready_since")
+    __slots__ = ("step", "stamp_ns", "cmds", "n_cmds", "scans", "goals", "decisions", "ack", "ready_since")
 
     def __init__(self, n: int) -> None:
         self.step = -1
@@ -140,6 +146,7 @@ class _Barrier:
         self.n_cmds = 0  # agents whose step command is in (NaN rows of cmds are the others)
         self.scans = np.zeros(n, dtype=bool)
         self.goals = np.zeros(n, dtype=bool)  # centralized: the central node's /robot_<i>/goal of this step
+        self.decisions: list[AgentDecision | None] = [None] * n  # decentralized: every agent's decision of this step
         self.ack: StepAck | None = None
         self.ready_since: float | None = None
 
@@ -150,6 +157,7 @@ class _Barrier:
         self.n_cmds = 0
         self.scans[:] = False
         self.goals[:] = False
+        self.decisions = [None] * len(self.decisions)
         self.ack = None
         self.ready_since = None
 
@@ -233,6 +241,8 @@ class WorldSimNode(Node):
         # rejected ones are published on /swarm/rejections and so marked in the bag
         #: strategy centralized: the central node plans all the way and sends every agent its goal each period
         self.central_plans = p.strategy == "centralized"
+        #: strategy decentralized: no central node, no master; every agent decides and acks its own step
+        self.decentral = p.strategy == "decentralized"
         self.admission = Admission(self, self.n, key=self.swarm_key, on_reject=self._on_rejected,
                                    central_plans=self.central_plans,
                                    master_timeout_s=p.master_timeout if self.mode == "lockstep" else self.rt_master_timeout,
@@ -340,6 +350,11 @@ class WorldSimNode(Node):
             if self.central_plans:
                 subs.append((topics.goal_topic(i), "swarm_msgs/msg/AgentGoal", RECORD_LATCHED_QOS,
                              lambda _t, data, _ns, i=i: self._on_agent_goal(i, data)))
+            if self.decentral:
+                subs += [(topics.decision_topic(i), "swarm_msgs/msg/AgentDecision", RECORD_LATCHED_QOS,
+                          lambda _t, data, _ns, i=i: self._on_decision(i, data)),
+                         (topics.flood_topic(i), "swarm_msgs/msg/NeighbourFlood", RECORD_LATCHED_QOS, None),
+                         (topics.consensus_topic(i), "swarm_msgs/msg/ConsensusState", RECORD_LATCHED_QOS, None)]
             if self.mode == "realtime":  # agents send trajectories only in real time
                 subs.append((topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_RELIABLE_QOS,
                              lambda _t, data, _ns, i=i: self._on_trajectory(i, data)))
@@ -505,6 +520,15 @@ class WorldSimNode(Node):
         """Centralized: the central node's goal for agent ``i``; the barrier waits for the N of its step."""
         if self.mode == "lockstep" and not self.barrier.goals[i] and read_stamp(data, AgentGoal) == self.barrier.stamp_ns:
             self.barrier.goals[i] = True
+            self._try_advance()
+
+    def _on_decision(self, i: int, data: bytes) -> None:
+        """Decentralized: agent ``i``'s decision of a step (its ack); the barrier waits for the N of its step."""
+        if self.mode != "lockstep":
+            return
+        msg = deserialize_message(data, AgentDecision)
+        if int(msg.step) == self.barrier.step and self.barrier.decisions[i] is None:
+            self.barrier.decisions[i] = msg
             self._try_advance()
 
     def _on_goals(self, _topic: str, data: bytes, _ns: int) -> None:
@@ -690,6 +714,9 @@ class WorldSimNode(Node):
             acting = self._acting()
             if np.isnan(b.cmds[acting]).any():
                 return
+        if self.decentral:
+            self._try_advance_decentral(b)
+            return
         planner = self._planner_in_charge()
         if b.ack is None and (self.faults.claim is not None or self.faults.planner_acts(planner)):
             return
@@ -710,15 +737,8 @@ class WorldSimNode(Node):
             if self.schedule.region_blocked(REGION_MODES[self.regions[seq][2]]):
                 self._finish_failed(blocked_reason(seq, self.params.strategy))
                 return
-        if not b.scans[acting].all():
-            now = time.monotonic()
-            if b.ready_since is None:
-                b.ready_since = now
-            if now - b.ready_since < self.scan_grace:
-                return  # the watchdog timer re-checks
-            self.dropped_scans += int((~b.scans[acting]).sum())
-            self.get_logger().warning(f"step {b.step}: scans of robot(s) {np.flatnonzero(~b.scans).tolist()} "
-                                      "did not reach the recorder (best effort); going on", throttle_duration_sec=5.0)
+        if not self._scans_in(b, acting):
+            return
         if named["master"] > self.in_force["master"] and not self._master_ack_ready(named["master"]):
             return
         if b.ack is not None:
@@ -731,6 +751,68 @@ class WorldSimNode(Node):
             cmds = np.nan_to_num(b.cmds, nan=0.0)
             velocities = self.world.passive_velocities(cmds, [i for i in range(self.n) if i not in set(acting)])
         self._advance(velocities, named)
+
+    def _scans_in(self, b: _Barrier, acting: list[int]) -> bool:
+        """Every acting agent's step scan is in the bag, or the grace for best-effort scans is over."""
+        if not b.scans[acting].all():
+            now = time.monotonic()
+            if b.ready_since is None:
+                b.ready_since = now
+            if now - b.ready_since < self.scan_grace:
+                return False  # the watchdog timer re-checks
+            self.dropped_scans += int((~b.scans[acting]).sum())
+            self.get_logger().warning(f"step {b.step}: scans of robot(s) {np.flatnonzero(~b.scans).tolist()} "
+                                      "did not reach the recorder (best effort); going on", throttle_duration_sec=5.0)
+        return True
+
+    def _try_advance_decentral(self, b: _Barrier) -> None:
+        """Decentralized barrier: the N decisions of step k are in and agree; a failure or a blocked circle ends
+        the mission (the headless reasons), else step k is integrated and what they hold is in force from k + 1."""
+        if any(d is None for d in b.decisions):
+            return
+        ds: list[AgentDecision] = [d for d in b.decisions if d is not None]
+        keys = {(d.goals_seq, d.load_seq, d.master_term, d.region_seq, d.region_mode, d.failure) for d in ds}
+        if len(keys) != 1:
+            self._finish_failed(f"the decentralized agents disagree at step {b.step}: "
+                                f"(goals, load, start, region seq, mode, failure) {sorted(keys)}")
+            return
+        d0 = ds[0]
+        if d0.failure:
+            self._finish_failed(str(d0.failure))
+            return
+        if int(d0.region_seq) > self.in_force["region"] and \
+                self.schedule.region_blocked(REGION_MODES[int(d0.region_mode)]):
+            self._finish_failed(blocked_reason(int(d0.region_seq), self.params.strategy))
+            return
+        if not self._scans_in(b, self._all_ids):
+            return
+        self.faults.health.commanded(b.step)
+        self._advance(b.cmds, dict(self.in_force), decisions=ds)
+
+    def _apply_decisions(self, ds: list[AgentDecision]) -> None:
+        """Decentralized: what the agents decided at step k is in force from k + 1 (each agent's own goal)."""
+        d0, f = ds[0], self.in_force
+        f.update(goals=int(d0.goals_seq), region=int(d0.region_seq), load=int(d0.load_seq), master=int(d0.master_term))
+        if d0.goals_seq:
+            self.goals = np.array([[d.goal.x, d.goal.y] for d in ds], dtype=np.float64)
+            self.plan_center = np.array([d0.plan_center.x, d0.plan_center.y], dtype=np.float64)
+            self.world.goals = self.goals.copy()
+        if d0.region_seq and int(d0.region_seq) not in self.regions:
+            centres = np.array([[d.center.x, d.center.y] for d in ds], dtype=np.float64)
+            self.regions[int(d0.region_seq)] = (centres.mean(axis=0), float(self.params.r_c), int(d0.region_mode))
+        self.applied_region = int(d0.region_seq)
+        if d0.load_seq and self.plan_center is not None:
+            self.loads.setdefault(1, self.plan_center.copy())
+        if d0.master_term:
+            self.designations.setdefault(1, NO_MASTER)
+            self.master_id = NO_MASTER
+        phase = phase_in_force(self.phase, f["goals"], load_counts(f["load"], self._replan_load), f["master"],
+                               self.arrival_decided)
+        if phase == MissionPhase.TRANSPORTING and self.phase != MissionPhase.TRANSPORTING:
+            assert self.plan_center is not None  # TRANSPORTING needs the plan in force
+            self.world.load_object(self.plan_center)
+        self.phase = phase
+        self.world.phase = phase
 
     def _acting(self) -> list[int]:
         """The agents the barrier waits for at this step (all, unless faults silenced some)."""
@@ -750,8 +832,10 @@ class WorldSimNode(Node):
             return False
         return self._subs[topics.STEP_ACK].get_publisher_count() >= len(infos)
 
-    def _advance(self, velocities: np.ndarray, named: dict[str, int]) -> None:
-        """Integrate step k to t_{k+1}; check object and collisions; publish step k+1."""
+    def _advance(self, velocities: np.ndarray, named: dict[str, int],
+                 decisions: list[AgentDecision] | None = None) -> None:
+        """Integrate step k to t_{k+1}; check object and collisions; publish step k+1 (plans in force from
+        ``named``, or the decentralized agents' ``decisions``)."""
         self.world.step(velocities)
         st = self.world.object_status()
         if st.broken:
@@ -761,7 +845,10 @@ class WorldSimNode(Node):
             m = self.world.metrics
             self._finish_failed(collision_reason(m.obstacle_collision_agents, m.agent_collision_pairs, self.world.t))
             return
-        self._apply_plans_in_force(named)
+        if decisions is not None:
+            self._apply_decisions(decisions)
+        else:
+            self._apply_plans_in_force(named)
         self._begin_step()
 
     def _realtime_tick(self) -> None:
@@ -890,7 +977,9 @@ class WorldSimNode(Node):
         if self.mode == "lockstep" and now - self.step_started_wall > self.step_timeout:
             b = self.barrier
             silent = [agent_name(i) for i in self._acting() if np.isnan(b.cmds[i, 0])]
-            if b.ack is None:
+            if self.decentral:
+                silent += [f"{agent_name(i)} (no decision)" for i in self._acting() if b.decisions[i] is None]
+            elif b.ack is None:
                 silent.append(f"{self._planner_in_charge()} (no step ack)")
             self._finish_failed(f"node died or stalled: no progress for {self.step_timeout:.0f} s at step {b.step}; "
                                 f"waiting for {', '.join(silent[:8]) or 'plans named in the ack'}")

@@ -179,6 +179,11 @@ def _formation_errors_phase2(run: RunData, steps: np.ndarray, dt: float | None,
             continue
         shift = region_shift(plan.center, regions.get(int(run.region_seq[i])))
         pairs.append((run.positions[pose_step[k + 1]], plan.goals + shift))
+    return _pair_errors(pairs, max_shape_steps)
+
+
+def _pair_errors(pairs: list[tuple[np.ndarray, np.ndarray]], max_shape_steps: int) -> tuple[float | None, float | None]:
+    """Means of E and E_s over ``(p(t_{k+1}), Omega(k))`` pairs, ``(N, 2)`` m each."""
     if not pairs:
         return None, None
     errors = [float(np.mean(np.hypot(*(p - g).T))) for p, g in pairs]
@@ -214,8 +219,47 @@ def summary_from_bag(path: str | Path, dt: float | None = None) -> dict[str, Any
     source = open_bag(path)
     present = [t for t in REPORT_TOPICS if t in source.topics]
     msgs = ((raw.topic, raw.log_time_ns * 1e-9, source.decode(raw)) for raw in source.iter_admitted(present))
-    out = summary_from_run(run_data_from_messages(msgs, source=str(source.path)), dt)
+    run = run_data_from_messages(msgs, source=str(source.path))
+    out = summary_from_run(run, dt)
     goal_topics = sorted(t for t in source.topics if AGENT_GOAL_TOPIC.fullmatch(t))
     if goal_topics:
         out["agent_goal_messages"] = int(sum(source.topics[t].message_count for t in goal_topics))
+    decision_topics = sorted(t for t in source.topics if DECISION_TOPIC.fullmatch(t))
+    if decision_topics:
+        out.update(_decentralized_figures(source, run, decision_topics, dt if dt is not None else infer_dt(run.status_t)))
+    return out
+
+
+#: The decentralized strategy's topics: each agent's decision (its step ack) and its rounds to its neighbours.
+DECISION_TOPIC = re.compile(r"/robot_\d+/decision")
+NEIGHBOUR_TOPIC = re.compile(r"/robot_\d+/(flood|consensus)")
+
+
+def _decentralized_figures(source: Any, run: RunData, decision_topics: list[str], dt: float | None,
+                           max_shape_steps: int = 2000) -> dict[str, Any]:
+    """A decentralized run's bag: the goals and regions are the agents' decisions (``/robot_<i>/decision``, each
+    agent's own goal from k + 1), not /swarm/goals and /swarm/region; so ``regions`` (the circles decided: the
+    Phase 1 circle and every Phase 2 one), the Phase 2 formation errors (each agent against its own goal), and
+    ``neighbour_messages``: the messages of the agents' rounds, one per receiver (``to``), the headless
+    ``coordination.messages`` of that strategy."""
+    n = run.n_agents
+    goals: dict[int, np.ndarray] = {}
+    regions = 0
+    for _raw, msg in source.iter_decoded(decision_topics):
+        row = goals.setdefault(int(msg.step), np.full((n, 2), np.nan))
+        row[int(msg.agent_id)] = (msg.goal.x, msg.goal.y)
+        regions = max(regions, int(msg.region_seq))
+    sent = sum(len(msg.to) for _raw, msg in source.iter_decoded(sorted(t for t in source.topics
+                                                                       if NEIGHBOUR_TOPIC.fullmatch(t))))
+    out: dict[str, Any] = {"regions": regions, "neighbour_messages": int(sent), "master_id": -1}
+    if dt is None or run.pose_t.size == 0 or run.status_t.size == 0:
+        return out
+    steps = np.rint(run.status_t / dt).astype(np.int64)
+    pose_step = {int(k): i for i, k in enumerate(np.rint(run.pose_t / dt).astype(np.int64))}
+    last: dict[int, int] = {}
+    for i, k in enumerate(steps):
+        last[int(k)] = i
+    pairs = [(run.positions[pose_step[k + 1]], goals[k - 1]) for k, i in sorted(last.items())
+             if run.phase[i] == TRANSPORTING and (k + 1) in pose_step and (k - 1) in goals]
+    out["mean_formation_error_phase2"], out["mean_shape_error_phase2"] = _pair_errors(pairs, max_shape_steps)
     return out

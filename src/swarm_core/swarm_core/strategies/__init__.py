@@ -15,10 +15,10 @@ from swarm_core.strategies.base import Coordinator, Phase2Step
 
 __all__ = ["STRATEGIES", "ROS_STRATEGIES", "LOCKSTEP_ONLY_STRATEGIES", "Coordinator", "Phase2Step", "make_coordinator", "check_ros_supported"]
 
-#: The strategies the ROS nodes run (README "Baselines"); ``decentralized`` is headless only so far.
-ROS_STRATEGIES = ("proposed", "centralized")
+#: The strategies the ROS nodes run (README "Baselines").
+ROS_STRATEGIES = ("proposed", "centralized", "decentralized")
 #: Of those, the ones built for the lockstep protocol only (``--rate 0``, world_sim, no faults, step timing).
-LOCKSTEP_ONLY_STRATEGIES = ("centralized",)
+LOCKSTEP_ONLY_STRATEGIES = ("centralized", "decentralized")
 
 
 def make_coordinator(scenario: Scenario, seed: int) -> Coordinator:
@@ -38,8 +38,8 @@ def make_coordinator(scenario: Scenario, seed: int) -> Coordinator:
 def check_ros_supported(params: Params, lockstep: bool | None = None, faults: bool = False,
                         network: bool = False) -> None:
     """Raise :class:`ConfigError` for a mission the ROS nodes cannot run as asked, instead of silently
-    running something else: a strategy the nodes do not implement (``decentralized``: headless only), a
-    lockstep-only strategy (``centralized``) in real time (``lockstep`` False; None = not known here, the
+    running something else: a strategy the nodes do not implement, a
+    lockstep-only strategy (``centralized``, ``decentralized``) in real time (``lockstep`` False; None = not known here, the
     node checks it once it has read its ``lockstep`` parameter), with injected ``faults``, or with timed
     plans or a ``network`` model (``--net``); or a modelled ``msg_latency`` (a ROS run has its real network; the model
     is for the headless runner)."""
