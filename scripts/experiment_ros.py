@@ -189,5 +189,6 @@ def run(specs: list[dict], out: Path, domain_id: int | None, run_key: Callable[[
         for d in r["differences"]:
             lines.append(f"\n- {r['strategy']} {r['scenario']} N={r['agents']} s={r['seed']}: {d}")
     text = "\n".join(lines) + (f"\n\nTolerance: outcome, reason, object, collisions, steps, regions and master equal; "
-                               f"times to {TIME_TOL:g} s; max_strain relative 1e-9; centralized: goals sent by the centre equal.\n")
+                               f"times to {TIME_TOL:g} s; max_strain relative 1e-9; centralized: goals sent by the centre equal; "
+                               "decentralized: neighbour messages equal.\n")
     return rows, text
