@@ -552,9 +552,6 @@ def run(argv: list[str] | None = None) -> int:
                             faults=bool(cfg["faults"]), network=bool(cfg["net"]))
         from swarm_core.timed_plan import check_ros_timing  # noqa: PLC0415
         check_ros_timing(scenario.params, lockstep=float(cfg["rate"]) == 0 and not standalone)
-        if scenario.params.strategy == "decentralized" and int(cfg["agents_per_process"]) != 1:
-            raise ConfigError("--agents-per-process", "strategy 'decentralized' runs one agent per process through ROS "
-                              "(agent groups are not built for it)", "run with --agents-per-process 1")
         if cfg["net"] and cfg["faults"]:
             raise ConfigError("--net", "the network model runs without faults so far",
                               "drop the --fault options, or --net")

@@ -121,7 +121,6 @@ def test_decentralized_fails_naming_the_split_when_the_range_is_too_short():
     ("strategy=decentralized", ["--rate", "1"], "lockstep only"),  # decentralized through ROS: lockstep only
     ("strategy=decentralized", ["--fault", "kill:agent=1@20"], "--fault"),
     ("strategy=decentralized", ["--net", "loss=0.1"], "plan_timing"),
-    ("strategy=decentralized", ["--agents-per-process", "3"], "--agents-per-process"),
     ("strategy=decentralized", ["--set", "msg_latency=0.01"], "msg_latency"),
     ("strategy=centralized", ["--rate", "1"], "lockstep only"),  # centralized through ROS: lockstep only
     ("strategy=centralized", ["--robots", "standalone"], "lockstep only"),

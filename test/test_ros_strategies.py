@@ -14,7 +14,8 @@ their headless runs.
 * ``decentralized``: the message conversions of its neighbour topics, and the same open_field run through
   the launcher with no central node (world_sim and 3 agent_node processes): it must agree with the
   headless run, with the same neighbour messages as the headless ledger, every round and decision in
-  the bag (the per-agent rules themselves are tested ROS-free in test_core_strategies.py).
+  the bag (the per-agent rules themselves are tested ROS-free in test_core_strategies.py); and open_field
+  N = 4 in two agent_group processes of 2 (target (20, 20)), equal to headless.
 """
 
 from __future__ import annotations
@@ -175,6 +176,28 @@ def test_decentralized_through_ros_lockstep_agrees_with_headless(tmp_path):
     pids = child_pids(logs[0].read_text())
     assert len(pids) == 4, logs[0].read_text()[-2000:]  # world_sim and 3 agents: no central node
     assert not [p for p in pids if pid_alive(p)], "node processes left behind"
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_decentralized_agents_grouped_into_processes_agree_with_headless(tmp_path):
+    """open_field N = 4, two agent_group processes of 2 (target (20, 20): 642 steps): the members' rounds with
+    each other go through DDS as any other; the run equals the headless one, messages included."""
+    from launcher_harness import finish_launcher, start_launcher
+    from ros_harness import domain_id
+    from swarm_core.mission import HeadlessMission
+
+    out = tmp_path / "run"
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
+                                "--agents-per-process", "2", "--set", "strategy=decentralized",
+                                "--set", "target=[20, 20]", "--out", str(out), "--domain-id", str(domain_id(89))],
+                               tmp_path / "stderr.txt")
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt", timeout=600)  # fails on a child left behind
+    assert code == 0, f"launcher exited {code}:\n{text[-3000:]}"
+    assert len(child_pids(text)) == 3, text[-2000:]  # world_sim and 2 agent groups
+    ros = json.loads((out / "summary.json").read_text())
+    s = load_scenario("open_field", n_agents=4, seed=1, overrides={"strategy": "decentralized", "target": [20, 20]})
+    head = HeadlessMission(s).run().summary
+    assert head["steps"] == 642 and experiment_ros.compare(head, ros) == []
 
 
 @pytest.mark.usefixtures("ros_workspace")

@@ -12,7 +12,10 @@ and one decode per step instead of one per member, handed to every member in id 
 (:meth:`AgentNode.feed_poses`, :meth:`AgentNode.feed_status`); the members' clocks are attached to the
 group node's time source (rclpy ``TimeSource.attach_clock``: the one ``/clock`` reader sets every member's
 clock, as each member's own reader did). The plans (goals, region, designation) stay
-per member: each passes its own admission (signature, sender, term) and they are rare.
+per member: each passes its own admission (signature, sender, term) and they are rare. Strategy
+``decentralized``: each member has its own :class:`~swarm_agent.decentral_role.DecentralRole` (its own
+flood, consensus and decision topics; its rounds with the other members go through DDS as with any
+other agent).
 
 Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
 other parameter (scenario, n_agents, seed, overrides, sensing_source, lockstep, use_sim_time ...)
