@@ -385,7 +385,8 @@ def plot_phase2_map(run: RunData) -> Figure:
     caption = (f"The world ({len(run.obstacles)} obstacles, grey), all {n} agents' trajectories, the {len(circles)} "
                "successive virtual circles fitted by the planners (blue), "
                + (f"the master agent's path (cyan stars, robot_{master})" if master >= 0
-                  else "no master (the central node planned every circle)")
+                  else "no master (the agents agreed on every circle; this report draws the plan topics' circles only)"
+                  if run.summary.get("strategy") == "decentralized" else "no master (the central node planned every circle)")
                + f", the object's outline at {len(outlines)} moments (magenta, numbered; red once "
                "broken) and the target (red X). Paper Fig. 7.")
     return Figure("phase2_map", fig, caption,
