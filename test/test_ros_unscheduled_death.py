@@ -141,4 +141,6 @@ def test_agent_sigkilled_by_hand_before_loading_in_real_time_is_a_safe_stop_at_o
     assert code == 1, text[-3000:]
     assert ros["failure_reason"].startswith("agent 2 gone before loading (t = "), ros["failure_reason"]
     assert "real time does not re-plan Phase 1 for the rest: stopped safely" in ros["failure_reason"]
-    assert ros["object_intact"] and ros["sim_time_s"] < 20.0, ros["sim_time_s"]  # Phase 1 alone lasts ~10 s
+    # seen either by its writer's lost liveliness (~3 s) or, killed before its first command was matched, by the
+    # graph's lease (~20 s wall); the formation cannot converge without it, so it is never loaded before that
+    assert ros["object_intact"] and ros["sim_time_s"] < 60.0, ros["sim_time_s"]  # not t_max (900 s)
