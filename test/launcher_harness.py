@@ -12,8 +12,9 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
-from typing import IO
+from typing import IO, Any, Callable
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
@@ -57,6 +58,24 @@ def finish_launcher(proc: subprocess.Popen, err: IO[bytes], stderr_path: Path, t
     text = stderr_path.read_text(errors="replace")
     assert not [p for p in child_pids(text) + restarted_pids(text) if pid_alive(p)], "child processes left behind"
     return code, text
+
+
+def wait_for(cond: Callable[[], Any], timeout: float, what: str) -> Any:
+    """Poll ``cond`` every 0.05 s until it returns something truthy (returned), or fail after ``timeout`` s
+    naming ``what``."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = cond()
+        if value:
+            return value
+        time.sleep(0.05)
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
+
+
+def launcher_text_with_pids(stderr_path: Path, timeout: float = 240) -> str:
+    """The launcher's stderr text once it holds the "(PIDs ...)" line of the children it started."""
+    return wait_for(lambda: (t := stderr_path.read_text(errors="replace")) and "(PIDs " in t and t, timeout,
+                    "the launcher's PID line")
 
 
 def child_pids(stderr_text: str) -> list[int]:

@@ -16,10 +16,9 @@ import json
 import os
 import signal
 import sys
-import time
 from pathlib import Path
 
-from launcher_harness import ROOT, finish_launcher, kill_group, start_launcher
+from launcher_harness import ROOT, finish_launcher, kill_group, start_launcher, wait_for
 
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 sys.path.insert(0, str(ROOT / "src" / "swarm_ros"))
@@ -51,16 +50,6 @@ def _agent_children(launcher_pid: int) -> dict[int, int]:
     return found
 
 
-def _wait(what: str, cond, timeout: float):  # noqa: ANN001, ANN202 - a small polling helper
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = cond()
-        if value:
-            return value
-        time.sleep(0.1)
-    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
-
-
 def test_a_node_whose_port_is_deleted_before_the_start_is_restarted_and_the_run_arrives(tmp_path: Path) -> None:
     from ros_harness import domain_id  # noqa: PLC0415
 
@@ -75,20 +64,20 @@ def test_a_node_whose_port_is_deleted_before_the_start_is_restarted_and_the_run_
                                stderr, env=env)
     stopped: int | None = None
     try:
-        agents = _wait("the three agent processes", lambda: (a := _agent_children(proc.pid)) and len(a) == 3 and a,
-                       60)
+        agents = wait_for(lambda: (a := _agent_children(proc.pid)) and len(a) == 3 and a, 60,
+                          "the three agent processes")
         stopped = agents[2]
         os.kill(stopped, signal.SIGSTOP)  # before its participant exists (the gate is still ours)
         fcntl.flock(fd, fcntl.LOCK_UN)
         os.close(fd)
         fd = -1
         log1 = out / "logs" / "robot_1.log"
-        ports = _wait("robot_1 built and listening", lambda: (
+        ports = wait_for(lambda: (
             "agent 1/3 up" in (log1.read_text(errors="replace") if log1.is_file() else "")
-            and shm.listening_ports(agents[1])), 90)
+            and shm.listening_ports(agents[1])), 90, "robot_1 built and listening")
         for name in ports:
             (shm.SHM_DIR / name).unlink()  # what Fast DDS's failed health check did to robot_4's port
-        _wait("the launcher's restart line", lambda: RESTARTED in stderr.read_text(errors="replace"), 60)
+        wait_for(lambda: RESTARTED in stderr.read_text(errors="replace"), 60, "the launcher's restart line")
         assert "starting the clock" not in (out / "logs" / "world_sim.log").read_text(errors="replace")
         os.kill(stopped, signal.SIGCONT)
         stopped = None

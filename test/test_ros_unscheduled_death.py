@@ -18,10 +18,9 @@ import os
 import re
 import signal
 import sys
-import time
 from pathlib import Path
 
-from launcher_harness import ROOT, child_pids, finish_launcher, kill_group, start_launcher
+from launcher_harness import ROOT, child_pids, finish_launcher, kill_group, launcher_text_with_pids, start_launcher, wait_for
 
 sys.path.insert(0, str(ROOT / "src" / "swarm_core"))
 
@@ -31,16 +30,6 @@ from swarm_core.scenario import load_scenario  # noqa: E402
 
 N = 6
 SETS = {"target": [40, 40]}
-
-
-def _wait_for(cond, timeout: float, what: str):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        value = cond()
-        if value:
-            return value
-        time.sleep(0.05)
-    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what}")
 
 
 def _agent_pids(pids: list[int]) -> dict[int, int]:
@@ -73,14 +62,12 @@ def test_master_sigkilled_by_hand_fails_over_and_arrives_as_headless_with_that_k
             "1", "--out", str(out), "--domain-id", str(domain_id(71)), "--set", "target=[40, 40]"]
     proc, err = start_launcher(args, tmp_path / "stderr.txt")
     try:
-        stderr = tmp_path / "stderr.txt"
-        text = _wait_for(lambda: (t := stderr.read_text(errors="replace")) and "(PIDs " in t and t, 240,
-                         "the launcher's PID line")
+        text = launcher_text_with_pids(tmp_path / "stderr.txt")
         pids = _agent_pids(child_pids(text))
         assert sorted(pids) == list(range(N)), text[-2000:]
-        master = _wait_for(lambda: _master(out / "logs"), 300, "the master's designation")
+        master = wait_for(lambda: _master(out / "logs"), 300, "the master's designation")
         log = out / "logs" / f"robot_{master}.log"
-        _wait_for(lambda: "(term 1) active from step" in log.read_text(errors="replace"), 120,
+        wait_for(lambda: "(term 1) active from step" in log.read_text(errors="replace"), 120,
                   "the master role to start (Phase 2)")
         os.kill(pids[master], signal.SIGKILL)
     except BaseException:
@@ -124,12 +111,10 @@ def test_agent_sigkilled_by_hand_before_loading_in_real_time_is_a_safe_stop_at_o
             "1", "--out", str(out), "--domain-id", str(domain_id(72))]
     proc, err = start_launcher(args, tmp_path / "stderr.txt")
     try:
-        stderr = tmp_path / "stderr.txt"
-        text = _wait_for(lambda: (t := stderr.read_text(errors="replace")) and "(PIDs " in t and t, 240,
-                         "the launcher's PID line")
+        text = launcher_text_with_pids(tmp_path / "stderr.txt")
         pids = _agent_pids(child_pids(text))
         sim_log = out / "logs" / "world_sim.log"
-        _wait_for(lambda: sim_log.is_file() and "starting the clock" in sim_log.read_text(errors="replace"), 240,
+        wait_for(lambda: sim_log.is_file() and "starting the clock" in sim_log.read_text(errors="replace"), 240,
                   "the clock to start")
         os.kill(pids[2], signal.SIGKILL)
     except BaseException:
