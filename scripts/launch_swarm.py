@@ -275,17 +275,7 @@ class Child:
         Only before the mission starts (launcher.shm_watch): the new process appends to the same log,
         after a line giving ``reason``.
         """
-        for sig, wait in ((signal.SIGTERM, timeout), (signal.SIGKILL, 5.0)):
-            self.signal(sig)
-            try:
-                self.proc.wait(timeout=wait)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        try:
-            os.killpg(self.pid, signal.SIGKILL)  # stragglers of the old group, by its id
-        except (ProcessLookupError, PermissionError):
-            pass
+        escalate([self], ((signal.SIGTERM, timeout), (signal.SIGKILL, 5.0)))
         self._log.write(f"\n[launch_swarm] restarting {self.name} (PID {self.pid}): {reason}\n".encode())
         self._log.flush()
         self._start()
@@ -315,9 +305,11 @@ class Child:
         return "\n".join(text[-lines:])
 
 
-def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: float) -> None:
-    """SIGINT every child, wait; then SIGTERM, wait; then SIGKILL. Reaps every process group."""
-    for sig, timeout in ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 5.0)):
+def escalate(children: list[Child], steps: tuple[tuple[int, float], ...]) -> None:
+    """For each ``(signal, timeout s)`` of ``steps``: send it to the children still running and wait up to
+    the timeout for them to end; then SIGKILL every child's process group (stragglers a child left, by
+    its group id). The one stopping rule of a child: :func:`stop_all` and :meth:`Child.restart` use it."""
+    for sig, timeout in steps:
         alive = [c for c in children if c.poll() is None]
         if not alive:
             break
@@ -327,11 +319,16 @@ def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: floa
         while time.monotonic() < end and any(c.poll() is None for c in alive):
             time.sleep(0.05)
     for c in children:
-        # the group may hold stragglers the child left (none expected): end them by group id
         try:
             os.killpg(c.pid, signal.SIGKILL)
         except (ProcessLookupError, PermissionError):
             pass
+
+
+def stop_all(children: list[Child], sigint_timeout: float, sigterm_timeout: float) -> None:
+    """SIGINT every child, wait; then SIGTERM, wait; then SIGKILL. Reaps every process group."""
+    escalate(children, ((signal.SIGINT, sigint_timeout), (signal.SIGTERM, sigterm_timeout), (signal.SIGKILL, 5.0)))
+    for c in children:
         c.close()
 
 
@@ -477,9 +474,10 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
         mission.update(network=cfg["net"], net_report_dir=str(out / "net"))
     agents = {**mission, "lockstep": lockstep}
     if not lockstep:  # plans and command trajectories cover a wall-clock margin (swarm_core.realtime_margins)
-        margins = realtime_margins(float(cfg["rate"]), scenario.params.dt, scenario.params.replan_period)
+        margins = realtime_margins(float(cfg["rate"]), scenario.params.dt, scenario.params.replan_period,
+                                   scenario.params.control_period)
         agents.update(plan_latency=margins.plan_latency, cmd_horizon=margins.cmd_horizon,
-                      realtime_master_timeout=margins.master_timeout)
+                      realtime_master_timeout=margins.master_timeout, control_every=margins.control_every)
         sim_params["realtime_master_timeout"] = margins.master_timeout  # the sim's admission judges claims alike
     if scenario.params.strategy == "decentralized":
         sim_params["expect_central"] = False

@@ -2,7 +2,7 @@
 """How fast the full ROS system can run in real time with the object intact (issue 7 part 3).
 
     scripts/realtime_sweep.py [--rates 1,2,4] [--runs 3] [--loads idle,busy] [--scenario narrow_corners]
-                              [--agents 10] [--out DIR] [--timeout 900] [--set key=value ...]
+                              [--agents 10] [--agents-per-process K] [--out DIR] [--timeout 900] [--set key=value ...]
                               [--net none --net loss=0.1,delay=0.05,jitter=0.02 ...] [--quick]
 
 For every load and every rate it flies ``--runs`` missions with ``scripts/launch_swarm.py --rate R``
@@ -87,7 +87,8 @@ def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: P
             net: str = NO_NET) -> dict[str, Any]:
     """One launcher run at ``rate`` under ``load`` over network ``net`` (:data:`NO_NET`: none); its row."""
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--rate", f"{rate:g}", "--scenario", args.scenario,
-           "--agents", str(args.agents), "--seed", str(args.seed), "--out", str(out)]
+           "--agents", str(args.agents), "--seed", str(args.seed), "--out", str(out),
+           "--agents-per-process", str(args.agents_per_process)]
     if net != NO_NET:
         cmd += ["--net", net]
     for item in args.set:
@@ -119,6 +120,7 @@ def run_one(rate: float, load: str, index: int, args: argparse.Namespace, out: P
         summary = json.loads((out / "summary.json").read_text())
     reason = str(summary.get("failure_reason") or ("" if summary else "no summary.json (see the launcher log)"))
     row = {"net": net, "rate": rate, "load": load, "run": index, "exit": code, "uptime_before": load_before,
+           "agents_per_process": args.agents_per_process,
            "busy_pid": busy.pid if busy is not None else None,
            "outcome": summary.get("outcome", "no summary"), "arrived": bool(summary.get("reached_target")),
            "broken": bool(summary.get("object_broken")) or reason.startswith("object broken"),
@@ -163,6 +165,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--scenario", default="narrow_corners")
     ap.add_argument("--agents", type=int, default=10)
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--agents-per-process", type=int, default=1, metavar="K",
+                    help="agents per process (launch_swarm.py --agents-per-process; 5 at N = 10: 2 agent_group processes)")
     ap.add_argument("--set", action="append", default=[], help="a Params override for every run (key=value)")
     ap.add_argument("--timeout", type=float, default=900.0, help="wall s per run before it is stopped")
     ap.add_argument("--out", default="", help="output directory (default runs/realtime_sweep_<UTC time>)")
@@ -194,6 +198,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         ap.exit(2, f"realtime_sweep.py: --loads {args.loads!r}: use {', '.join(LOADS)}. Fix: pass e.g. --loads idle,busy\n")
     if args.runs < 1:
         ap.exit(2, f"realtime_sweep.py: --runs {args.runs}: must be >= 1. Fix: pass --runs 3\n")
+    if args.agents_per_process < 1:
+        ap.exit(2, f"realtime_sweep.py: --agents-per-process {args.agents_per_process}: must be >= 1. "
+                   "Fix: pass --agents-per-process 1 (or 5)\n")
     return args
 
 

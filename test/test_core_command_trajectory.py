@@ -15,7 +15,8 @@ from swarm_core.dynamics import integrate
 from swarm_core.errors import ConfigError
 from swarm_core.object_model import ObjectModel
 from swarm_core.packing import triangle_centroids
-from swarm_core.realtime_margins import MIN_CMD_HORIZON, realtime_margins
+from swarm_core.params import Params
+from swarm_core.realtime_margins import MIN_CMD_HORIZON, SampleGrid, realtime_margins
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import load_scenario
 from swarm_core.vocabulary import RegionResult
@@ -81,6 +82,35 @@ def test_margins_cover_wall_time_at_every_rate():
     for rate, dt in ((0.0, 0.05), (-1.0, 0.05), (float("nan"), 0.05), (1.0, 0.0)):
         with pytest.raises(ConfigError):
             realtime_margins(rate, dt)
+    # control ticks: at most 30 per wall second (every sample up to rate 1.5 at dt 0.05, every 3rd at rate 4),
+    # never past the command horizon; Params.control_period (s) overrides, rounded to whole dt
+    assert [realtime_margins(r, 0.05).control_every for r in (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 8.0)] == [1, 1, 1, 2, 2, 3, 6]
+    assert realtime_margins(4.0, 0.05, control_period=0.05).control_every == 1
+    assert realtime_margins(1.0, 0.05, control_period=0.1).control_every == 2
+    assert realtime_margins(0.01, 0.05, control_period=5.0).control_every == MIN_CMD_HORIZON
+
+
+def test_sample_grid_takes_the_same_samples_on_every_agent_and_catches_up_after_a_skip():
+    dt, ns = 0.05, 50_000_000
+    on_time, late = SampleGrid(3), SampleGrid(3)
+    assert [k for k in range(10) if on_time.due(k * ns, dt)] == [0, 3, 6, 9]
+    # a late agent sees samples 0, 1, 2, 4, 5, 7, 8 (3 and 6 were overtaken): it acts on the first past each
+    assert [k for k in (0, 1, 2, 4, 5, 7, 8, 9) if late.due(k * ns, dt)] == [0, 4, 7, 9]
+    every1 = SampleGrid(1)
+    assert all(every1.due(k * ns, dt) for k in range(5)) and not every1.due(4 * ns, dt)  # never the same twice
+    with pytest.raises(ConfigError):
+        SampleGrid(0)
+
+
+def test_scan_and_control_periods_in_params():
+    p = Params()
+    assert p.realtime_scan_every == 2  # 0.1 s: a 10 Hz lidar
+    assert p.replace(scan_period=0.05).realtime_scan_every == 1
+    assert p.replace(scan_period=5.0).realtime_scan_every == p.replan_every  # never staler than one plan
+    for bad in ({"scan_period": 0.0}, {"control_period": 0.01}, {"control_period": float("nan")}):
+        with pytest.raises(ConfigError):
+            p.replace(**bad).validate()
+    p.replace(control_period=0.1).validate()
 
 
 # --- predict_commands ---------------------------------------------------------------------------------

@@ -96,6 +96,7 @@ def test_child_commands_and_parameter_files(launcher, tmp_path):
     # real time: plans and command trajectories cover wall time at rate 3 (swarm_core.realtime_margins)
     agents = yaml.safe_load((tmp_path / "g" / "params" / "mission.yaml").read_text())["/**"]["ros__parameters"]
     assert agents["lockstep"] is False and agents["plan_latency"] == pytest.approx(1.0) and agents["cmd_horizon"] == 60
+    assert agents["control_every"] == 2  # 60 samples per wall second, at most 30 control ticks
     assert "plan_latency" not in mission and "cmd_horizon" not in mission  # lockstep: the agents' defaults
 
 

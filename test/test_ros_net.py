@@ -272,7 +272,8 @@ def test_real_time_over_the_network_with_a_core_busy_arrives_intact_and_in_time(
     runs = {}
     busy = busy_core()
     try:
-        for i, (label, extra) in enumerate((("clean", []), ("net", ["--net", NET]))):
+        for i, (label, extra) in enumerate((("clean", []), ("net", ["--net", NET]),
+                                            ("net_every2", ["--net", NET, "--set", "control_period=0.1"]))):
             out, log = tmp_path / label, tmp_path / f"{label}.stderr.txt"
             proc, err = start_launcher(["--scenario", str(scenario), "--agents", "4", "--seed", "1", "--rate", "1",
                                         *extra, "--out", str(out), "--domain-id", str(domain_id(84 + i))], log)
@@ -288,6 +289,13 @@ def test_real_time_over_the_network_with_a_core_busy_arrives_intact_and_in_time(
         busy.wait(timeout=10)
     clean, net = runs["clean"]["total_time_s"], runs["net"]["total_time_s"]
     assert net <= 1.10 * clean + lead_cost + 1e-9, (net, clean, lead_cost)
+    # the agents acting on every 2nd pose sample only (control_period 0.1 s; the launcher's choice at rate 2-3),
+    # their robots on the command trajectories between: as good, with half the commands
+    assert runs["net_every2"]["total_time_s"] <= 1.10 * clean + lead_cost + 1e-9, runs["net_every2"]
+    from swarm_core.results.report_data import open_bag
+    steps = runs["net_every2"]["steps"]
+    sent = open_bag(tmp_path / "net_every2" / "bag").topics["/robot_0/cmd_vel"].message_count
+    assert 0.4 * steps <= sent <= 0.6 * steps, (sent, steps)
     counts = runs["net"]["network"]["counts"]
     assert 0 < counts["total"]["lost"] < counts["total"]["sent"] and counts["total"]["delayed"] > 0, counts
     assert sorted(runs["net"]["network"]["receivers"]) == ["central", "robot_0", "robot_1", "robot_2", "robot_3"]

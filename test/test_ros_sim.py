@@ -103,7 +103,9 @@ def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
     from geometry_msgs.msg import Pose, Quaternion
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message, serialize_message
-    from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
+    from swarm_msgs.msg import CommandTrajectory
+    from swarm_ros.cdr import (CommandTrajectoryTemplate, OdometryTemplate, PoseArrayTemplate, TwistStampedTemplate,
+                               read_odometry, read_stamp, read_twist_stamped)
 
     rng = np.random.default_rng(0)
     q = Quaternion(z=0.2, w=0.98)
@@ -120,6 +122,7 @@ def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
             # equal as messages (CDR padding bytes are unspecified, so bytes may differ there)
             data = tpl.serialize(ns, x, y, vx, vy)
             assert len(data) == len(serialize_message(o)) and deserialize_message(data, Odometry) == o
+            assert read_odometry(serialize_message(o)) == (ns, x, y, vx, vy)
     for n in (1, 2, 7):
         pa = PoseArray(header=Header(frame_id="world"), poses=[Pose(orientation=q) for _ in range(n)])
         tpl = PoseArrayTemplate(pa)
@@ -135,6 +138,13 @@ def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
         data = serialize_message(m)
         assert read_twist_stamped(data) == (3_000_000_007, 0.125, -2.5)
         assert read_stamp(data, TwistStamped) == 3_000_000_007
+        assert deserialize_message(TwistStampedTemplate(frame).serialize(3_000_000_007, 0.125, -2.5), TwistStamped) == m
+        for h in (1, 2, 80):
+            v = rng.normal(size=(h, 2))
+            traj = deserialize_message(CommandTrajectoryTemplate(frame, h).serialize(3_000_000_007, 0.05, v),
+                                       CommandTrajectory)
+            assert traj.header == m.header and traj.dt == 0.05
+            assert list(traj.vx) == v[:, 0].tolist() and list(traj.vy) == v[:, 1].tolist()
 
 
 def test_parameters_are_validated():

@@ -151,31 +151,42 @@ def test_neighbour_messages_carry_the_agents_payloads_exactly():
     assert back["agree"] == cons["agree"]
 
 
-@pytest.mark.usefixtures("ros_workspace")
-def test_decentralized_through_ros_lockstep_agrees_with_headless(tmp_path):
-    """No central node, no master: 3 agent processes flood, plan, propose and agree among themselves."""
+def _agreement_run(strategy: str, domain: int, tmp_path):
+    """open_field N = 3, target (30, 30) (41 s of sim, 64 circles) with ``strategy`` through
+    scripts/experiment_ros.py: it arrived alike headless and through ROS; (run dir, its summary, its bag)."""
     from ros_harness import domain_id
     from swarm_core.results.report_data import open_bag
 
     out = tmp_path / "exp"
-    stdout, r = experiment_ros_row(["--strategies", "decentralized", "--agents", "3", "--scenarios", "open_field",
-                                    "--seeds", "1", "--set", "target=[30, 30]"],  # 41 s of sim, 64 circles
-                                   out, domain_id(88))
+    stdout, r = experiment_ros_row(["--strategies", strategy, "--agents", "3", "--scenarios", "open_field",
+                                    "--seeds", "1", "--set", "target=[30, 30]"], out, domain_id(domain))
     assert r["steps"] > 800
-    assert "| decentralized | open_field | 3 | 1 | arrived | arrived |" in stdout
+    assert f"| {strategy} | open_field | 3 | 1 | arrived | arrived |" in stdout
     run = next(p for p in (out / "ros").iterdir() if p.is_dir())
     summary = json.loads((run / "summary.json").read_text())
-    assert summary["strategy"] == "decentralized" and summary["master_id"] == -1 and summary["regions"] == 64
-    bag = open_bag(run / "bag")
+    assert summary["strategy"] == strategy and summary["master_id"] == -1
+    return run, summary, open_bag(run / "bag")
+
+
+def _assert_children_ended(run, count: int) -> None:
+    """The launcher of ``run`` started ``count`` node processes, and none is left running."""
+    log = next(run.parent.glob("*.launcher.txt")).read_text()
+    pids = child_pids(log)
+    assert len(pids) == count, log[-2000:]
+    assert not [p for p in pids if pid_alive(p)], "node processes left behind"
+
+
+@pytest.mark.usefixtures("ros_workspace")
+def test_decentralized_through_ros_lockstep_agrees_with_headless(tmp_path):
+    """No central node, no master: 3 agent processes flood, plan, propose and agree among themselves."""
+    run, summary, bag = _agreement_run("decentralized", 88, tmp_path)
+    assert summary["regions"] == 64
     for i in range(3):  # every agent's rounds and decisions are in the bag; nothing on the central topics
         assert bag.topics[f"/robot_{i}/decision"].message_count == summary["steps"]
         assert bag.topics[f"/robot_{i}/flood"].msgtype == "swarm_msgs/msg/NeighbourFlood"
         assert bag.topics[f"/robot_{i}/consensus"].message_count > 0
     assert "/swarm/goals" not in bag.topics or bag.topics["/swarm/goals"].message_count == 0
-    logs = list((out / "ros").glob("*.launcher.txt"))
-    pids = child_pids(logs[0].read_text())
-    assert len(pids) == 4, logs[0].read_text()[-2000:]  # world_sim and 3 agents: no central node
-    assert not [p for p in pids if pid_alive(p)], "node processes left behind"
+    _assert_children_ended(run, 4)  # world_sim and 3 agents: no central node
 
 
 @pytest.mark.usefixtures("ros_workspace")
@@ -202,24 +213,10 @@ def test_decentralized_agents_grouped_into_processes_agree_with_headless(tmp_pat
 
 @pytest.mark.usefixtures("ros_workspace")
 def test_centralized_through_ros_lockstep_agrees_with_headless(tmp_path):
-    from ros_harness import domain_id
-    from swarm_core.results.report_data import open_bag
-
-    out = tmp_path / "exp"
-    stdout, r = experiment_ros_row(["--strategies", "centralized", "--agents", "3", "--scenarios", "open_field",
-                                    "--seeds", "1", "--set", "target=[30, 30]"],  # 41 s of sim, 64 circles
-                                   out, domain_id(87))
-    assert r["steps"] > 800
-    assert "| centralized | open_field | 3 | 1 | arrived | arrived |" in stdout
-    run = next(p for p in (out / "ros").iterdir() if p.is_dir())
-    summary = json.loads((run / "summary.json").read_text())
-    assert summary["strategy"] == "centralized" and summary["master_id"] == -1 and summary["rejected"] == {}
+    run, summary, bag = _agreement_run("centralized", 87, tmp_path)
+    assert summary["rejected"] == {}
     assert summary["agent_goal_messages"] == 3 * summary["steps"]  # every agent's goal, every period
-    bag = open_bag(run / "bag")
     counts = {t: bag.topics[t].message_count for t in (f"/robot_{i}/goal" for i in range(3))}
     assert set(counts.values()) == {summary["steps"]}, counts
     assert bag.topics["/robot_0/goal"].msgtype == "swarm_msgs/msg/AgentGoal"
-    logs = list((out / "ros").glob("*.launcher.txt"))
-    pids = child_pids(logs[0].read_text())
-    assert len(pids) == 5, logs[0].read_text()[-2000:]  # world_sim, central_node, 3 agents
-    assert not [p for p in pids if pid_alive(p)], "node processes left behind"
+    _assert_children_ended(run, 5)  # world_sim, central_node, 3 agents

@@ -39,7 +39,7 @@ from swarm_msgs.msg import MissionStatus
 from swarm_agent.agent_node import AgentNode, decode_pose_sample
 from swarm_ros import topics
 from swarm_ros.node_common import default_sim_time, run_node_main
-from swarm_ros.qos import STATE_QOS
+from swarm_ros.qos import state_sub_qos
 
 
 class AgentGroupNode(Node):
@@ -74,8 +74,9 @@ class AgentGroupNode(Node):
         self.lockstep = self.members[0].lockstep
         #: samples taken by the shared subscriptions (each handed to every member)
         self.samples = {topics.POSES: 0, topics.STATUS: 0}
-        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
-        self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses,
+                                                   state_sub_qos(self.lockstep), raw=True)
+        self.create_subscription(MissionStatus, topics.STATUS, self._on_status, state_sub_qos(self.lockstep))
         self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}; one {topics.POSES} and one "
                                f"{topics.STATUS} reader for all")
 

@@ -54,7 +54,7 @@ from swarm_core.errors import ConfigError
 from swarm_core.mission_timed import MOCAP, TimedAgent, TimedMaster, confirm_bound_of, pose_degraded, timing_for_spec
 from swarm_core.network.model import plan_key
 from swarm_core.protocol import Planner, Term, expected_master, master_timeout, planner_in_charge, silent
-from swarm_core.realtime_margins import realtime_master_timeout
+from swarm_core.realtime_margins import SampleGrid, realtime_master_timeout
 from swarm_core.roles import AgentBrain
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import RangeSensor
@@ -64,10 +64,11 @@ from swarm_msgs.msg import AgentGoal, CommandTrajectory, GoalAssignment, MasterD
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
+from swarm_ros.cdr import CommandTrajectoryTemplate, TwistStampedTemplate, read_odometry
 from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import AGENT_GOAL_QOS, AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import AGENT_GOAL_QOS, AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, state_sub_qos
 from swarm_ros.step_cache import StepCache
 
 from swarm_agent.decentral_role import DecentralRole
@@ -107,6 +108,9 @@ class AgentNode(Node):
     because scans are best effort), ``plan_latency`` (s of node clock, default -1 = 2 dt: in real
     time a goal/region plan stamped t is applied at t + plan_latency, the same tick on every agent),
     ``cmd_horizon`` (int samples, default 20: the real-time command trajectory's length),
+    ``control_every`` (int control steps, default 1: in real time the agent acts on the pose samples on the
+    grid of this many dt and its robot follows the command trajectory between them;
+    :mod:`swarm_core.realtime_margins`),
     ``realtime_master_timeout`` (s of node clock, default -1 = the rate-1 value of
     :func:`swarm_core.realtime_margins.realtime_master_timeout` for this plan latency: in real time the
     master is silent, and its successor claims term + 1, after this long without its designation's or a
@@ -170,6 +174,12 @@ class AgentNode(Node):
                               f"pass cmd_horizon:={DEFAULT_CMD_HORIZON}")
         #: real time: samples of the command trajectory sent beside each cmd_vel (swarm_core.command_trajectory)
         self.cmd_horizon = int(horizon)
+        every = self.declare_parameter("control_every", 1).value
+        if not isinstance(every, int) or not 1 <= every <= self.cmd_horizon:
+            raise ConfigError("control_every", f"must be an integer in [1, cmd_horizon = {self.cmd_horizon}] "
+                              f"(control steps), got {every!r}", "pass control_every:=1")
+        #: real time: the agent acts on the pose samples on the grid of this many control steps
+        self.control_every = int(every)
         rt_timeout = float(self.declare_parameter("realtime_master_timeout", -1.0).value)
         if not (rt_timeout == -1.0 or (np.isfinite(rt_timeout) and rt_timeout > 0)):
             raise ConfigError("realtime_master_timeout", f"must be > 0 s or -1 (derived), got {rt_timeout}",
@@ -214,6 +224,9 @@ class AgentNode(Node):
         self._plan_stamps: dict[tuple[str, int], int] = {}  # (kind, seq) -> header stamp ns (real time)
         self._last_tick_ns: int | None = None
         self._min_tick_ns = int(round(self.params.dt * 1e9 * 0.999))
+        #: real time: the samples this agent acts on (control_every) and publishes its scan on (Params.scan_period)
+        self._tick_grid = SampleGrid(self.control_every)
+        self._scan_grid = SampleGrid(self.params.realtime_scan_every)
         self._own_odom: tuple[int, np.ndarray, np.ndarray] | None = None  # (stamp ns, position, world velocity)
         self._odoms: StepCache = StepCache(64)  # stamp ns -> (position, world velocity): the newest few (real time)
         self._sensor: RangeSensor | None = None
@@ -235,13 +248,16 @@ class AgentNode(Node):
         if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), AGENT_COMMAND_QOS)
+        self._cmd_tpl = TwistStampedTemplate(topics.WORLD_FRAME)
+        self._traj_tpl = CommandTrajectoryTemplate(topics.WORLD_FRAME, self.cmd_horizon)
         #: real time: the command as a short trajectory the robot side follows between messages (issue 7.3)
         self._traj_pub = None if self.lockstep else self.create_publisher(
             CommandTrajectory, topics.cmd_trajectory_topic(self.agent_id), COMMAND_QOS)
         self._poses_sub: Subscription | None = None
         if not shared_inputs:
-            self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
-            self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
+            self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses,
+                                                       state_sub_qos(self.lockstep), raw=True)
+            self.create_subscription(MissionStatus, topics.STATUS, self._on_status, state_sub_qos(self.lockstep))
         self._latched_subs: list[Subscription] = [
             self._admitted_subscription(GoalAssignment, topics.GOALS, self._on_goals),
             self._admitted_subscription(VirtualRegion, topics.REGION, self._on_region),
@@ -278,7 +294,7 @@ class AgentNode(Node):
         else:
             # own position from odometry (real robot); in lockstep the step's /swarm/poses row is used
             self._odom_sub = self.create_subscription(Odometry, topics.odom_topic(self.agent_id), self._on_odom,
-                                                      STATE_QOS)
+                                                      state_sub_qos(self.lockstep), raw=True)
         self.get_logger().info(
             f"agent {self.agent_id}/{self.n_agents} up: scenario '{self.scenario.name}', sensing "
             f"{self.sensing_source}{' ' + self.scan_input_topic if self.sensing_source == 'topic' else ''}, "
@@ -303,11 +319,10 @@ class AgentNode(Node):
             print(f"agent_node: could not write the network counts: {exc}", file=sys.stderr)
         super().destroy_node()
 
-    def _on_odom(self, msg: Odometry) -> None:
-        p, v = msg.pose.pose.position, msg.twist.twist.linear
+    def _on_odom(self, data: bytes) -> None:
+        stamp_ns, x, y, vx, vy = read_odometry(data)  # CDR bytes (raw subscription): no Odometry object per sample
         c, s = np.cos(self.params.beta), np.sin(self.params.beta)  # twist is in base_link (heading beta)
-        self._own_odom = (convert.stamp_to_ns(msg.header.stamp), np.array([p.x, p.y]),
-                          np.array([c * v.x - s * v.y, s * v.x + c * v.y]))
+        self._own_odom = (stamp_ns, np.array([x, y]), np.array([c * vx - s * vy, s * vx + c * vy]))
         self._odoms.put(self._own_odom[0], self._own_odom[1:])
 
     def _on_poses(self, data: bytes) -> None:
@@ -536,9 +551,16 @@ class AgentNode(Node):
             if src is None:
                 return None
             msg = src
-        if self._scan_pub is not None:
+        if self._scan_pub is not None and self._scan_due(stamp_ns):
             self._scan_pub.publish(msg)
         return msg
+
+    def _scan_due(self, stamp_ns: int) -> bool:
+        """Whether the scan of the sample stamped ``stamp_ns`` (ns) is published. Lockstep: always (every step's
+        scan is part of the step). Real time: on the grid of ``Params.realtime_scan_every`` control steps (a
+        10 Hz lidar by default, :class:`~swarm_core.realtime_margins.SampleGrid`); the agent still senses every
+        tick (a master plans with its own newest scan)."""
+        return self.lockstep or self._scan_grid.due(stamp_ns, self.params.dt)
 
     def _command(self, positions: np.ndarray, stamp_ns: int) -> np.ndarray:
         """Eq. 1 for this agent (zero without a goal), published as TwistStamped in ``world``.
@@ -547,16 +569,22 @@ class AgentNode(Node):
         :func:`swarm_core.command_trajectory.predict_commands`, with the plans held but not yet in
         force switched in at their effect times), on ``/robot_<i>/cmd_trajectory``."""
         v = self.brain.command(positions)
-        stamp = convert.ns_to_stamp(stamp_ns)
-        cmd = TwistStamped(header=convert.header(stamp))
-        cmd.twist.linear.x = float(v[0])
-        cmd.twist.linear.y = float(v[1])
-        self._cmd_pub.publish(cmd)
-        if self._traj_pub is not None:
-            samples = predict_commands(self.brain, positions, v, self.params.dt, self.cmd_horizon,
-                                       t0=stamp_ns * 1e-9, pending=self._pending_plans())
-            self._traj_pub.publish(convert.trajectory_to_msg(samples, stamp, self.params.dt))
+        samples = None if self._traj_pub is None else predict_commands(
+            self.brain, positions, v, self.params.dt, self.cmd_horizon, t0=stamp_ns * 1e-9,
+            pending=self._pending_plans())
+        self._publish_command(stamp_ns, v, samples)
         return v
+
+    def _publish_command(self, stamp_ns: int, v: np.ndarray, samples: np.ndarray | None) -> None:
+        """``cmd_vel`` ``v`` ``(2,)`` m/s (world) and, in real time, the trajectory ``samples`` ``(H, 2)`` m/s, both
+        stamped ``stamp_ns``, as CDR bytes from templates (:mod:`swarm_ros.cdr`: no message objects per tick)."""
+        self._cmd_pub.publish(self._cmd_tpl.serialize(stamp_ns, float(v[0]), float(v[1])))
+        if self._traj_pub is None or samples is None:
+            return
+        if samples.shape[0] == self._traj_tpl.horizon:
+            self._traj_pub.publish(self._traj_tpl.serialize(stamp_ns, self.params.dt, samples))
+        else:
+            self._traj_pub.publish(convert.trajectory_to_msg(samples, convert.ns_to_stamp(stamp_ns), self.params.dt))
 
     def _pending_plans(self) -> list:
         """Real time: the goal and region plans held but not applied yet, as ``(effect time s, apply)``
@@ -658,20 +686,31 @@ class AgentNode(Node):
             self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
         scan = self._sense(positions, stamp_ns)
         self._command(positions, stamp_ns)
-        self.last_step = step
-        self.steps_done += 1
-        self._last_scan = scan
-        self._resends = 0
-        self._last_progress = time.monotonic()
+        self._step_done(step, scan)
         if self.master is not None and self.master.active:
             mode = self._region_in_force.mode if self._region_in_force is not None else None
             silent_ids = {int(a) for a in status.silent_agents}
             self.master.on_step(step, stamp_ns, positions, scan, mode, float(status.distance_to_target),
                                 acting=[j for j in range(self.n_agents) if j not in silent_ids])
         self._maybe_claim(step, stamp_ns, status)
-        if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED) and not self._ended_logged:
+        self._log_end(step, status)
+
+    def _step_done(self, step: int, scan: LaserScan | None) -> None:
+        """Lockstep book-keeping once step ``step`` is sensed and commanded: its scan is the one re-sent while the
+        next step stalls, and the stall clock restarts."""
+        self.last_step = step
+        self.steps_done += 1
+        self._last_scan = scan
+        self._resends = 0
+        self._last_progress = time.monotonic()
+
+    def _log_end(self, step: int, status: MissionStatus) -> bool:
+        """True once the mission has ended (``status`` ARRIVED or FAILED); the first time, one log line."""
+        ended = int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED)
+        if ended and not self._ended_logged:
             self._ended_logged = True
             self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+        return ended
 
     def _do_step_decentral(self, step: int, status: MissionStatus, stamp_ns: int, positions: np.ndarray) -> None:
         """Decentralized: sense, command with what it decided before, then the step's rounds (DecentralRole)."""
@@ -682,15 +721,8 @@ class AgentNode(Node):
         if self._scan_pub is not None:
             self._scan_pub.publish(scan)
         self._command(positions, stamp_ns)
-        self.last_step = step
-        self.steps_done += 1
-        self._last_scan = scan
-        self._resends = 0
-        self._last_progress = time.monotonic()
-        if int(status.phase) in (MissionPhase.ARRIVED, MissionPhase.FAILED):
-            if not self._ended_logged:
-                self._ended_logged = True
-                self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+        self._step_done(step, scan)
+        if self._log_end(step, status):
             return
         self.decentral.on_step(step, stamp_ns, positions, ranges, float(status.distance_to_target))
 
@@ -727,18 +759,13 @@ class AgentNode(Node):
         if not ended:
             # the pose source's sample of this step reaches the agent over its link (handed over from step k+1)
             self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, positions.copy())), sizes.pose_bytes(self.n_agents))
-        self.last_step = step
-        self.steps_done += 1
-        self._prev_scan, self._last_scan = self._last_scan, scan
-        self._resends = 0
-        self._last_progress = time.monotonic()
+        self._prev_scan = self._last_scan
+        self._step_done(step, scan)
         if self.master is not None and not ended and int(status.master_term) == self.master.term:
             if self.tmaster is not None:
                 self._timed_master_step(step, stamp_ns, t, positions, scan, status)
             self.master.timed_ack(step, stamp_ns)
-        if ended and not self._ended_logged:
-            self._ended_logged = True
-            self.get_logger().info(f"mission ended at step {step}: {status.phase_name} {status.failure_reason}")
+        self._log_end(step, status)
 
     def _take_up_timed_master(self, step: int) -> None:
         """Timed plans: the designation held names this agent, its time has come, it holds the map points."""
@@ -952,6 +979,8 @@ class AgentNode(Node):
         """
         if self._last_tick_ns is not None and stamp_ns - self._last_tick_ns < self._min_tick_ns:
             return
+        if not self._tick_grid.due(stamp_ns, self.params.dt):
+            return  # between this agent's control ticks (control_every): its robot follows the trajectory
         prev_ns, self._last_tick_ns = self._last_tick_ns, stamp_ns
         if self.timed:
             self._control_tick_timed(stamp_ns)
@@ -983,7 +1012,8 @@ class AgentNode(Node):
             if scan is not None:
                 self.master.add_own_scan(scan)
             if self._designation_settled(stamp_ns) and self._master_may_plan(stamp_ns):
-                self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done)
+                self.master.plan_latest(positions, stamp_ns, int(status.step) if status else self.steps_done,
+                                        poses_at=self._poses.get)
         self._maybe_claim_realtime(stamp_ns, status)
 
     def _back_from_away(self, prev_ns: int | None, stamp_ns: int) -> bool:
@@ -1074,15 +1104,12 @@ class AgentNode(Node):
         view = self.tagent.view(t, positions[self.agent_id], transporting, self.scenario.starts) \
             if self._pose_net else positions
         v = self.brain.command(view)
-        stamp = convert.ns_to_stamp(stamp_ns)
-        cmd = TwistStamped(header=convert.header(stamp))
-        cmd.twist.linear.x, cmd.twist.linear.y = float(v[0]), float(v[1])
-        self._cmd_pub.publish(cmd)
+        samples = None
         if self._traj_pub is not None:
             dt = self.params.dt
             follow = [(t + j * dt, lambda b, tt=t + j * dt: b.advance_to(tt)) for j in range(1, self.cmd_horizon)]
             samples = predict_commands(self.brain, view, v, dt, self.cmd_horizon, t0=t, pending=follow)
-            self._traj_pub.publish(convert.trajectory_to_msg(samples, stamp, dt))
+        self._publish_command(stamp_ns, v, samples)
         self.net.receive("pose", MOCAP, step, stamp_ns, ("pose", (t, self._poses[stamp_ns].copy())),
                          sizes.pose_bytes(self.n_agents))
         self.steps_done += 1
@@ -1099,7 +1126,7 @@ class AgentNode(Node):
         own = convert.scan_to_world_points(scan, positions[self.agent_id], self.own_scan_topic)
         decision = self.tmaster.step(step, t, self.n_agents, None, arrived, own)
         if decision.region is not None:
-            self.master.publish_timed(decision.region, stamp)
+            self.master.publish_timed(decision.region, convert.ns_to_stamp(stamp_ns))
 
     def _designation_settled(self, stamp_ns: int) -> bool:
         """Real time: True once the master's designation is 2 plan latencies old on the sample clock.

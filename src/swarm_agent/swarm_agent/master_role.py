@@ -16,6 +16,7 @@ another agent simply destroys it here and creates it there: master failover need
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 
 import numpy as np
 from rclpy.node import Node
@@ -213,10 +214,14 @@ class MasterRole:
         """Real-time mode: keep the master's own latest scan beside the others'."""
         self._scans.setdefault(convert.scan_stamp_ns(msg), {})[self.agent_id] = msg
 
-    def plan_latest(self, positions: np.ndarray, now_ns: int, step: int) -> None:
+    def plan_latest(self, positions: np.ndarray, now_ns: int, step: int,
+                    poses_at: Callable[[int], np.ndarray | None] | None = None) -> None:
         """Real-time mode: every ``replan_period`` (node clock) fuse each agent's latest scan and plan.
 
-        Scans are placed with the latest poses (the scan stamps may lag them by one control period).
+        Each scan is placed with the poses stamped like it (``poses_at(stamp ns)`` -> ``(N, 2)`` m, world, or
+        None when not held), else with ``positions`` (the latest): agents publish a scan every
+        ``Params.scan_period`` (0.1 s), so the latest may be two control periods older than the poses, and
+        an agent at 1.2 m/s would move its obstacle points 0.12 m.
         The plan (region, map delta, ack) is stamped on the term's re-plan grid
         (:meth:`swarm_core.protocol.Schedule.replan_slot_ns`), not with ``now_ns``.
         """
@@ -227,13 +232,14 @@ class MasterRole:
             return
         if self._last_plan_ns is None and not self._region_gate.ready():
             return
-        latest: dict[int, LaserScan] = {}
+        latest: dict[int, tuple[int, LaserScan]] = {}
         for stamp in sorted(self._scans):
-            latest.update(self._scans[stamp])
+            latest.update({j: (stamp, scan) for j, scan in self._scans[stamp].items()})
         if not latest:
             return
         ids = sorted(latest)
-        points = convert.scans_to_world_points([latest[j] for j in ids], positions[ids]) if ids else np.zeros((0, 2))
+        at = np.array([_row(poses_at, latest[j][0], j, positions) for j in ids])
+        points = convert.scans_to_world_points([latest[j][1] for j in ids], at)
         self._last_plan_ns = slot_ns
         if self._first_plan_ns is None:
             self._first_plan_ns = slot_ns
@@ -264,3 +270,9 @@ class MasterRole:
                                       step=int(step), goals_seq=0, region_seq=self.region_seq, load_seq=0,
                                       master_term=int(master_term)))
         self._acked_step = step
+
+
+def _row(poses_at: Callable[[int], np.ndarray | None] | None, stamp_ns: int, j: int, latest: np.ndarray) -> np.ndarray:
+    """Agent ``j``'s position (m, world) at ``stamp_ns`` from ``poses_at``, or its row of ``latest``."""
+    held = poses_at(stamp_ns) if poses_at is not None else None
+    return (held if held is not None else latest)[j]

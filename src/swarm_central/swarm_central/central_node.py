@@ -75,7 +75,7 @@ from swarm_ros.matched import MatchGate
 from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import ACK_QOS, AGENT_GOAL_QOS, LATCHED_QOS, SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import ACK_QOS, AGENT_GOAL_QOS, LATCHED_QOS, SENSOR_QOS, state_sub_qos
 from swarm_ros.step_cache import StepCache
 
 
@@ -155,7 +155,7 @@ class CentralNode(Node):
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
         else:
             self._subscribe_world()
-            self.create_timer(self.params.dt, self._control_tick)
+            self._tick_timer = self.create_timer(self.params.dt, self._control_tick)
         self.get_logger().info(f"central up: scenario '{self.scenario.name}', N = {self.n_agents}, "
                                f"seed {self.scenario.seed}, {'lockstep' if self.lockstep else 'real time'}")
 
@@ -176,8 +176,10 @@ class CentralNode(Node):
         self._subscribe_world()
 
     def _subscribe_world(self) -> None:
-        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses, STATE_QOS, raw=True)
-        self._status_sub = self.create_subscription(MissionStatus, topics.STATUS, self._on_status, STATE_QOS)
+        self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses,
+                                                   state_sub_qos(self.lockstep), raw=True)
+        self._status_sub = self.create_subscription(MissionStatus, topics.STATUS, self._on_status,
+                                                    state_sub_qos(self.lockstep))
 
     # --- inputs -------------------------------------------------------------------------------------
 
@@ -478,15 +480,20 @@ class CentralNode(Node):
         """The designation is in force: the master is in charge from ``step`` on; stop acking."""
         self.stepped_back = True
         self.last_step = step
+        self._drop_world_readers()
+        self._statuses.clear()
+        self._drop_scans()
+        self._retire_region_writer()
+        self.get_logger().info(f"step {step}: master designation in force, central controller steps back")
+
+    def _drop_world_readers(self) -> None:
+        """Stepped back: drop the ``/swarm/poses`` and ``/swarm/status`` readers (each sample costs the sim a
+        delivery and this node a decode; in real time they came at 1/dt of sim time) and what they held."""
         for sub in (self._status_sub, self._poses_sub):  # both exist once the world is subscribed
             if sub is not None:
                 self.destroy_subscription(sub)
         self._status_sub = self._poses_sub = None
         self._poses.clear()
-        self._statuses.clear()
-        self._drop_scans()
-        self._retire_region_writer()
-        self.get_logger().info(f"step {step}: master designation in force, central controller steps back")
 
     def _drop_scans(self) -> None:
         """No Phase 1 decision needs scans any more (designated): drop the N scan subscriptions."""
@@ -551,6 +558,8 @@ class CentralNode(Node):
             self._designate(now.to_msg(), step)
             self.stepped_back = True
             self._drop_scans()
+            self._drop_world_readers()
+            self.destroy_timer(self._tick_timer)  # nothing is left to decide: no tick at 1/dt (of sim time) any more
             self._retire_region_writer()
 
 

@@ -51,6 +51,8 @@ class Params:
     dt: float = 0.05  # integration and control period, s
     phase2_step: float = 0.6  # longest move of the circle centre per Phase 2 plan, m
     replan_period: float = 0.5  # Phase 2 planning period of the master, s
+    control_period: float = -1.0  # real time: sim s between an agent's control ticks; -1 = auto (swarm_core.realtime_margins)
+    scan_period: float = 0.1  # real time: sim s between the scans an agent publishes (a 10 Hz lidar; see realtime_scan_every); lockstep: one per step
     circle_margin: float = 0.3  # free circle keeps this clearance from every sensed obstacle point, m
     accumulate_points: bool = True  # the fitter keeps obstacle points seen earlier
     convergence_tol: float = 0.01  # Phase 1 converged when every agent is this close to its goal, m
@@ -124,13 +126,16 @@ class Params:
     def validate(self, where: str = "params") -> None:
         """Raise :class:`ConfigError` for any value outside its physical range."""
         positive = ("k_c", "r_s", "r_c", "sensor_range", "agent_radius", "v_max", "dt", "phase2_step",
-                    "replan_period", "convergence_tol", "arrival_tol", "strain_tol", "speed_spread_tol",
+                    "replan_period", "scan_period", "convergence_tol", "arrival_tol", "strain_tol", "speed_spread_tol",
                     "max_time", "comm_range", "consensus_tol", "pad_tol", "master_timeout", "agent_timeout")
         for name in positive:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"{where}.{name}", f"must be a positive finite number, got {value}",
                                   f"set {name} to a value > 0 (SI units)")
+        if not (math.isfinite(self.control_period) and (self.control_period >= self.dt or self.control_period == -1.0)):
+            raise ConfigError(f"{where}.control_period", f"must be >= dt = {self.dt} s or -1 (auto), got {self.control_period}",
+                              "set control_period to -1 or a multiple of dt")
         if not (math.isfinite(self.plan_lead) and (self.plan_lead >= 0 or self.plan_lead == -1.0)):
             raise ConfigError(f"{where}.plan_lead", f"must be >= 0 s or -1 (auto), got {self.plan_lead}",
                               "set plan_lead to -1 or a lead in seconds")
@@ -173,6 +178,12 @@ class Params:
         if len(self.target) != 2 or not all(math.isfinite(v) for v in self.target):
             raise ConfigError(f"{where}.target", f"must be two finite numbers [x, y], got {self.target}",
                               "write target: [x, y] in metres")
+
+    @property
+    def realtime_scan_every(self) -> int:
+        """Real time: an agent publishes its scan on every this many-th control tick (>= 1): ``scan_period`` in
+        control steps, at most ``replan_every`` (the master plans with a scan of each agent at least that fresh)."""
+        return max(1, min(int(round(self.scan_period / self.dt)), self.replan_every))
 
     @property
     def replan_every(self) -> int:

@@ -16,6 +16,14 @@ so a margin that covers a wall stall ``S`` must be ``R S`` sim seconds long:
 * ``cmd_horizon`` (samples of dt): the length of each command trajectory
   (:mod:`swarm_core.command_trajectory`), which the robot side runs on while the next command is
   late; it covers :data:`CMD_WALL_HORIZON_S` of wall time, at least :data:`MIN_CMD_HORIZON` samples;
+* ``control_every`` (control steps): an agent acts on every this many-th pose sample (on the grid of
+  ``control_every`` dt, so all agents act on the same samples) and its robot follows the command
+  trajectory in between; it keeps the agents' wall rate of control ticks at most
+  :data:`MAX_CONTROL_WALL_HZ` (a robot computer's controller rate). At dt 0.05: 1 up to rate 1.5, 2 at
+  rates 2-3, 3 at rate 4. Measured on this 2-core machine (N = 10, narrow_corners, 2 agent groups,
+  2026-12-21): an agent tick costs 2.5 ms of one core (Eq. 1, an 80-sample trajectory, 3 publishes);
+  at 40 ticks per wall second (rate 4, every 2nd sample) the 10 agents took 1.0 of the 2 cores beside
+  the sim's 0.55 and the sim reached only 3.8-3.9x; at rate 5 with every 3rd sample it held 5.0x;
 * ``master_timeout`` (s of the nodes' clock, real-time failover, :func:`swarm_core.protocol.master_timeout`):
   an agent that has not heard the master (its designation's stamp, then each plan's stamp) for this
   long claims term + 1. The longest regular gap between two such stamps is
@@ -44,6 +52,8 @@ MAX_PLAN_LATENCY_S = 1.0
 CMD_WALL_HORIZON_S = 1.0
 #: Wall s a live master may stall (or its plan be delayed) beyond its regular gap before the swarm replaces it.
 MASTER_WALL_MARGIN_S = 1.0
+#: Most control ticks per wall second an agent makes (real time); above it an agent acts on every k-th sample.
+MAX_CONTROL_WALL_HZ = 30.0
 #: Fewest and most samples of a command trajectory.
 MIN_CMD_HORIZON = 8
 MAX_CMD_HORIZON = 80
@@ -51,12 +61,13 @@ MAX_CMD_HORIZON = 80
 
 @dataclass(frozen=True)
 class RealtimeMargins:
-    """``plan_latency`` (s, node clock), ``cmd_horizon`` (samples) and ``master_timeout`` (s, node clock)
-    of a real-time run."""
+    """``plan_latency`` (s, node clock), ``cmd_horizon`` (samples), ``master_timeout`` (s, node clock) and
+    ``control_every`` (control steps between an agent's ticks) of a real-time run."""
 
     plan_latency: float
     cmd_horizon: int
     master_timeout: float
+    control_every: int = 1
 
 
 def realtime_master_timeout(rate: float, plan_latency: float, replan_period: float) -> float:
@@ -64,13 +75,38 @@ def realtime_master_timeout(rate: float, plan_latency: float, replan_period: flo
     return float(max(2.0 * plan_latency, replan_period) + rate * MASTER_WALL_MARGIN_S)
 
 
-def realtime_margins(rate: float, dt: float, replan_period: float = 0.5) -> RealtimeMargins:
-    """The margins at real-time factor ``rate`` (> 0; 1 = real time) with control period ``dt`` s and the
-    master's re-plan period ``replan_period`` s (``Params.replan_period``)."""
+def realtime_margins(rate: float, dt: float, replan_period: float = 0.5, control_period: float = -1.0) -> RealtimeMargins:
+    """The margins at real-time factor ``rate`` (> 0; 1 = real time) with control period ``dt`` s, the
+    master's re-plan period ``replan_period`` s (``Params.replan_period``) and ``control_period`` s
+    (``Params.control_period``: -1 = from :data:`MAX_CONTROL_WALL_HZ`, else rounded to whole dt)."""
     if not (math.isfinite(rate) and rate > 0):
         raise ConfigError("rate", f"must be > 0 for a real-time run, got {rate}", "pass --rate 1")
     if not (math.isfinite(dt) and dt > 0):
         raise ConfigError("dt", f"must be > 0 s, got {dt}", "set dt: 0.05")
     latency = max(2.0 * dt, min(rate * PLAN_WALL_MARGIN_S, MAX_PLAN_LATENCY_S))
     horizon = min(MAX_CMD_HORIZON, max(MIN_CMD_HORIZON, int(math.ceil(rate * CMD_WALL_HORIZON_S / dt - 1e-9))))
-    return RealtimeMargins(float(latency), int(horizon), realtime_master_timeout(rate, latency, replan_period))
+    every = max(1, int(math.ceil(rate / (dt * MAX_CONTROL_WALL_HZ) - 1e-9)) if control_period == -1.0
+                else int(round(control_period / dt)))
+    return RealtimeMargins(float(latency), int(horizon), realtime_master_timeout(rate, latency, replan_period),
+                           min(every, horizon))
+
+
+class SampleGrid:
+    """Real time: which pose samples an agent acts on (its control ticks, ``control_every``) or publishes a
+    scan on (``Params.realtime_scan_every``): those of control step ``k`` (the sample's stamp / dt) on the
+    grid ``k % every == 0``, the same samples on every agent, or the first one past a grid point this
+    agent skipped (it was late). Its robot follows the command trajectory in between."""
+
+    def __init__(self, every: int) -> None:
+        if every < 1:
+            raise ConfigError("control_every", f"must be >= 1 control step, got {every}", "pass control_every:=1")
+        self.every = int(every)
+        self._next = 0
+
+    def due(self, stamp_ns: int, dt: float) -> bool:
+        """Whether the sample stamped ``stamp_ns`` (ns) of a ``dt`` s control period is due (and take it)."""
+        k = int(round(stamp_ns * 1e-9 / dt))
+        if k < self._next:
+            return False
+        self._next = (k // self.every + 1) * self.every
+        return True

@@ -3,14 +3,18 @@
 world_sim's lockstep loop publishes N odometries and a PoseArray and reads N commands every step; building
 and converting rclpy message objects dominates its cost. Here:
 
-* :class:`OdometryTemplate` / :class:`PoseArrayTemplate`: a message serialised once (rclpy's own
+* :class:`OdometryTemplate` / :class:`PoseArrayTemplate` (world_sim) and :class:`TwistStampedTemplate` /
+  :class:`CommandTrajectoryTemplate` (an agent's real-time commands): a message serialised once (rclpy's own
   serializer, so the bytes are exactly what rclpy would publish), whose stamp and numbers are then
   patched in place. Field offsets are found by serialising sentinel values, not hard-coded.
 * :func:`read_header` (from the ROS-free :mod:`swarm_core.cdr_header`): the one parser of a leading
   ``std_msgs/Header`` (stamp, frame_id, where the next field starts), used by :func:`read_stamp`,
   :func:`read_twist_stamped` and the PoseArray / LaserScan readers of :mod:`swarm_ros.convert`;
 * :func:`read_twist_stamped` / :func:`read_stamp`: the stamp and the planar velocity straight from
-  the CDR bytes of a ``geometry_msgs/TwistStamped`` / any message that starts with a Header.
+  the CDR bytes of a ``geometry_msgs/TwistStamped`` / any message that starts with a Header;
+* :func:`read_odometry`: stamp, planar position and planar body twist of a ``nav_msgs/Odometry`` (an
+  agent reads its own at 1/dt of sim time; a Python Odometry object with its two 36-double covariances
+  cost more than the rest of the real-time tick's input handling).
 
 Little-endian CDR (what every ROS 2 RMW writes on x86/ARM; encapsulation ``00 01``) is parsed
 directly; anything else falls back to ``rclpy.serialization.deserialize_message``. Offsets called
@@ -24,15 +28,20 @@ import struct
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
+from std_msgs.msg import Header
+from swarm_msgs.msg import CommandTrajectory
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from swarm_core.cdr_header import CDR_ORIGIN, CdrHeader, align, read_header
 
-__all__ = ["CDR_ORIGIN", "CdrHeader", "align", "read_header", "read_stamp", "read_twist_stamped",
-           "OdometryTemplate", "PoseArrayTemplate"]
+__all__ = ["CDR_ORIGIN", "CdrHeader", "align", "read_header", "read_odometry", "read_stamp", "read_twist_stamped",
+           "OdometryTemplate", "PoseArrayTemplate", "TwistStampedTemplate", "CommandTrajectoryTemplate"]
 
 _STAMP = struct.Struct("<iI")
 _XY = struct.Struct("<dd")
+_U32 = struct.Struct("<I")
+#: bytes from pose.pose.position.x to twist.twist.linear.x: position (3), orientation (4), covariance (36) doubles
+_ODOM_POSE_TO_TWIST = (3 + 4 + 36) * 8
 _SENTINEL = 1.2345678901234567e-301  # never a real coordinate
 _NS_PER_S = 1_000_000_000
 
@@ -52,6 +61,25 @@ def read_stamp(data: bytes, cls: type) -> int:
         return head.stamp_ns
     msg = deserialize_message(data, cls)
     return int(msg.header.stamp.sec) * _NS_PER_S + int(msg.header.stamp.nanosec)
+
+
+def read_odometry(data: bytes) -> tuple[int, float, float, float, float]:
+    """``(stamp ns, pose.position.x, .y, twist.linear.x, .y)`` of a serialised nav_msgs/Odometry (position in
+    the header's frame, m; twist in child_frame_id, m/s)."""
+    head = read_header(data, frame=False)
+    if head is not None:
+        child = align(head.end, 4)  # child_frame_id: uint32 length (with its NUL), then the bytes
+        if CDR_ORIGIN + child + 4 <= len(data):
+            pos = CDR_ORIGIN + align(child + 4 + _U32.unpack_from(data, CDR_ORIGIN + child)[0], 8)
+            twist = pos + _ODOM_POSE_TO_TWIST
+            if twist + 16 <= len(data):
+                x, y = _XY.unpack_from(data, pos)
+                vx, vy = _XY.unpack_from(data, twist)
+                return head.stamp_ns, x, y, vx, vy
+    msg = deserialize_message(data, Odometry)
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    return (int(msg.header.stamp.sec) * _NS_PER_S + int(msg.header.stamp.nanosec),
+            float(p.x), float(p.y), float(v.x), float(v.y))
 
 
 def read_twist_stamped(data: bytes) -> tuple[int, float, float]:
@@ -117,4 +145,53 @@ class PoseArrayTemplate:
         _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
         if self.n:
             self._xy[:] = positions
+        return bytes(self._buf)
+
+
+class TwistStampedTemplate:
+    """geometry_msgs/TwistStamped with a fixed frame_id: stamp and planar linear velocity patched."""
+
+    def __init__(self, frame_id: str) -> None:
+        probe = TwistStamped(header=Header(frame_id=frame_id))
+        probe.twist.linear.x, probe.twist.linear.y = _SENTINEL, 2 * _SENTINEL
+        data = serialize_message(probe)
+        self._vel = _offset_of(data, _SENTINEL)
+        if _offset_of(data, 2 * _SENTINEL) != self._vel + 8:
+            raise RuntimeError("unexpected TwistStamped layout")
+        self._buf = bytearray(data)
+        _XY.pack_into(self._buf, self._vel, 0.0, 0.0)
+
+    def serialize(self, stamp_ns: int, vx: float, vy: float) -> bytes:
+        _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
+        _XY.pack_into(self._buf, self._vel, vx, vy)
+        return bytes(self._buf)
+
+
+class CommandTrajectoryTemplate:
+    """swarm_msgs/CommandTrajectory of ``horizon`` samples with a fixed frame_id: stamp, dt and samples patched."""
+
+    def __init__(self, frame_id: str, horizon: int) -> None:
+        if horizon < 1:
+            raise ValueError(f"horizon must be >= 1, got {horizon}")
+        self.horizon = int(horizon)
+        vx = [_SENTINEL * (2 * j + 1) for j in range(self.horizon)]
+        vy = [_SENTINEL * (2 * j + 2) for j in range(self.horizon)]
+        probe = CommandTrajectory(header=Header(frame_id=frame_id), dt=3.0 * _SENTINEL * (2 * self.horizon + 1),
+                                  vx=vx, vy=vy)
+        data = serialize_message(probe)
+        self._dt = _offset_of(data, probe.dt)
+        ox, oy = _offset_of(data, vx[0]), _offset_of(data, vy[0])
+        if self.horizon > 1 and (_offset_of(data, vx[-1]) != ox + 8 * (self.horizon - 1)
+                                 or _offset_of(data, vy[-1]) != oy + 8 * (self.horizon - 1)):
+            raise RuntimeError("unexpected CommandTrajectory layout")
+        self._buf = bytearray(data)
+        self._vx = np.ndarray((self.horizon,), dtype="<f8", buffer=self._buf, offset=ox)
+        self._vy = np.ndarray((self.horizon,), dtype="<f8", buffer=self._buf, offset=oy)
+
+    def serialize(self, stamp_ns: int, dt: float, velocities: np.ndarray) -> bytes:
+        """``velocities`` ``(horizon, 2)`` m/s (world): sample j over ``[stamp + j dt, stamp + (j + 1) dt)``."""
+        _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
+        struct.pack_into("<d", self._buf, self._dt, dt)
+        self._vx[:] = velocities[:, 0]
+        self._vy[:] = velocities[:, 1]
         return bytes(self._buf)

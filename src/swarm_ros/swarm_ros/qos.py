@@ -12,7 +12,15 @@
   a finite lease is told (Fast DDS checks the reader's lease): ``LIVELINESS_WATCH_QOS`` is world_sim's
   extra best-effort, depth-1 reader per agent that does (measured here: a SIGKILLed writer reported
   not alive 1 s after the kill; the graph still listed it 14 s later).
-* ``STATE_QOS`` poses, odometry, status, object: reliable, volatile, depth 10.
+* ``STATE_QOS`` poses, odometry, status, object: reliable, volatile, depth 10. In real time their
+  readers use ``REALTIME_STREAM_SUB_QOS`` (:func:`state_sub_qos`): best effort, volatile, depth 10. Each
+  sample supersedes the one before (an agent acts on the newest pose sample, its robot runs on its command
+  trajectory meanwhile), so a retransmission would only arrive late, and a reliable reader costs its
+  writer an ack exchange per sample: measured here (2-core machine, one SHM reader in another process),
+  a TwistStamped publish took 106 us of the writer's CPU to a reliable reader and 43 us to a best-effort
+  one, and world_sim publishes 14 samples per step at 80 steps per second at rate 4. A best-effort reader
+  matches the reliable writers, so lockstep (whose barrier needs every sample, reliable readers) keeps
+  the same writers.
 * ``LATCHED_QOS`` goals, regions, master designation, load, obstacles: reliable, transient local,
   depth 1, so a late joiner still receives the plan in force. ``LATCHED_SUB_QOS`` is the matching
   subscriber side with a deeper queue, so two plans published back to back are both delivered.
@@ -31,7 +39,8 @@ Recorder side (``world_sim``'s raw subscriptions, deep queues so a burst loses n
   joined), depth 50.
 * ``RECORD_RELIABLE_QOS`` commands and acks: reliable, volatile, depth 100.
 * ``RECORD_SENSOR_QOS`` scans: best effort (a reliable reader would not match sensor data),
-  volatile, depth 50.
+  volatile, depth 50; in real time also the commands and command trajectories (:func:`command_record_qos`):
+  world_sim is the robots' side of a link that may lose a command, which the trajectory before it covers.
 
 This module is the single source of the swarm's QoS: every node imports it.
 """
@@ -77,3 +86,14 @@ MAP_DELTA_QOS = _keep_last(100_000, _RELIABLE, _TRANSIENT_LOCAL)
 EVENT_LOG_QOS = _keep_last(10_000, _RELIABLE, _TRANSIENT_LOCAL)
 RECORD_RELIABLE_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
 RECORD_SENSOR_QOS = _keep_last(50, _BEST_EFFORT, _VOLATILE)
+REALTIME_STREAM_SUB_QOS = _keep_last(10, _BEST_EFFORT, _VOLATILE)
+
+
+def state_sub_qos(lockstep: bool) -> QoSProfile:
+    """A reader's QoS for poses, odometry and status: ``STATE_QOS`` in lockstep, else ``REALTIME_STREAM_SUB_QOS``."""
+    return STATE_QOS if lockstep else REALTIME_STREAM_SUB_QOS
+
+
+def command_record_qos(lockstep: bool) -> QoSProfile:
+    """world_sim's reader of cmd_vel and cmd_trajectory: ``RECORD_RELIABLE_QOS`` in lockstep, else ``RECORD_SENSOR_QOS``."""
+    return RECORD_RELIABLE_QOS if lockstep else RECORD_SENSOR_QOS

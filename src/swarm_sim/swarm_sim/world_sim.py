@@ -92,7 +92,7 @@ from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
-from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS
+from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS, command_record_qos
 from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.sim_faults import SimFaults
@@ -106,6 +106,8 @@ EXIT_CONFIG = 2
 EXIT_INTERRUPTED = 130
 
 MODES = ("lockstep", "realtime")
+#: Real time: most steps one timer tick takes to catch up with the wall clock (see WorldSimNode._realtime_tick).
+REALTIME_CATCH_UP = 4
 EXECUTORS = ("events", "single_threaded")
 WORLD_FRAME = topics.WORLD_FRAME
 _NS = 1_000_000_000
@@ -344,7 +346,7 @@ class WorldSimNode(Node):
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
         subs: list[tuple[str, str, QoSProfile, Any]] = []
         for i in range(self.n):
-            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", RECORD_RELIABLE_QOS,
+            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", command_record_qos(self.mode == "lockstep"),
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
             subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
@@ -357,7 +359,7 @@ class WorldSimNode(Node):
                          (topics.flood_topic(i), "swarm_msgs/msg/NeighbourFlood", RECORD_LATCHED_QOS, None),
                          (topics.consensus_topic(i), "swarm_msgs/msg/ConsensusState", RECORD_LATCHED_QOS, None)]
             if self.mode == "realtime":  # agents send trajectories only in real time
-                subs.append((topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_RELIABLE_QOS,
+                subs.append((topics.cmd_trajectory_topic(i), "swarm_msgs/msg/CommandTrajectory", RECORD_SENSOR_QOS,
                              lambda _t, data, _ns, i=i: self._on_trajectory(i, data)))
         subs += [
             (topics.GOALS, "swarm_msgs/msg/GoalAssignment", RECORD_LATCHED_QOS, self._admitted(self._on_goals)),
@@ -853,9 +855,30 @@ class WorldSimNode(Node):
         self._begin_step()
 
     def _realtime_tick(self) -> None:
-        """Real-time mode: integrate with the latest commands every dt / rate wall seconds."""
-        if self.done:
-            return
+        """Real-time mode: integrate with the latest commands every dt / rate wall seconds.
+
+        The timer (period dt / rate) drops the periods it was late for, and one step per tick would leave
+        the sim behind the wall clock for good after every late tick (measured before: 3.6-3.7x at rate 4,
+        N = 10, with a third of the 2 cores idle). A tick therefore takes every step that is due by the
+        wall clock, at most :data:`REALTIME_CATCH_UP` (the robots moved meanwhile, on their trajectories);
+        past that the sim stays behind, and says so."""
+        assert self.wall_start is not None  # set before the real-time timer starts
+        for _ in range(REALTIME_CATCH_UP):
+            if self.done:
+                return
+            self._realtime_step()
+            if (time.monotonic() - self.wall_start) * self.rate - self.world.t < self.params.dt:
+                break
+        behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
+        if behind > 1.0 and time.monotonic() >= self._next_behind_log:
+            # every 10 s, timed here: rclpy's throttle inspects the caller's frame on every call (7 % of the sim at rate 4)
+            self._next_behind_log = time.monotonic() + 10.0
+            self.get_logger().warning(
+                f"real time x{self.rate:g} is not sustained: the sim is {behind:.1f} sim s behind the wall clock "
+                "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep")
+
+    def _realtime_step(self) -> None:
+        """One real-time step: plans named so far, arrival, the robots' velocities from their trajectories."""
         named = {"goals": max(self.goal_plans, default=0), "region": max(self.regions, default=0),
                  "load": max(self.loads, default=0), "master": max(self.designations, default=0)}
         for seq in range(self.in_force["region"] + 1, named["region"] + 1):
@@ -872,14 +895,6 @@ class WorldSimNode(Node):
         if silent:  # killed or frozen robots free-wheel, carried by the object (as in lockstep)
             velocities = self.world.passive_velocities(velocities, silent)
         self._advance(velocities, named)
-        assert self.wall_start is not None  # set before the real-time timer starts
-        behind = (time.monotonic() - self.wall_start) * self.rate - self.world.t
-        if behind > 1.0 and time.monotonic() >= self._next_behind_log:
-            # every 10 s, timed here: rclpy's throttle inspects the caller's frame on every call (7 % of the sim at rate 4)
-            self._next_behind_log = time.monotonic() + 10.0
-            self.get_logger().warning(
-                f"real time x{self.rate:g} is not sustained: the sim is {behind:.1f} sim s behind the wall clock "
-                "(the nodes' control timers lag too, which disturbs the formation); lower rate or use lockstep")
 
     # ------------------------------------------------------------------------------ outputs
     def _publish_state(self, t_ns: int, failure: str = "") -> None:
