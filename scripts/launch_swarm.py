@@ -609,6 +609,10 @@ def run(argv: list[str] | None = None) -> int:
           f"ROS_DOMAIN_ID {domain}; output {out}", file=sys.stderr)
     for line in topo_lines:
         print(f"launch_swarm: {line}", file=sys.stderr)
+    if not standalone and float(cfg["rate"]) > 2 and int(cfg["agents_per_process"]) == 1 and scenario.n_agents > 4:
+        print(f"launch_swarm: note: real time x{cfg['rate']:g} with one process per agent on one computer; on a "
+              "2-core machine N = 10 broke the object at rate 4 this way and arrived up to rate 5 with "
+              "--agents-per-process 5 (README \"Real time: how fast\")", file=sys.stderr)
 
     stale = shm.clean_domain_files(domain)
     if stale:

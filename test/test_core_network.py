@@ -130,6 +130,23 @@ def test_plan_timing_plans_further_ahead_for_more_loss():
     assert 0.1 ** (t1.segments_ahead + 1) <= 1e-6 * (1 + 1e-9) and t2.knots >= t2.segments_ahead + 3
 
 
+def test_the_lead_covers_a_plan_copys_transmission_under_a_bandwidth_cap():
+    from swarm_core.mission_timed import confirm_bound_of, plan_delay_bound, timing_for_spec
+    from swarm_core.network import sizes
+
+    p = Params()
+    free, capped = parse_net("loss=0.1,delay=0.05,jitter=0.02"), parse_net("loss=0.1,delay=0.05,jitter=0.02,bandwidth=10000")
+    knots = timing_for_spec(p, free).knots
+    assert knots == 8  # 10 % loss: 5 segments ahead + 3
+    region_tx = 8.0 * sizes.region_bytes(knots) / 10000  # 0.22 s on the link per copy
+    goals_tx = 8.0 * sizes.goals_bytes(p.n_agents) / 10000
+    assert plan_delay_bound(p, free) == pytest.approx(0.07)
+    assert plan_delay_bound(p, capped) == pytest.approx(0.07 + max(region_tx, goals_tx))
+    # the lead has two delay bounds (the plan out, the confirming scans back): both grow by the transmission
+    assert timing_for_spec(p, capped).lead - timing_for_spec(p, free).lead == pytest.approx(2 * max(region_tx, goals_tx))
+    assert confirm_bound_of(capped, p) == pytest.approx(0.07 + region_tx) and confirm_bound_of(capped) == pytest.approx(0.07)
+
+
 def test_pose_view_ignores_old_samples_and_moves_with_the_formation():
     view = PoseView()
     view.hold(1.0, np.array([[0.0, 0.0], [1.0, 0.0]]))

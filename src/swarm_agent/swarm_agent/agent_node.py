@@ -195,7 +195,7 @@ class AgentNode(Node):
         spec, self.net, self.net_report_dir = declare_network(self, agent_name(self.agent_id), self.timed,
                                                               int(self.scenario.seed), self.params.dt, self.lockstep)
         self.timing = timing_for_spec(self.params, spec)
-        self._confirm_bound = confirm_bound_of(spec)
+        self._confirm_bound = confirm_bound_of(spec, self.params)
         self._pose_net = pose_degraded(spec)
         self.tagent = TimedAgent(self.agent_id, self.params, brain=self.brain)
         self.tmaster: TimedMaster | None = None

@@ -70,14 +70,41 @@ def timing_for_spec(params: Params, spec: NetworkSpec | None) -> PlanTiming:
     if spec is None or not spec.enabled:
         return plan_timing(params)
     plan, region = spec.link("plan"), spec.link("region")
-    return plan_timing(params, spec.delay_bound("plan", "region"), region.loss,
+    return plan_timing(params, plan_delay_bound(params, spec), region.loss,
                        plan.retransmit if plan.loss > 0 else 0.0)
 
 
-def confirm_bound_of(spec: NetworkSpec | None) -> float:
+def transmit_s(bandwidth: float, size_bytes: int) -> float:
+    """Time (s) one copy of ``size_bytes`` occupies a link capped at ``bandwidth`` bit/s (0 = no cap: 0 s)."""
+    return 8.0 * size_bytes / bandwidth if bandwidth > 0 else 0.0
+
+
+def plan_delay_bound(params: Params, spec: NetworkSpec) -> float:
+    """Longest delay (s) of a plan copy that is not lost: per class, ``delay + jitter`` plus, under a
+    bandwidth cap, the copy's own transmission time (:class:`~swarm_core.network.model.NetworkModel`
+    queues each copy behind what its link was offered before, so the time a message occupies the link
+    is part of its delay, which the lead left out before: a region of K knots is 84 + 24 K bytes, so at
+    100 kbit/s an 8-knot region takes 22 ms, at 10 kbit/s 0.22 s). Regions with the knots a message carries
+    (:attr:`PlanTiming.knots`), goals and designation for ``params.n_agents``. A link offered more than its
+    capacity queues without bound; no lead covers that (the sweep shows it as a failure)."""
+    plan, region = spec.link("plan"), spec.link("region")
+    knots = plan_timing(params, spec.delay_bound("plan", "region"), region.loss).knots
+    one_shot = max(sizes.goals_bytes(params.n_agents), sizes.designation_bytes())
+    return max(region.delay_bound + transmit_s(region.bandwidth, sizes.region_bytes(knots)),
+               plan.delay_bound + transmit_s(plan.bandwidth, one_shot))
+
+
+def confirm_bound_of(spec: NetworkSpec | None, params: Params | None = None) -> float:
     """The delay (s) after a plan's decision from which an agent's scan confirms that the plan reached it
-    (:meth:`swarm_core.timed_plan.MasterPath.confirm`): the region class's delay bound."""
-    return spec.delay_bound("region") if spec is not None else 0.0
+    (:meth:`swarm_core.timed_plan.MasterPath.confirm`): the region class's delay bound, plus a region
+    copy's transmission time under a bandwidth cap when ``params`` are given (:func:`plan_delay_bound`)."""
+    if spec is None:
+        return 0.0
+    region = spec.link("region")
+    if params is None:
+        return region.delay_bound
+    knots = plan_timing(params, spec.delay_bound("plan", "region"), region.loss).knots
+    return region.delay_bound + transmit_s(region.bandwidth, sizes.region_bytes(knots))
 
 
 def pose_degraded(spec: NetworkSpec | None) -> bool:
@@ -322,7 +349,7 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
                     assert a.map_points is not None and a.designation is not None
                     master_id = a.designation[2]
                     master = TimedMaster(p, central.first_region(), s.bounds, master_id, a.map_points, timing,
-                                         confirm_bound_of(spec), k)
+                                         confirm_bound_of(spec, p), k)
                     break
         # 2. sense at p(t_k); scans and poses go out over the links
         ranges, points = world.sense()
