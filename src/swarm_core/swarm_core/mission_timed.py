@@ -87,11 +87,16 @@ def plan_delay_bound(params: Params, spec: NetworkSpec) -> float:
     100 kbit/s an 8-knot region takes 22 ms, at 10 kbit/s 0.22 s). Regions with the knots a message carries
     (:attr:`PlanTiming.knots`), goals and designation for ``params.n_agents``. A link offered more than its
     capacity queues without bound; no lead covers that (the sweep shows it as a failure)."""
-    plan, region = spec.link("plan"), spec.link("region")
-    knots = plan_timing(params, spec.delay_bound("plan", "region"), region.loss).knots
+    plan = spec.link("plan")
     one_shot = max(sizes.goals_bytes(params.n_agents), sizes.designation_bytes())
-    return max(region.delay_bound + transmit_s(region.bandwidth, sizes.region_bytes(knots)),
-               plan.delay_bound + transmit_s(plan.bandwidth, one_shot))
+    return max(_region_bound(params, spec), plan.delay_bound + transmit_s(plan.bandwidth, one_shot))
+
+
+def _region_bound(params: Params, spec: NetworkSpec) -> float:
+    """A region copy's delay bound (s): ``delay + jitter`` of the region class plus its transmission time."""
+    region = spec.link("region")
+    knots = plan_timing(params, spec.delay_bound("plan", "region"), region.loss).knots
+    return region.delay_bound + transmit_s(region.bandwidth, sizes.region_bytes(knots))
 
 
 def confirm_bound_of(spec: NetworkSpec | None, params: Params | None = None) -> float:
@@ -100,11 +105,7 @@ def confirm_bound_of(spec: NetworkSpec | None, params: Params | None = None) -> 
     copy's transmission time under a bandwidth cap when ``params`` are given (:func:`plan_delay_bound`)."""
     if spec is None:
         return 0.0
-    region = spec.link("region")
-    if params is None:
-        return region.delay_bound
-    knots = plan_timing(params, spec.delay_bound("plan", "region"), region.loss).knots
-    return region.delay_bound + transmit_s(region.bandwidth, sizes.region_bytes(knots))
+    return spec.link("region").delay_bound if params is None else _region_bound(params, spec)
 
 
 def pose_degraded(spec: NetworkSpec | None) -> bool:
