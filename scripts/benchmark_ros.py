@@ -2,7 +2,7 @@
 """Benchmark of the full multi-process ROS 2 system against the issue-10 targets (prints a table; not a test).
 
     scripts/benchmark_ros.py [--runs 10:1,100:10] [--full] [--quick] [--scenario narrow_corners] [--seed 1]
-                             [--out DIR]
+                             [--max-time S] [--discovery simple|server] [--out DIR]
 
 Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``, recording on, as the launcher
 runs by default) with N agents and K agent nodes per process (``N:K[:scenario]``; K = 1 is one
@@ -15,7 +15,12 @@ the measuring, minutes not tens of minutes). Figures per run:
 * memory of every child process, sampled every 0.25 s from ``/proc/<pid>/status`` (VmRSS, the
   peak is reported) and ``/proc/<pid>/smaps_rollup`` (Pss: shared library pages split between the
   processes that map them);
-* CPU seconds (user + system) of the sim, the central node and the agent processes.
+* CPU seconds (user + system) of the sim, the central node and the agent processes, over the whole run
+  and per step while stepping (from world_sim's "starting the clock" to its "mission ..." line, sampled
+  every 0.25 s: without the imports, node start-up and discovery, which a short run is mostly made of).
+
+Runs with N >= 300 get a 600 s discovery timeout (``benchmark_discovery.launcher_config``): the start-up
+of a large swarm is measured, not cut.
 
 The table compares them with the targets (2-core machine, quiet; issue 10 part 3): N = 10 at
 >= 20x real time, N = 100 at >= 5x, N = 1000 (``open_field``, agent groups) arrives at >= 0.5x;
@@ -41,6 +46,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
+sys.path.insert(0, str(ROOT / "scripts"))
+from benchmark_discovery import launcher_config  # noqa: E402 - one home for the benchmarks' long-timeout config
 _TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -89,9 +96,13 @@ def process_kind(pid: int) -> str:
     return "?"
 
 
-def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float | None = None) -> dict:
+def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float | None = None,
+            discovery: str = "simple", config: Path | None = None) -> dict:
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", scenario, "--agents", str(n),
-           "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out)]
+           "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out),
+           "--discovery", discovery]
+    if config is not None:
+        cmd += ["--config", str(config)]
     if max_time is not None:
         cmd += ["--set", f"max_time={max_time:g}"]
     t0 = time.monotonic()
@@ -101,8 +112,11 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
     peak_pss: dict[int, int] = {}
     cpu: dict[int, float] = {}
     kinds: dict[int, str] = {}
+    sim_log = out / "logs" / "world_sim.log"
+    window: dict[str, dict[int, float]] = {}  # "start" / "end": CPU s per pid when the stepping began / ended
     try:
         while proc.poll() is None:
+            mark = _stepping_mark(sim_log, window)
             for pid in _children(proc.pid):
                 if kinds.get(pid, "?") == "?":  # again until known: seen between fork and exec, it is still the launcher
                     kinds[pid] = process_kind(pid)
@@ -115,6 +129,8 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
                     peak_pss[pid] = max(peak_pss.get(pid, 0), pss)
                 if c is not None:
                     cpu[pid] = c
+            if mark is not None:
+                window[mark] = dict(cpu)
             time.sleep(0.25)
         err = proc.stderr.read() if proc.stderr is not None else ""
     finally:
@@ -142,8 +158,41 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
         "central_rss_mb": max(by_kind(peak_rss, "central_node"), default=0) / mb,
         "cpu_sim_s": sum(by_kind(cpu, "world_sim")), "cpu_central_s": sum(by_kind(cpu, "central_node")),
         "cpu_agents_s": sum(by_kind(cpu, agent_kind)),
+        **_stepping_cpu(window, kinds, agent_kind, summary.get("steps")),
         "stderr_tail": err.strip().splitlines()[-2:],
     }
+
+
+#: world_sim's log lines that open and close the stepping window (``starting the clock``; the mission's end).
+_START_MARK = "starting the clock"
+_END_MARKS = ("] [world_sim]: mission ",)  # "mission arrived at t = ..." / "mission failed at t = ..."
+
+
+def _stepping_mark(sim_log: Path, window: Mapping[str, object]) -> str | None:
+    """"start" / "end" the first time world_sim's log shows the stepping began / ended, else None."""
+    if "end" in window:
+        return None
+    try:
+        text = sim_log.read_text(errors="replace")
+    except OSError:
+        return None
+    if "start" not in window:
+        return "start" if _START_MARK in text else None
+    return "end" if any(m in text for m in _END_MARKS) else None
+
+
+def _stepping_cpu(window: Mapping[str, Mapping[int, float]], kinds: Mapping[int, str], agent_kind: str,
+                  steps: int | None) -> dict[str, float | None]:
+    """CPU ms per step of each kind of process between the two marks (0.25 s sampling; start-up and
+    shutdown excluded): what the lockstep costs per step, without the imports and the discovery."""
+    if "start" not in window or "end" not in window or not steps:
+        return {"step_ms_sim": None, "step_ms_central": None, "step_ms_agents": None}
+    start, end = window["start"], window["end"]
+
+    def ms(kind: str) -> float:
+        return sum(end[p] - start.get(p, 0.0) for p in end if kinds.get(p) == kind) / steps * 1e3
+
+    return {"step_ms_sim": ms("world_sim"), "step_ms_central": ms("central_node"), "step_ms_agents": ms(agent_kind)}
 
 
 #: Real-time factor targets by N (issue 10 part 3); N = 1000 must also arrive.
@@ -215,14 +264,22 @@ def main() -> int:
     ap.add_argument("--max-time", type=float, help="cap every run at this sim time (s; --set max_time): the run "
                     "ends failed by timeout, its real-time factor is still reported (a shorter measurement)")
     ap.add_argument("--out", help="keep the runs here (default: a temporary directory)")
+    ap.add_argument("--discovery", choices=("simple", "server"), default="simple",
+                    help="DDS discovery of every run (launcher --discovery; server: a Fast DDS discovery server)")
     args = ap.parse_args()
     runs = parse_runs(QUICK_RUNS if args.quick else args.runs + ("," + FULL_RUN if args.full else ""), args.scenario)
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="benchmark_ros_"))
-    print(f"benchmark_ros: seed {args.seed}, lockstep, recording; machine: {os.cpu_count()} CPUs; runs in {base}")
+    base.mkdir(parents=True, exist_ok=True)
+    # the start-up of a large swarm can outlast the default 60 s discovery timeout: the figures are what is
+    # measured, the timeout must not cut them (the same config as benchmark_discovery.py)
+    config = launcher_config(base) if max(n for n, _, _ in runs) >= 300 else None
+    print(f"benchmark_ros: seed {args.seed}, lockstep, recording, {args.discovery} discovery"
+          f"{'' if config is None else ', discovery timeout 600 s'}; machine: {os.cpu_count()} CPUs; runs in {base}")
     results = []
     for idx, (n, k, scenario) in enumerate(runs):
         load0 = os.getloadavg()[0]
-        r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}", args.max_time)
+        r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}", args.max_time,
+                    args.discovery, config)
         r["scenario"], r["load"], r["max_time"] = scenario, (load0, os.getloadavg()[0]), args.max_time
         results.append(r)
         rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]
@@ -237,6 +294,10 @@ def main() -> int:
                   f"central RSS {r['central_rss_mb']:.0f} MB")
         print(f"  CPU s: world_sim {r['cpu_sim_s']:.1f}, central {r['cpu_central_s']:.1f}, "
               f"agents {r['cpu_agents_s']:.1f} in total")
+        if r["step_ms_sim"] is not None:
+            print(f"  CPU ms per step while stepping: world_sim {r['step_ms_sim']:.2f}, central "
+                  f"{r['step_ms_central']:.2f}, agents {r['step_ms_agents']:.2f} in total "
+                  f"({r['step_ms_agents'] / n:.2f} per agent)")
         if r["exit"] not in (0,):
             print(f"  launcher exit {r['exit']}: {' / '.join(r['stderr_tail'])}")
     print("\n" + table(results))

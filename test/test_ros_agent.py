@@ -19,7 +19,6 @@ from workspace_check import executable  # noqa: E402
 from lockstep_world import FakePeers, FakeWorld  # noqa: E402
 
 from geometry_msgs.msg import TwistStamped  # noqa: E402
-from rosgraph_msgs.msg import Clock as ClockMsg  # noqa: E402
 from sensor_msgs.msg import LaserScan  # noqa: E402
 from swarm_ros import convert, topics  # noqa: E402
 from swarm_agent.agent_group import AgentGroupNode  # noqa: E402
@@ -107,6 +106,9 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     raw = eq1_velocity(pos, plan.goals, p.replace(v_max=1e9), rows=[AGENT])[0]  # same direction as Eq. 1
     assert np.linalg.norm(want) > 0 and np.linalg.norm(want) <= p.v_max + 1e-12
     np.testing.assert_allclose(want / np.linalg.norm(want), raw / np.linalg.norm(raw), atol=1e-12)
+    # sim time from the pose stamps (swarm_ros.pose_clock): t_1 on the node clock, no /clock reader
+    assert agent.get_clock().now().nanoseconds == sim.world.stamp_ns(1) > 0
+    assert h.fake.count_subscribers(topics.CLOCK) == 0
 
     # step 2: status names goals seq 2 which has not arrived: the agent must wait for it
     goals2 = plan.goals + np.array([0.5, -0.25])
@@ -213,22 +215,19 @@ def test_agent_group_builds_members():
         h.spin_until(lambda: world.status.get_subscription_count() == 1 and world.poses.get_subscription_count() == 1
                      and all(world.h.fake.count_publishers(topics.cmd_vel_topic(i)) == 1 for i in (2, 3, 4)),
                      what="group matched")
-        h.spin_until(lambda: h.fake.count_subscribers(topics.CLOCK) == 1, what="one /clock reader")
-        for topic in (topics.POSES, topics.STATUS, topics.CLOCK):
+        for topic in (topics.POSES, topics.STATUS):
             readers = h.fake.get_subscriptions_info_by_topic(topic)
             assert [(e.node_namespace, e.node_name) for e in readers] == [("/", "agent_group_2to4")], topic
-        # the members' clocks follow the group's one /clock reader
-        clock_pub = h.fake.create_publisher(ClockMsg, topics.CLOCK, 10)
-        h.spin_until(lambda: clock_pub.get_subscription_count() == 1, what="/clock matched")
-        clock_pub.publish(ClockMsg(clock=convert.ns_to_stamp(1_234_500_000)))
-        h.spin_until(lambda: all(m.get_clock().now().nanoseconds == 1_234_500_000 for m in group.members),
-                     what="members' clocks at the published time")
+        # no /clock reader in the process: every member's sim time follows the pose stamps it is fed
+        assert h.fake.count_subscribers(topics.CLOCK) == 0
+        assert all(m.sim_clock.active and m.get_clock().now().nanoseconds == 0 for m in group.members)
         # ... fanned out: every member acts on each step, once, from the one delivery
         world.publish_map()
         pos = np.asarray(s.starts, dtype=np.float64).copy()
         for k in range(3):
             world.publish_step(k, pos + 0.01 * k)
             h.spin_until(lambda k=k: all(len(world.cmds_at(k, i)) == 1 for i in (2, 3, 4)), what=f"step-{k} cmd_vel")
+            assert [m.get_clock().now().nanoseconds for m in group.members] == [world.stamp_ns(k)] * 3
         assert [m.steps_done for m in group.members] == [3, 3, 3]
         assert group.samples == {topics.POSES: 3, topics.STATUS: 3}
     finally:

@@ -62,6 +62,31 @@ def test_scan_layout_and_world_points_equal_scan_points(scenario):
     np.testing.assert_allclose(fused, scan_points(pos, ranges, p.beta, p.sensor_range), atol=1e-5)
 
 
+def test_an_agents_own_scan_as_scan_data_and_template_bytes_equal_the_laserscan(scenario):
+    """An agent hands its planners :func:`convert.ranges_to_scan_data` and sends :class:`LaserScanTemplate` bytes
+    instead of building a LaserScan per step: the same world points as the message before it is sent, and bytes
+    that decode to the message rclpy would send (a reader's ScanData is the same too)."""
+    from swarm_ros.cdr import LaserScanTemplate
+
+    p = scenario.params
+    pos, ranges = _scans(scenario, beta=0.3)
+    for beta in (0.0, 0.3):
+        tpl = LaserScanTemplate(convert.ranges_to_scan(np.ones(p.m), convert.ns_to_stamp(0), 3, beta,
+                                                       p.sensor_range, scan_time=p.dt))
+        for i, ns in ((3, 0), (3, 1_250_000_001), (3, 17 * 10**9 + 5)):
+            msg = convert.ranges_to_scan(ranges[i], convert.ns_to_stamp(ns), i, beta, p.sensor_range, scan_time=p.dt)
+            data = convert.ranges_to_scan_data(ranges[i], ns, i, beta, p.sensor_range)
+            np.testing.assert_array_equal(convert.scan_to_world_points(data, pos[i]),
+                                          convert.scan_to_world_points(msg, pos[i]))
+            assert convert.scan_stamp_ns(data) == ns and data.frame_id == msg.header.frame_id
+            wire = tpl.serialize(ns, data.ranges)
+            assert deserialize_message(wire, LaserScan) == _wire(msg)
+            got = convert.scan_cdr_to_data(wire)
+            np.testing.assert_array_equal(got.ranges, data.ranges)
+            np.testing.assert_array_equal(convert.scan_to_world_points(got, pos[i]),
+                                          convert.scan_to_world_points(_wire(msg), pos[i]))
+
+
 def test_scan_with_heading_and_generic_lidar_layout(scenario):
     p = scenario.params
     pos, ranges = _scans(scenario, beta=0.3)

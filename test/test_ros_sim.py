@@ -104,10 +104,15 @@ def test_cdr_templates_equal_rclpy_serialisation_and_commands_parse():
     from nav_msgs.msg import Odometry
     from rclpy.serialization import deserialize_message, serialize_message
     from swarm_msgs.msg import CommandTrajectory
-    from swarm_ros.cdr import (CommandTrajectoryTemplate, OdometryTemplate, PoseArrayTemplate, TwistStampedTemplate,
-                               read_odometry, read_stamp, read_twist_stamped)
+    from rosgraph_msgs.msg import Clock
+    from swarm_ros.cdr import (ClockTemplate, CommandTrajectoryTemplate, OdometryTemplate, PoseArrayTemplate,
+                               TwistStampedTemplate, read_odometry, read_stamp, read_twist_stamped)
 
     rng = np.random.default_rng(0)
+    clock = ClockTemplate()
+    for ns in (0, 1, 999_999_999, 1_000_000_000, 3_123_456_789, 2**31 * 10**9 - 1):
+        want = Clock(clock=Time(sec=ns // 10**9, nanosec=ns % 10**9))
+        assert clock.serialize(ns) == serialize_message(want) and deserialize_message(clock.serialize(ns), Clock) == want
     q = Quaternion(z=0.2, w=0.98)
     for child in ("robot_0/base_link", "robot_12/base_link", "r"):
         o = Odometry()

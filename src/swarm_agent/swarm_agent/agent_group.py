@@ -5,13 +5,13 @@ Each member is a full :class:`~swarm_agent.agent_node.AgentNode` (node ``agent``
 process, one DDS participant and one single-threaded executor, which saves memory and discovery
 traffic.
 
-The per-step topics every member reads alike, ``/swarm/poses``, ``/swarm/status`` and ``/clock``, are
+The per-step topics every member reads alike, ``/swarm/poses`` and ``/swarm/status``, are
 subscribed once per process by the group's own node (named by :func:`swarm_ros.topics.group_node_name`, e.g.
 ``agent_group_0to9``, so world_sim knows whose reader it is before it starts the clock): one DDS delivery
 and one decode per step instead of one per member, handed to every member in id order
-(:meth:`AgentNode.feed_poses`, :meth:`AgentNode.feed_status`); the members' clocks are attached to the
-group node's time source (rclpy ``TimeSource.attach_clock``: the one ``/clock`` reader sets every member's
-clock, as each member's own reader did). The plans (goals, region, designation) stay
+(:meth:`AgentNode.feed_poses`, :meth:`AgentNode.feed_status`). No node of the process reads ``/clock``:
+each member's sim time follows the stamps of the poses it is fed, as a single agent's does
+(:class:`swarm_ros.pose_clock.PoseClock`). The plans (goals, region, designation) stay
 per member: each passes its own admission (signature, sender, term) and they are rare. Strategy
 ``decentralized``: each member has its own :class:`~swarm_agent.decentral_role.DecentralRole` (its own
 flood, consensus and decision topics; its rounds with the other members go through DDS as with any
@@ -30,7 +30,6 @@ from typing import Any
 
 import rclpy
 from geometry_msgs.msg import PoseArray
-from rclpy.clock import ROSClock
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
@@ -39,6 +38,7 @@ from swarm_msgs.msg import MissionStatus
 from swarm_agent.agent_node import AgentNode, decode_pose_sample
 from swarm_ros import topics
 from swarm_ros.node_common import default_sim_time, run_node_main
+from swarm_ros.pose_clock import PoseClock
 from swarm_ros.qos import state_sub_qos
 
 
@@ -56,7 +56,8 @@ class AgentGroupNode(Node):
         except ValueError as exc:
             raise ConfigError("agent_ids", str(exc), "give a group runs of consecutive ids (first_id:=0 count:=10)") from None
         super().__init__(name, **kwargs)
-        default_sim_time(self)  # as every member: the one /clock reader of the process is this node's
+        default_sim_time(self)  # as every member
+        self.sim_clock = PoseClock(self)  # as every member: sim time from the pose stamps, no /clock reader
         for pname, kind in (("agent_ids", Parameter.Type.INTEGER_ARRAY), ("first_id", 0), ("count", 0)):
             self.declare_parameter(pname, kind)  # read already (_member_ids); declared so `ros2 param` shows them
         sensing = self.declare_parameter("sensing_source", "simulated").value
@@ -68,8 +69,6 @@ class AgentGroupNode(Node):
         for i in self.agent_ids:
             self.members.append(AgentNode(i, shared_inputs=True, context=self.context,
                                           parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
-        for m in self.members:
-            self._share_clock(m)
         self.n_agents = self.members[0].n_agents
         self.lockstep = self.members[0].lockstep
         #: samples taken by the shared subscriptions (each handed to every member)
@@ -80,20 +79,12 @@ class AgentGroupNode(Node):
         self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}; one {topics.POSES} and one "
                                f"{topics.STATUS} reader for all")
 
-    def _share_clock(self, member: AgentNode) -> None:
-        """Drive ``member``'s clock from this node's ``/clock`` reader instead of its own (same use_sim_time)."""
-        own = self.get_parameter("use_sim_time").value
-        clock = member.get_clock()
-        if not own or member.get_parameter("use_sim_time").value != own or not isinstance(clock, ROSClock):
-            return
-        member._time_source.detach_node()  # noqa: SLF001 - rclpy keeps a node's time source private; drops its reader
-        self._time_source.attach_clock(clock)  # noqa: SLF001
-
     def _put_poses(self, data: bytes) -> bool:
         sample = decode_pose_sample(self, data, self.n_agents)
         if sample is None:
             return False
         stamp_ns, pos = sample
+        self.sim_clock.advance(stamp_ns)
         pos.setflags(write=False)  # one array for every member: a write would be a bug, so it raises
         self.samples[topics.POSES] += 1
         for m in self.members:

@@ -64,10 +64,12 @@ from swarm_msgs.msg import AgentGoal, CommandTrajectory, GoalAssignment, MasterD
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
 from swarm_ros.matched import MatchGate
-from swarm_ros.cdr import CommandTrajectoryTemplate, TwistStampedTemplate, read_odometry
+from swarm_ros.cdr import CommandTrajectoryTemplate, LaserScanTemplate, TwistStampedTemplate, read_odometry
+from swarm_ros.convert import ScanData
 from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import check_positive, declare_mission, default_sim_time, run_node_main
+from swarm_ros.pose_clock import PoseClock
 from swarm_ros.qos import AGENT_GOAL_QOS, AGENT_COMMAND_QOS, COMMAND_QOS, LATCHED_QOS, LATCHED_SUB_QOS, MAP_DELTA_QOS, SENSOR_QOS, state_sub_qos
 from swarm_ros.step_cache import StepCache
 
@@ -138,6 +140,8 @@ class AgentNode(Node):
         super().__init__("agent", namespace=namespace or "", **kwargs)
         self.exit_code = 0
         default_sim_time(self)
+        #: sim time from the /swarm/poses stamps, not a /clock reader of its own (swarm_ros.pose_clock)
+        self.sim_clock = PoseClock(self)
         declared_id = self.declare_parameter("agent_id", -1 if agent_id is None else int(agent_id)).value
         self.scenario: Scenario = declare_mission(self)
         self.params = self.scenario.params
@@ -200,7 +204,7 @@ class AgentNode(Node):
         self.tagent = TimedAgent(self.agent_id, self.params, brain=self.brain)
         self.tmaster: TimedMaster | None = None
         self._master_scans: StepCache = StepCache(64)  # timed master: stamp ns -> {agent: scan} not yet offered
-        self._prev_scan: LaserScan | None = None
+        self._prev_scan: LaserScan | ScanData | None = None
         #: command messages pass the acceptance rules first (swarm_core.admission; rejections are logged)
         self.swarm_key = load_swarm_key(self)
         self._lost: list[int] = []  # agents declared lost (the status's lost_agents)
@@ -240,7 +244,7 @@ class AgentNode(Node):
         self.replica = MapReplica()  # the master's map, replicated (failover)
         self._claimed_term = 0
         self._claim_pub: Any = None  # /swarm/master publisher, made at the first claim
-        self._last_scan: LaserScan | None = None
+        self._last_scan: LaserScan | ScanData | None = None
         self._last_progress = time.monotonic()
         self._ended_logged = False
 
@@ -249,6 +253,10 @@ class AgentNode(Node):
             self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
         self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), AGENT_COMMAND_QOS)
         self._cmd_tpl = TwistStampedTemplate(topics.WORLD_FRAME)
+        #: the simulated scan's wire form (m beams from beta, Eq. 3); a real lidar's scans are passed on as received
+        self._scan_tpl = LaserScanTemplate(convert.ranges_to_scan(
+            np.ones(self.params.m), convert.ns_to_stamp(0), self.agent_id, self.params.beta, self.params.sensor_range,
+            scan_time=self.params.dt))
         self._traj_tpl = CommandTrajectoryTemplate(topics.WORLD_FRAME, self.cmd_horizon)
         #: real time: the command as a short trajectory the robot side follows between messages (issue 7.3)
         self._traj_pub = None if self.lockstep else self.create_publisher(
@@ -333,6 +341,7 @@ class AgentNode(Node):
         """Shared inputs: the ``/swarm/poses`` sample stamped ``stamp_ns`` (ns), ``(N, 2)`` positions (m, world),
         decoded once by the owner and shared by its members (read-only; every use here copies before writing).
         Call :meth:`poses_arrived` after feeding a batch."""
+        self.sim_clock.advance(stamp_ns)
         self._poses.put(stamp_ns, positions)
 
     def feed_status(self, msg: MissionStatus) -> None:
@@ -358,6 +367,7 @@ class AgentNode(Node):
         sample = decode_pose_sample(self, data, self.n_agents)
         if sample is None:
             return False
+        self.sim_clock.advance(sample[0])
         self._poses.put(*sample)
         return True
 
@@ -537,23 +547,31 @@ class AgentNode(Node):
         designation = self._designations.get(self._applied_term)
         return planner_in_charge(self._applied_term, int(designation.master_id) if designation is not None else -1)
 
-    def _sense(self, positions: np.ndarray, stamp_ns: int) -> LaserScan | None:
-        """This step's scan: simulated (Eqs. 2-5) or the lidar's; published on /robot_<i>/scan."""
-        stamp = convert.ns_to_stamp(stamp_ns)
+    def _sense(self, positions: np.ndarray, stamp_ns: int) -> "LaserScan | ScanData | None":
+        """This step's scan: simulated (Eqs. 2-5; as :class:`~swarm_ros.convert.ScanData`, sent as the bytes of its
+        LaserScan) or the lidar's (the LaserScan received); published on /robot_<i>/scan."""
+        scan: LaserScan | ScanData
         if self.sensing_source == "simulated":
             assert self._sensor is not None  # steps start once the obstacle map has built it
             ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
-            msg = convert.ranges_to_scan(ranges, stamp, self.agent_id, self.params.beta, self.params.sensor_range,
-                                         scan_time=self.params.dt)
+            scan = convert.ranges_to_scan_data(ranges, stamp_ns, self.agent_id, self.params.beta,
+                                               self.params.sensor_range)
         else:
             src = self._input_scans.get(stamp_ns) if self.lockstep else (
                 self._input_scans[max(self._input_scans)] if self._input_scans else None)
             if src is None:
                 return None
-            msg = src
+            scan = src
         if self._scan_pub is not None and self._scan_due(stamp_ns):
-            self._scan_pub.publish(msg)
-        return msg
+            self._scan_pub.publish(self._scan_wire(scan))
+        return scan
+
+    def _scan_wire(self, scan: "LaserScan | ScanData") -> "LaserScan | bytes":
+        """What goes out on /robot_<i>/scan for ``scan``: a simulated scan's CDR bytes (the message
+        :func:`~swarm_ros.convert.ranges_to_scan` would build, from the template), a received one as it is."""
+        if isinstance(scan, ScanData):
+            return self._scan_tpl.serialize(scan.stamp_ns, scan.ranges)
+        return scan
 
     def _scan_due(self, stamp_ns: int) -> bool:
         """Whether the scan of the sample stamped ``stamp_ns`` (ns) is published. Lockstep: always (every step's
@@ -695,7 +713,7 @@ class AgentNode(Node):
         self._maybe_claim(step, stamp_ns, status)
         self._log_end(step, status)
 
-    def _step_done(self, step: int, scan: LaserScan | None) -> None:
+    def _step_done(self, step: int, scan: "LaserScan | ScanData | None") -> None:
         """Lockstep book-keeping once step ``step`` is sensed and commanded: its scan is the one re-sent while the
         next step stalls, and the stall clock restarts."""
         self.last_step = step
@@ -716,10 +734,9 @@ class AgentNode(Node):
         """Decentralized: sense, command with what it decided before, then the step's rounds (DecentralRole)."""
         assert self.decentral is not None and self._sensor is not None  # _ready
         ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
-        scan = convert.ranges_to_scan(ranges, convert.ns_to_stamp(stamp_ns), self.agent_id, self.params.beta,
-                                      self.params.sensor_range, scan_time=self.params.dt)
+        scan = convert.ranges_to_scan_data(ranges, stamp_ns, self.agent_id, self.params.beta, self.params.sensor_range)
         if self._scan_pub is not None:
-            self._scan_pub.publish(scan)
+            self._scan_pub.publish(self._scan_wire(scan))
         self._command(positions, stamp_ns)
         self._step_done(step, scan)
         if self._log_end(step, status):
@@ -962,8 +979,8 @@ class AgentNode(Node):
             return
         if time.monotonic() - self._last_progress >= self.resend_period:
             if self.timed and self._prev_scan is not None:
-                self._scan_pub.publish(self._prev_scan)  # timed plans: the planners wait for the step before's
-            self._scan_pub.publish(self._last_scan)
+                self._scan_pub.publish(self._scan_wire(self._prev_scan))  # timed plans: the planners wait for the step before's
+            self._scan_pub.publish(self._scan_wire(self._last_scan))
             self._resends += 1
             self._last_progress = time.monotonic()
 

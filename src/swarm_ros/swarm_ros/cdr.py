@@ -3,7 +3,8 @@
 world_sim's lockstep loop publishes N odometries and a PoseArray and reads N commands every step; building
 and converting rclpy message objects dominates its cost. Here:
 
-* :class:`OdometryTemplate` / :class:`PoseArrayTemplate` (world_sim) and :class:`TwistStampedTemplate` /
+* :class:`ClockTemplate` / :class:`OdometryTemplate` / :class:`PoseArrayTemplate` (world_sim),
+  :class:`LaserScanTemplate` (an agent's simulated scan, every step) and :class:`TwistStampedTemplate` /
   :class:`CommandTrajectoryTemplate` (an agent's real-time commands): a message serialised once (rclpy's own
   serializer, so the bytes are exactly what rclpy would publish), whose stamp and numbers are then
   patched in place. Field offsets are found by serialising sentinel values, not hard-coded.
@@ -28,14 +29,16 @@ import struct
 
 import numpy as np
 from geometry_msgs.msg import Point, Pose, PoseArray, TwistStamped
+from sensor_msgs.msg import LaserScan
 from std_msgs.msg import Header
 from swarm_msgs.msg import CommandTrajectory
 from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
 from rclpy.serialization import deserialize_message, serialize_message
 from swarm_core.cdr_header import CDR_ORIGIN, CdrHeader, align, read_header
 
 __all__ = ["CDR_ORIGIN", "CdrHeader", "align", "read_header", "read_odometry", "read_stamp", "read_twist_stamped",
-           "OdometryTemplate", "PoseArrayTemplate", "TwistStampedTemplate", "CommandTrajectoryTemplate"]
+           "ClockTemplate", "LaserScanTemplate", "OdometryTemplate", "PoseArrayTemplate", "TwistStampedTemplate", "CommandTrajectoryTemplate"]
 
 _STAMP = struct.Struct("<iI")
 _XY = struct.Struct("<dd")
@@ -93,6 +96,47 @@ def read_twist_stamped(data: bytes) -> tuple[int, float, float]:
     msg = deserialize_message(data, TwistStamped)
     return (int(msg.header.stamp.sec) * _NS_PER_S + int(msg.header.stamp.nanosec),
             float(msg.twist.linear.x), float(msg.twist.linear.y))
+
+
+class ClockTemplate:
+    """rosgraph_msgs/Clock: the stamp patched (world_sim writes one per step)."""
+
+    def __init__(self) -> None:
+        data = serialize_message(Clock())
+        if len(data) != CDR_ORIGIN + _STAMP.size:
+            raise RuntimeError("unexpected Clock layout")
+        self._buf = bytearray(data)
+
+    def serialize(self, stamp_ns: int) -> bytes:
+        _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
+        return bytes(self._buf)
+
+
+class LaserScanTemplate:
+    """sensor_msgs/LaserScan of one fixed beam layout (frame, angles, times, range limits, m beams, no
+    intensities): stamp and the m float32 ranges patched."""
+
+    def __init__(self, msg: LaserScan) -> None:
+        m = len(msg.ranges)
+        probe = LaserScan(header=Header(frame_id=msg.header.frame_id), angle_min=msg.angle_min,
+                          angle_max=msg.angle_max, angle_increment=msg.angle_increment,
+                          time_increment=msg.time_increment, scan_time=msg.scan_time, range_min=msg.range_min,
+                          range_max=msg.range_max)
+        marks = (np.arange(1, m + 1, dtype=np.float32) * np.float32(1.25e-30)).astype("<f4")
+        probe.ranges = marks.tolist()
+        data = serialize_message(probe)
+        self._ranges = data.find(marks.tobytes())
+        if m == 0 or self._ranges < 0 or data.find(marks.tobytes(), self._ranges + 1) >= 0:
+            raise RuntimeError("unexpected LaserScan layout")
+        self.m = m
+        self._buf = bytearray(data)
+        self._view = np.ndarray((m,), dtype="<f4", buffer=self._buf, offset=self._ranges)
+
+    def serialize(self, stamp_ns: int, ranges: np.ndarray) -> bytes:
+        """The message stamped ``stamp_ns`` with ``ranges`` ``(m,)`` (m; stored as float32, as LaserScan holds them)."""
+        _STAMP.pack_into(self._buf, CDR_ORIGIN, stamp_ns // _NS_PER_S, stamp_ns % _NS_PER_S)
+        self._view[:] = ranges
+        return bytes(self._buf)
 
 
 class OdometryTemplate:

@@ -124,6 +124,17 @@ def array_to_pose_array(positions: np.ndarray, stamp: Time) -> PoseArray:
 
 # --- scans ---------------------------------------------------------------------------------
 
+def ranges_to_scan_data(ranges: np.ndarray, stamp_ns: int, agent_id: int, beta: float, max_range: float) -> "ScanData":
+    """The :class:`ScanData` of :func:`ranges_to_scan`'s message, field for field as a planner reads that
+    message before it is sent (angles and range limits as Python floats, the ranges as float32, ``+inf``
+    where there is no return); an agent hands its own scan to its planners in this form and sends the
+    message's bytes from a :class:`swarm_ros.cdr.LaserScanTemplate`."""
+    d = np.asarray(ranges, dtype=np.float64).reshape(-1)
+    out = np.where(np.isfinite(d) & (d < max_range), d, np.inf).astype(np.float32)
+    return ScanData(stamp_ns=int(stamp_ns), frame_id=base_link_frame(agent_id), angle_min=float(beta),
+                    angle_increment=2.0 * math.pi / d.size, range_min=0.0, range_max=float(max_range), ranges=out)
+
+
 def ranges_to_scan(ranges: np.ndarray, stamp: Time, agent_id: int, beta: float, max_range: float,
                    scan_time: float = 0.0) -> LaserScan:
     """One agent's ``(m,)`` ranges (m, Eq. 2) -> LaserScan in ``robot_<i>/base_link``.

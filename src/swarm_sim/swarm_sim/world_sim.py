@@ -89,7 +89,7 @@ from swarm_msgs.msg import (AgentDecision, AgentGoal, CommandTrajectory, GoalAss
                             Rejection, StepAck, VirtualRegion)
 from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
-from swarm_ros.cdr import OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
+from swarm_ros.cdr import ClockTemplate, OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
 from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS, command_record_qos
@@ -166,6 +166,11 @@ class _Barrier:
 
 #: Wall s a cmd_vel writer stays without liveliness (after its lease ran out) before its agent is taken as dead.
 LIVELINESS_GRACE_S = 2.0
+#: Wall s after which, before the clock starts, a cmd_vel writer that lost its liveliness but is still matched
+#: counts as alive: longer than Fast DDS's participant lease (20 s by default), so its participant is still
+#: announcing itself (a dead or stopped one would have left the graph) and Fast DDS missed reporting the
+#: recovery. Seen at N = 1000 under the start-up's load: 15 agents stayed "lost" for 430 s while they ran.
+LIVELINESS_STALE_S = 30.0
 
 class WorldSimNode(Node):
     """The world: integration, object and fragility model, mission phase, ``/clock`` and the recording.
@@ -219,6 +224,7 @@ class WorldSimNode(Node):
         self._published_step = -1
         self._next_behind_log = 0.0  # wall s (monotonic) of the next "not sustained" warning
         self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
+        self._agents_seen: set[int] = set()  # discovery: agents whose cmd_vel and scan publishers were found
         self._last_wait_log = 0.0
         self.last_publish_wall = time.monotonic()
         self.resends = 0
@@ -341,6 +347,7 @@ class WorldSimNode(Node):
         self._cos_b, self._sin_b = math.cos(self.params.beta), math.sin(self.params.beta)
         self._odom_tpl = [OdometryTemplate(o) for o in self._odoms]
         self._poses_tpl = PoseArrayTemplate(self._poses)
+        self._clock_tpl = ClockTemplate()
 
     def _build_recorder(self) -> None:
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
@@ -426,25 +433,41 @@ class WorldSimNode(Node):
                           target=Point(x=float(self.target[0]), y=float(self.target[1]), z=0.0))
         self._pub(self.obstacles_pub, msg, 0)
 
-    def _pub(self, pub: Any, msg: Any, t_ns: int) -> None:
-        """Publish ``msg`` (a message or its CDR bytes) and record the same bytes (serialised once)."""
+    def _pub(self, pub: Any, msg: Any, t_ns: int, unread_ok: bool = False) -> None:
+        """Publish ``msg`` (a message or its CDR bytes) and record the same bytes (serialised once).
+
+        ``unread_ok``: a volatile topic nobody may read (odometry in lockstep, where the agents take the
+        poses); without a matched reader the write is skipped (no reader, volatile: nothing could receive
+        it) and the message is only recorded."""
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        pub.publish(data)
+        if not unread_ok or pub.get_subscription_count() > 0:
+            pub.publish(data)
         if self.recorder is not None:
             self.recorder.record(pub, data, t_ns)
 
     # ------------------------------------------------------------------------------ discovery
-    def missing_peers(self) -> list[str]:
-        """Who the clock still waits for: one short phrase per missing node or endpoint."""
+    def missing_peers(self, full: bool = True) -> list[str]:
+        """Who the clock still waits for: one short phrase per missing node or endpoint.
+
+        ``full`` False skips the agents whose publishers an earlier call found (and whose liveliness has not
+        been lost since): the check runs every 20 ms, and at N = 1000 a full pass (2 N matched-count calls)
+        took seconds under the start-up's load, which starved the node's other callbacks, Ctrl-C included.
+        The clock starts only after a full pass finds nothing missing (:meth:`_check_discovery`)."""
         missing: list[str] = []
+        now = time.monotonic()
         for i in range(self.n):
+            if not full and i in self._agents_seen and i not in self._not_alive_since:
+                continue
             if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() < 1:
                 missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)})")
             elif self._subs[topics.scan_topic(i)].get_publisher_count() < 1:
                 missing.append(f"{agent_name(i)} (no publisher on {topics.scan_topic(i)})")
-            elif i in self._not_alive_since:  # e.g. restarted by the launcher: the graph may still list the old one
+            elif i in self._not_alive_since and now - self._not_alive_since[i] < LIVELINESS_STALE_S:
+                # e.g. restarted by the launcher: the graph may still list the old one for a while
                 missing.append(f"{agent_name(i)} (its {topics.cmd_vel_topic(i)} writer lost its liveliness and has "
                                "not asserted it again)")
+            else:
+                self._agents_seen.add(i)
         need = {"/" + agent_name(i) for i in range(self.n)}
         if self.expect_central:
             if self._subs[topics.GOALS].get_publisher_count() < 1:
@@ -467,7 +490,7 @@ class WorldSimNode(Node):
     def _check_discovery(self) -> None:
         if self.started or self.done:
             return
-        missing = self.missing_peers()
+        missing = self.missing_peers(full=False) or self.missing_peers(full=True)
         waited = time.monotonic() - self.created_wall
         if not missing:
             self.destroy_timer(self._discovery_timer)
@@ -903,13 +926,14 @@ class WorldSimNode(Node):
         self._published_step = self.world.step_index
         self.last_publish_wall = time.monotonic()
         w = self.world
-        self._pub(self.clock_pub, ClockMsg(clock=stamp), t_ns)
+        self._pub(self.clock_pub, self._clock_tpl.serialize(t_ns), t_ns)
         pos = w.positions.tolist()
         c, s = self._cos_b, self._sin_b
         vel = w.velocities
         body = np.column_stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1]]).tolist()
         for i in range(self.n):  # twist in the body frame robot_<i>/base_link (rotated by beta)
-            self._pub(self.odom_pubs[i], self._odom_tpl[i].serialize(t_ns, pos[i][0], pos[i][1], *body[i]), t_ns)
+            self._pub(self.odom_pubs[i], self._odom_tpl[i].serialize(t_ns, pos[i][0], pos[i][1], *body[i]), t_ns,
+                      unread_ok=True)
         self._pub(self.poses_pub, self._poses_tpl.serialize(t_ns, w.positions), t_ns)
         st = w.object_status()
         self._pub(self.object_pub, self._object_msg(st, stamp), t_ns)
