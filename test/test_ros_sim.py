@@ -169,6 +169,35 @@ def test_parameters_are_validated():
         h.close()
 
 
+def test_discovery_check_is_incremental_and_a_stale_liveliness_loss_counts_as_alive():
+    """world_sim's start gate: an agent found once is not asked again until a full pass; a cmd_vel writer still
+    matched 30 s (LIVELINESS_STALE_S) after its liveliness loss counts as alive, a fresh loss keeps it missing."""
+    import time
+
+    from swarm_sim.world_sim import LIVELINESS_STALE_S
+
+    h = Harness(offset=63)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))  # no recording
+        cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", 10)
+        scan = h.fake.create_publisher(LaserScan, "/robot_0/scan", qos_profile_sensor_data)
+        h.spin_until(lambda: cmd.get_subscription_count() >= 1 and scan.get_subscription_count() >= 1,
+                     what="robot_0's publishers matched")
+        h.spin_until(lambda: not any(m.startswith("robot_0 ") for m in sim.missing_peers()), what="robot_0 found")
+        assert any(m.startswith("robot_1 ") for m in sim.missing_peers())  # the others still missing: no clock
+        sim._not_alive_since[0] = time.monotonic() - 1.0  # a fresh loss (e.g. a restart): missing again
+        assert any(m.startswith("robot_0 (its /robot_0/cmd_vel writer lost its liveliness") for m in sim.missing_peers())
+        assert any(m.startswith("robot_0 ") for m in sim.missing_peers(full=False))  # a lost one is asked again
+        sim._not_alive_since[0] = time.monotonic() - LIVELINESS_STALE_S - 1.0  # still matched past the lease
+        assert not any(m.startswith("robot_0 ") for m in sim.missing_peers())
+        del sim._not_alive_since[0]
+        h.fake.destroy_publisher(cmd)  # gone: an incremental pass keeps it as found, the full pass does not
+        h.spin_until(lambda: any(m.startswith("robot_0 (no publisher") for m in sim.missing_peers()),
+                     what="robot_0 missing after its publisher left")
+    finally:
+        h.close()
+
+
 def test_discovery_gate_barrier_integration_phases_and_blocked_region(tmp_path):
     h = Harness(offset=62)
     sim = None
