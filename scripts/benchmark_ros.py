@@ -112,11 +112,9 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
     peak_pss: dict[int, int] = {}
     cpu: dict[int, float] = {}
     kinds: dict[int, str] = {}
-    sim_log = out / "logs" / "world_sim.log"
-    window: dict[str, dict[int, float]] = {}  # "start" / "end": CPU s per pid when the stepping began / ended
+    window = _SteppingWindow(out / "logs" / "world_sim.log")
     try:
         while proc.poll() is None:
-            mark = _stepping_mark(sim_log, window)
             for pid in _children(proc.pid):
                 if kinds.get(pid, "?") == "?":  # again until known: seen between fork and exec, it is still the launcher
                     kinds[pid] = process_kind(pid)
@@ -129,8 +127,7 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
                     peak_pss[pid] = max(peak_pss.get(pid, 0), pss)
                 if c is not None:
                     cpu[pid] = c
-            if mark is not None:
-                window[mark] = dict(cpu)
+            window.poll(cpu)
             time.sleep(0.25)
         err = proc.stderr.read() if proc.stderr is not None else ""
     finally:
@@ -163,31 +160,50 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
     }
 
 
-#: world_sim's log lines that open and close the stepping window (``starting the clock``; the mission's end).
-_START_MARK = "starting the clock"
-_END_MARKS = ("] [world_sim]: mission ",)  # "mission arrived at t = ..." / "mission failed at t = ..."
+#: world_sim's log lines that open and close the stepping window (``starting the clock``; the mission's end:
+#: "mission arrived at t = ..." / "mission failed at t = ...").
+_START_MARK = b"starting the clock"
+_END_MARK = b"] [world_sim]: mission "
 
 
-def _stepping_mark(sim_log: Path, window: Mapping[str, object]) -> str | None:
-    """"start" / "end" the first time world_sim's log shows the stepping began / ended, else None."""
-    if "end" in window:
-        return None
-    try:
-        text = sim_log.read_text(errors="replace")
-    except OSError:
-        return None
-    if "start" not in window:
-        return "start" if _START_MARK in text else None
-    return "end" if any(m in text for m in _END_MARKS) else None
+class _SteppingWindow:
+    """The CPU s per pid when world_sim's log first shows the stepping begin (:attr:`start`) and end
+    (:attr:`end`). Each :meth:`poll` reads only what the log gained since the last one (at N = 1000 the log
+    grows by megabytes during the start-up)."""
+
+    def __init__(self, sim_log: Path) -> None:
+        self._log = sim_log
+        self._pos = 0
+        self._tail = b""  # a line not yet ended at the last read
+        self.start: dict[int, float] | None = None
+        self.end: dict[int, float] | None = None
+
+    def poll(self, cpu: Mapping[int, float]) -> None:
+        if self.end is not None:
+            return
+        try:
+            with self._log.open("rb") as f:
+                f.seek(self._pos)
+                chunk = f.read()
+        except OSError:
+            return
+        self._pos += len(chunk)
+        *lines, self._tail = (self._tail + chunk).split(b"\n")
+        for line in lines:
+            if self.start is None and _START_MARK in line:
+                self.start = dict(cpu)
+            elif self.start is not None and _END_MARK in line:
+                self.end = dict(cpu)
+                return
 
 
-def _stepping_cpu(window: Mapping[str, Mapping[int, float]], kinds: Mapping[int, str], agent_kind: str,
+def _stepping_cpu(window: _SteppingWindow, kinds: Mapping[int, str], agent_kind: str,
                   steps: int | None) -> dict[str, float | None]:
     """CPU ms per step of each kind of process between the two marks (0.25 s sampling; start-up and
     shutdown excluded): what the lockstep costs per step, without the imports and the discovery."""
-    if "start" not in window or "end" not in window or not steps:
+    start, end = window.start, window.end
+    if start is None or end is None or not steps:
         return {"step_ms_sim": None, "step_ms_central": None, "step_ms_agents": None}
-    start, end = window["start"], window["end"]
 
     def ms(kind: str) -> float:
         return sum(end[p] - start.get(p, 0.0) for p in end if kinds.get(p) == kind) / steps * 1e3

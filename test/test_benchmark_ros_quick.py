@@ -29,6 +29,9 @@ def test_quick_benchmark_measures_both_runs_and_the_memory_table(tmp_path, ros_w
         assert 20 < min(r["agent_rss_mb"]) <= max(r["agent_rss_mb"]) < 1000, r
         assert r["sim_rss_mb"] > 20 and r["central_rss_mb"] > 20, r
         assert r["cpu_sim_s"] > 0 and r["cpu_agents_s"] > 0, r
+        # CPU per step while stepping: found both marks in world_sim's log, and less than the whole run's CPU
+        assert 0 < r["step_ms_sim"] * r["steps"] / 1e3 <= r["cpu_sim_s"], r
+        assert 0 < r["step_ms_agents"] * r["steps"] / 1e3 <= r["cpu_agents_s"], r
     text = proc.stdout
     assert "| N | K | scenario | outcome | steps | stepping wall s | RTF |" in text
     assert "| one-agent process RSS (median of the K = 1 runs) |" in text and "| per additional agent, N = 4, K = 2 |" in text

@@ -143,19 +143,16 @@ def ranges_to_scan(ranges: np.ndarray, stamp: Time, agent_id: int, beta: float, 
     ``angle_increment = 2 pi / m``, ``range_max = max_range``. Beams with no return (reading
     ``>= max_range``) are sent as ``+inf`` (REP 117).
     """
-    d = np.asarray(ranges, dtype=np.float64).reshape(-1)
-    m = d.size
-    inc = 2.0 * math.pi / m
-    out = np.where(np.isfinite(d) & (d < max_range), d, np.inf)
-    msg = LaserScan(header=header(stamp, base_link_frame(agent_id)))
-    msg.angle_min = float(beta)
-    msg.angle_increment = inc
-    msg.angle_max = float(beta + (m - 1) * inc)
+    data = ranges_to_scan_data(ranges, stamp_to_ns(stamp), agent_id, beta, max_range)  # the one home of the fields
+    msg = LaserScan(header=header(stamp, data.frame_id))
+    msg.angle_min = data.angle_min
+    msg.angle_increment = data.angle_increment
+    msg.angle_max = float(beta + (data.ranges.size - 1) * data.angle_increment)
     msg.time_increment = 0.0
     msg.scan_time = float(scan_time)
-    msg.range_min = 0.0
-    msg.range_max = float(max_range)
-    msg.ranges = array.array("f", out.astype(np.float32).tobytes())
+    msg.range_min = data.range_min
+    msg.range_max = data.range_max
+    msg.ranges = array.array("f", data.ranges.tobytes())
     return msg
 
 
