@@ -2,7 +2,7 @@
 """Benchmark of the full multi-process ROS 2 system against the issue-10 targets (prints a table; not a test).
 
     scripts/benchmark_ros.py [--runs 10:1,100:10] [--full] [--quick] [--scenario narrow_corners] [--seed 1]
-                             [--max-time S] [--discovery simple|server] [--out DIR]
+                             [--max-time S] [--discovery simple|server] [--transport auto|shm|udp] [--out DIR]
 
 Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``, recording on, as the launcher
 runs by default) with N agents and K agent nodes per process (``N:K[:scenario]``; K = 1 is one
@@ -20,7 +20,8 @@ the measuring, minutes not tens of minutes). Figures per run:
   every 0.25 s: without the imports, node start-up and discovery, which a short run is mostly made of).
 
 Runs with N >= 300 get a 600 s discovery timeout (``benchmark_discovery.launcher_config``): the start-up
-of a large swarm is measured, not cut.
+of a large swarm is measured, not cut. ``--transport`` is the launcher's (``auto``: UDPv4 on the loopback
+from N = 200 on, shared memory below).
 
 The table compares them with the targets (2-core machine, quiet; issue 10 part 3): N = 10 at
 >= 20x real time, N = 100 at >= 5x, N = 1000 (``open_field``, agent groups) arrives at >= 0.5x;
@@ -48,6 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
 sys.path.insert(0, str(ROOT / "scripts"))
 from benchmark_discovery import launcher_config  # noqa: E402 - one home for the benchmarks' long-timeout config
+from launcher.topology import TRANSPORTS, UDP_FROM_N  # noqa: E402
 _TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -97,10 +99,10 @@ def process_kind(pid: int) -> str:
 
 
 def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float | None = None,
-            discovery: str = "simple", config: Path | None = None) -> dict:
+            discovery: str = "simple", config: Path | None = None, transport: str = "auto") -> dict:
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", scenario, "--agents", str(n),
            "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out),
-           "--discovery", discovery]
+           "--discovery", discovery, "--transport", transport]
     if config is not None:
         cmd += ["--config", str(config)]
     if max_time is not None:
@@ -282,6 +284,9 @@ def main() -> int:
     ap.add_argument("--out", help="keep the runs here (default: a temporary directory)")
     ap.add_argument("--discovery", choices=("simple", "server"), default="simple",
                     help="DDS discovery of every run (launcher --discovery; server: a Fast DDS discovery server)")
+    ap.add_argument("--transport", choices=TRANSPORTS, default="auto",
+                    help=f"Fast DDS transport of every run (launcher --transport; auto: UDPv4 on the loopback from "
+                         f"N = {UDP_FROM_N} on, else shared memory)")
     args = ap.parse_args()
     runs = parse_runs(QUICK_RUNS if args.quick else args.runs + ("," + FULL_RUN if args.full else ""), args.scenario)
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="benchmark_ros_"))
@@ -289,13 +294,13 @@ def main() -> int:
     # the start-up of a large swarm can outlast the default 60 s discovery timeout: the figures are what is
     # measured, the timeout must not cut them (the same config as benchmark_discovery.py)
     config = launcher_config(base) if max(n for n, _, _ in runs) >= 300 else None
-    print(f"benchmark_ros: seed {args.seed}, lockstep, recording, {args.discovery} discovery"
+    print(f"benchmark_ros: seed {args.seed}, lockstep, recording, {args.discovery} discovery, transport {args.transport}"
           f"{'' if config is None else ', discovery timeout 600 s'}; machine: {os.cpu_count()} CPUs; runs in {base}")
     results = []
     for idx, (n, k, scenario) in enumerate(runs):
         load0 = os.getloadavg()[0]
         r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}", args.max_time,
-                    args.discovery, config)
+                    args.discovery, config, args.transport)
         r["scenario"], r["load"], r["max_time"] = scenario, (load0, os.getloadavg()[0]), args.max_time
         results.append(r)
         rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]

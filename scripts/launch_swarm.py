@@ -572,7 +572,7 @@ def run(argv: list[str] | None = None) -> int:
         except ImportError as exc:
             raise ConfigError("environment", f"cannot import ROS 2 ({exc})",
                               "source the workspace first: '. scripts/env.sh' (or source install/setup.bash)") from None
-        topo = Topology.from_args(args)
+        topo = Topology.from_args(args, n_agents=scenario.n_agents)
         out = Path(cfg.get("out") or (ROOT / "runs" / datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")))
         if (out / "bag").exists():
             raise ConfigError("--out", f"'{out}' already holds a bag", "choose a new --out directory")
@@ -731,6 +731,7 @@ def run(argv: list[str] | None = None) -> int:
     summary["launch_time_unix"] = t_launch_unix  # wall clock (s since 1970) at the launcher's start
     summary["hosts"] = topo.k
     summary["discovery"] = topo.discovery
+    summary["transport"] = topo.transport
     if topo.k:
         summary["process_hosts"] = {name: hosts_of.get(name) for name in (c.name for c in children)}
     summary["robots"] = cfg["robots"]

@@ -354,6 +354,11 @@ def test_metadata_yaml_from_the_template_equals_the_full_dump(tmp_path, resolver
     w.add_topic("/shared_a", "geometry_msgs/msg/TwistStamped", [shared])
     w.add_topic("/shared_b", "geometry_msgs/msg/TwistStamped", [shared])
     assert w._metadata_text() == full() and "&id" not in full()  # noqa: SLF001
+    for name in ("/same_0", "/same_1", "/x'y", "/a: b", "/#c", "/\u00fc", "/0x1f", "/true"):  # one kind of topic
+        w.add_topic(name, "geometry_msgs/msg/TwistStamped", [qos_dict(depth=7)])
+    w.write("/x'y", cdr, 10**11)
+    assert w._metadata_text() == full()  # noqa: SLF001 - names filled into the one template, quoted as dumped
+    assert len(w._meta_kinds) < len(w._topics)  # noqa: SLF001
     w.custom_data = {"run": "a", "note": "'@@x:1@@' stays text"}
     w.write("/robot_3/cmd_vel", cdr, 10**12)
     assert w._metadata_text() == full()  # noqa: SLF001

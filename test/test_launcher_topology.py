@@ -33,6 +33,9 @@ def test_profile_is_udpv4_only_on_one_address(tmp_path):
     env = dds_profile.profile_env(path)
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"  # LOCALHOST would bring rmw's own SHM back
     assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == env["FASTDDS_DEFAULT_PROFILES_FILE"] == str(path)
+    size = dds_profile.socket_buffer_bytes()  # a large swarm's per-step burst must fit the socket buffers
+    assert 0 < size <= dds_profile.SOCKET_BUFFER_BYTES
+    assert desc.find(f"{NS}receiveBufferSize").text == desc.find(f"{NS}sendBufferSize").text == str(size)
 
 
 def test_names_are_unique_per_run_and_fit_interface_names(monkeypatch):
@@ -84,6 +87,25 @@ def test_one_host_and_no_hosts(monkeypatch):
     assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/user.xml"  # without --hosts a user's profile is kept
 
 
+def test_transport_on_this_host(tmp_path):
+    assert topology.Topology(0, "simple", tag="5", n_agents=topology.UDP_FROM_N - 1).transport == "shm"
+    assert topology.Topology(0, "simple", tag="5", n_agents=topology.UDP_FROM_N).transport == "udp"  # auto
+    assert topology.Topology(0, "simple", tag="5", transport="shm", n_agents=1000).transport == "shm"
+    udp = topology.Topology(0, "simple", tag="5", transport="udp", n_agents=4)
+    assert udp.transport == "udp"
+    lines = udp.start(tmp_path)
+    assert any("UDPv4 on the loopback only" in line for line in lines), lines
+    path = tmp_path / "dds" / "loopback.xml"
+    desc = ET.parse(path).getroot().find(f"{NS}profiles/{NS}transport_descriptors/{NS}transport_descriptor")
+    assert [a.text for a in desc.find(f"{NS}interfaceWhiteList")] == ["127.0.0.1"]
+    base = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": "/user.xml",
+            "ROS_STATIC_PEERS": "10.0.0.9"}
+    for env in (udp.place("robot_0", ["exe"], base)[1], udp.launcher_env(base)):
+        assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == env["FASTDDS_DEFAULT_PROFILES_FILE"] == str(path)
+        assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and "ROS_STATIC_PEERS" not in env
+    assert udp.place("robot_0", ["exe"], base)[0] == ["exe"] and udp.stop() == []
+
+
 def test_errors_are_one_clear_line(monkeypatch):
     monkeypatch.setattr(hosts.os, "geteuid", lambda: 1000)
     with pytest.raises(ConfigError) as err:
@@ -93,6 +115,11 @@ def test_errors_are_one_clear_line(monkeypatch):
         topology.Topology(-1, "simple")
     with pytest.raises(ConfigError, match="--discovery"):
         topology.Topology(0, "gossip")
+    with pytest.raises(ConfigError, match="--transport"):
+        topology.Topology(0, "simple", transport="carrier-pigeon")
+    monkeypatch.setattr(topology, "check_available", lambda: None)
+    with pytest.raises(ConfigError, match="--transport: shm with --hosts"):
+        topology.Topology(2, "simple", transport="shm")
     monkeypatch.setattr(hosts.os, "geteuid", lambda: 0)
     monkeypatch.setattr(hosts, "_routed_prefixes", lambda: [])
     with pytest.raises(ConfigError, match="out of range"):
@@ -103,4 +130,5 @@ def test_launcher_accepts_the_options():
     spec_args = argparse.ArgumentParser()
     topology.add_arguments(spec_args)
     ns = spec_args.parse_args(["--hosts", "3", "--discovery", "server"])
-    assert (ns.hosts, ns.discovery) == (3, "server")
+    assert (ns.hosts, ns.discovery, ns.transport) == (3, "server", "auto")
+    assert spec_args.parse_args(["--transport", "udp"]).transport == "udp"

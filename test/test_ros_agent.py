@@ -220,6 +220,11 @@ def test_agent_group_builds_members():
             assert [(e.node_namespace, e.node_name) for e in readers] == [("/", "agent_group_2to4")], topic
         # no /clock reader in the process: every member's sim time follows the pose stamps it is fed
         assert h.fake.count_subscribers(topics.CLOCK) == 0
+        # services on the group node only (a member's would be 14 more endpoints to discover)
+        h.spin_until(lambda: "/agent_group_2to4/get_parameters" in dict(h.fake.get_service_names_and_types()),
+                     what="the group's parameter services")
+        services = dict(h.fake.get_service_names_and_types())
+        assert not [name for name in services if name.startswith("/robot_")], sorted(services)
         assert all(m.sim_clock.active and m.get_clock().now().nanoseconds == 0 for m in group.members)
         # ... fanned out: every member acts on each step, once, from the one delivery
         world.publish_map()

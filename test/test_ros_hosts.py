@@ -10,7 +10,9 @@
 * without root: one clear line (reason and fix), exit 2, nothing started;
 * the discovery server: the mission arrives with every node a client of the launcher's server (a
   simple-discovery participant does not see the nodes; a super client of the server does), the
-  server is stopped afterwards; and the same across 3 hosts.
+  server is stopped afterwards; and the same across 3 hosts;
+* ``--transport udp`` on this host (what ``auto`` picks for large swarms): no node maps a Fast DDS
+  shared-memory segment, an agent group included, and the figures equal the headless runner's.
 
 These tests need root (network namespaces), as CI has: without it they fail saying so.
 """
@@ -138,6 +140,39 @@ def test_four_hosts_lockstep_equals_the_single_host_run_over_udp_only_and_leaves
 
     # nothing left: no namespace, veth or bridge of this run, no process
     assert _leftovers(pm.pid) == []
+    assert not [p for p in pids if pid_alive(p)]
+
+
+def test_udp_on_the_loopback_uses_no_shared_memory_and_equals_headless(tmp_path):
+    out = tmp_path / "run"
+    proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
+                                "--agents-per-process", "2", "--transport", "udp", "--out", str(out),
+                                "--domain-id", str(_domain(86))], tmp_path / "stderr.txt")
+    shm: dict[int, list[str]] = {}
+    try:
+        assert _wait_clock(out, proc), (tmp_path / "stderr.txt").read_text()[-3000:]
+        pids = child_pids((tmp_path / "stderr.txt").read_text())
+        assert len(pids) == 4  # world_sim, central, two groups of two
+        shm = {pid: _shm_segments(pid) for pid in pids}
+        code = proc.wait(timeout=600)
+    finally:
+        kill_group(proc)
+        err.close()
+    text = (tmp_path / "stderr.txt").read_text()
+    assert code == 0, text[-3000:]
+    assert "Fast DDS over UDPv4 on the loopback only" in text, text
+    assert all(not segs for segs in shm.values()), f"shared memory mapped: {shm}"
+    xml = (out / "dds" / "loopback.xml").read_text()
+    assert "<address>127.0.0.1</address>" in xml and "<receiveBufferSize>" in xml, xml
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["transport"] == "udp" and summary["hosts"] == 0
+    head = HeadlessMission(load_scenario("open_field", n_agents=4, seed=1), seed=1).run().summary
+    for key in FIGURES:
+        a, b = summary[key], head[key]
+        if isinstance(a, float):
+            assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9), (key, a, b)
+        else:
+            assert a == b, (key, a, b)
     assert not [p for p in pids if pid_alive(p)]
 
 

@@ -12,7 +12,12 @@ The launcher asks a :class:`Topology` for
 Placement with ``--hosts K``: ``world_sim`` and ``central`` (and the discovery server) on host 0,
 the agent processes round-robin over hosts 1 .. K-1 (all on host 0 when K = 1). Without
 ``--hosts`` everything stays on this host with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``
-(rmw_fastrtps then uses shared memory + UDPv4, as before).
+(rmw_fastrtps then uses shared memory + UDPv4, as before), unless ``--transport udp`` (or ``auto`` with
+N >= :data:`UDP_FROM_N`) puts every participant of the run on UDPv4 over the loopback only: the same
+profile as a simulated host's, whitelisted to 127.0.0.1 (nothing leaves the machine). Shared memory
+fails at start-up at N = 300 and more on a busy 2-core machine: Fast DDS's 1 s port health check times
+out under the load and removes live ports, and the 512 kB segments overflow ("Buffer is being
+invalidated"), README "A lockstep that scales".
 """
 
 from __future__ import annotations
@@ -28,6 +33,10 @@ from launcher.errors import ConfigError
 from launcher.hosts import HostNetwork, check_available
 
 HOST0_NAMES = ("world_sim", "central", "discovery_server")
+TRANSPORTS = ("auto", "shm", "udp")
+#: ``--transport auto`` takes UDPv4 over the loopback from this many agents on (one host, no ``--hosts``)
+UDP_FROM_N = 200
+LOOPBACK = "127.0.0.1"
 #: set per run by the launcher (discovery always, profiles with --hosts), not taken from the user's shell
 _DISCOVERY_KEYS = ("ROS_DISCOVERY_SERVER", "ROS_SUPER_CLIENT")
 _PROFILE_KEYS = ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
@@ -40,17 +49,31 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--discovery", default="simple", choices=MODES,
                     help="DDS discovery: 'simple' (multicast/peers) or 'server' (a Fast DDS discovery server "
                          "the launcher starts and stops)")
+    ap.add_argument("--transport", default="auto", choices=TRANSPORTS,
+                    help="Fast DDS transport on this host (no --hosts): 'shm' (rmw_fastrtps's shared memory + "
+                         f"UDPv4), 'udp' (UDPv4 over the loopback only), 'auto' (udp from N = {UDP_FROM_N} "
+                         "agents on, else shm)")
 
 
 class Topology:
-    """One run's hosts and discovery. ``hosts`` = 0: this host; ``discovery``: 'simple' or 'server'."""
+    """One run's hosts, discovery and transport. ``hosts`` = 0: this host; ``discovery``: 'simple' or 'server';
+    ``transport`` (this host only): 'shm', 'udp' or 'auto' (resolved with ``n_agents``, :data:`UDP_FROM_N`)."""
 
-    def __init__(self, hosts: int, discovery: str, tag: str | None = None) -> None:
+    def __init__(self, hosts: int, discovery: str, tag: str | None = None, transport: str = "auto",
+                 n_agents: int = 0) -> None:
         if isinstance(hosts, bool) or not isinstance(hosts, int) or hosts < 0:
             raise ConfigError("--hosts", f"bad value {hosts!r}", "pass --hosts 4 (or 0 for this host)")
         if discovery not in MODES:
             raise ConfigError("--discovery", f"unknown mode {discovery!r}", f"pass one of: {', '.join(MODES)}")
+        if transport not in TRANSPORTS:
+            raise ConfigError("--transport", f"unknown transport {transport!r}", f"pass one of: {', '.join(TRANSPORTS)}")
+        if hosts and transport == "shm":
+            raise ConfigError("--transport", "shm with --hosts: simulated hosts talk over UDPv4 only",
+                              "drop --transport (or pass udp)")
         self.k = hosts
+        #: 'udp' or 'shm': every run on simulated hosts is UDPv4 only
+        self.transport = "udp" if hosts or transport == "udp" or (transport == "auto" and n_agents >= UDP_FROM_N) \
+            else "shm"
         self.discovery = discovery
         self.tag = str(os.getpid()) if tag is None else tag
         self.net: HostNetwork | None = None
@@ -64,8 +87,14 @@ class Topology:
             server_tool()
 
     @classmethod
-    def from_args(cls, args: argparse.Namespace) -> Topology:
-        return cls(int(getattr(args, "hosts", 0) or 0), str(getattr(args, "discovery", "simple")))
+    def from_args(cls, args: argparse.Namespace, n_agents: int = 0) -> Topology:
+        return cls(int(getattr(args, "hosts", 0) or 0), str(getattr(args, "discovery", "simple")),
+                   transport=str(getattr(args, "transport", "auto")), n_agents=n_agents)
+
+    @property
+    def profiled(self) -> bool:
+        """Whether every participant gets a UDPv4-only profile (simulated hosts, or ``udp`` on this host)."""
+        return self.transport == "udp"
 
     # ---------------------------------------------------------------------------------- set-up
     def start(self, out: Path) -> list[str]:
@@ -79,6 +108,10 @@ class Topology:
                 self._profiles[i] = write_profile(ddir / f"host{i}.xml", self.net.address(i))
             self._profiles[-1] = write_profile(ddir / "launcher.xml", self.net.bridge_address)
             lines.append(f"hosts: {self.net.describe()}; Fast DDS over UDPv4 only (profiles in {ddir})")
+        elif self.transport == "udp":
+            self._profiles[0] = self._profiles[-1] = write_profile(out / "dds" / "loopback.xml", LOOPBACK)
+            lines.append(f"transport: Fast DDS over UDPv4 on the loopback only, no shared memory "
+                         f"(profile {self._profiles[0]})")
         if self.discovery == "server":
             if self.net is not None:
                 self.server = DiscoveryServer(self.net.address(0), 11811)
@@ -89,10 +122,10 @@ class Topology:
         return lines
 
     def _host_env(self, base: dict[str, str], host: int) -> dict[str, str]:
-        drop = _DISCOVERY_KEYS + (_PROFILE_KEYS if self.net is not None else ())
+        drop = _DISCOVERY_KEYS + (_PROFILE_KEYS if self.profiled else ())
         env = {k: v for k, v in base.items() if k not in drop}
-        if self.net is not None:
-            env.update(profile_env(self._profiles[host]))
+        if self.profiled:
+            env.update(profile_env(self._profiles[host if self.net is not None else 0]))
         if self.server is not None:
             env.update(self.server.client_env())
         return env

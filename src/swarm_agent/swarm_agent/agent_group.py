@@ -17,6 +17,12 @@ per member: each passes its own admission (signature, sender, term) and they are
 flood, consensus and decision topics; its rounds with the other members go through DDS as with any
 other agent).
 
+The members answer no services (``start_parameter_services=False`` and ``start_type_description_service``
+false: neither the six parameter services nor ``~/get_type_description``): those were 14 of a member's 26
+DDS endpoints (a request reader and a reply writer each), and at N = 1000 every endpoint is announced to every
+participant of the run. The group node has them: its parameters (``ros2 param get
+/agent_group_0to9 scenario``) are every member's, apart from each member's ``agent_id``.
+
 Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
 other parameter (scenario, n_agents, seed, overrides, sensing_source, lockstep, use_sim_time ...)
 applies to all members. ``sensing_source`` "topic" needs one input topic per robot, so groups
@@ -36,10 +42,14 @@ from swarm_core.errors import ConfigError
 from swarm_msgs.msg import MissionStatus
 
 from swarm_agent.agent_node import AgentNode, decode_pose_sample
-from swarm_ros import topics
+from swarm_ros import startup_gate, topics
 from swarm_ros.node_common import default_sim_time, run_node_main
 from swarm_ros.pose_clock import PoseClock
 from swarm_ros.qos import state_sub_qos
+
+
+#: rclpy's parameter that starts a node's ``~/get_type_description`` service (rclpy.type_description_service)
+TYPE_SERVICE_PARAM = "start_type_description_service"
 
 
 class AgentGroupNode(Node):
@@ -56,6 +66,10 @@ class AgentGroupNode(Node):
         except ValueError as exc:
             raise ConfigError("agent_ids", str(exc), "give a group runs of consecutive ids (first_id:=0 count:=10)") from None
         super().__init__(name, **kwargs)
+        # the process's participant and its ports exist now (the probe node made them): the members only add
+        # endpoints, so the next process may build its participant meanwhile (swarm_ros.startup_gate; held
+        # through 100 members, it kept the other groups of an N = 1000 run waiting the gate's 30 s each)
+        startup_gate.release()
         default_sim_time(self)  # as every member
         self.sim_clock = PoseClock(self)  # as every member: sim time from the pose stamps, no /clock reader
         for pname, kind in (("agent_ids", Parameter.Type.INTEGER_ARRAY), ("first_id", 0), ("count", 0)):
@@ -67,8 +81,9 @@ class AgentGroupNode(Node):
         self.agent_ids: list[int] = [int(i) for i in ids]
         self.members: list[AgentNode] = []
         for i in self.agent_ids:
-            self.members.append(AgentNode(i, shared_inputs=True, context=self.context,
-                                          parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i)]))
+            self.members.append(AgentNode(i, shared_inputs=True, context=self.context, start_parameter_services=False,
+                                          parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i),
+                                                               Parameter(TYPE_SERVICE_PARAM, Parameter.Type.BOOL, False)]))
         self.n_agents = self.members[0].n_agents
         self.lockstep = self.members[0].lockstep
         #: samples taken by the shared subscriptions (each handed to every member)
@@ -118,7 +133,7 @@ def _member_ids(overrides: list[Parameter] | None, context: Any = None) -> list[
     """The members from ``agent_ids`` (wins when non-empty) or ``first_id`` + ``count``, read before the node
     exists (its name says who they are): from ``parameter_overrides`` and the command line's ``-p``."""
     probe = rclpy.create_node("_agent_group_probe", context=context, start_parameter_services=False,
-                              enable_rosout=False, parameter_overrides=list(overrides or []))  # hidden name
+                              enable_rosout=False, parameter_overrides=[*(overrides or []), Parameter(TYPE_SERVICE_PARAM, Parameter.Type.BOOL, False)])  # hidden name
     try:
         ids = list(probe.declare_parameter("agent_ids", Parameter.Type.INTEGER_ARRAY).value or [])
         first = probe.declare_parameter("first_id", 0).value

@@ -959,7 +959,7 @@ class AgentNode(Node):
                  f"{self._cmd_pub.get_subscription_count()}")
         held = (f"taken: {len(self._statuses)} status, {len(self._poses)} poses, {len(self._goal_plans)} goals, "
                 f"{len(self._regions)} region, {len(self._designations)} master")
-        deleted = shm.deleted_in_use()
+        deleted = _own_deleted_ports()
         lost = f"; DDS shared-memory file(s) deleted in use: {', '.join(deleted)}" if deleted else ""
         return f"waiting for {', '.join(waits) or 'nothing (next status)'}; {held}; {graph}{lost}"
 
@@ -1157,6 +1157,20 @@ class AgentNode(Node):
         if designation is None:
             return False
         return stamp_ns >= convert.stamp_to_ns(designation.header.stamp) + 2 * self.plan_latency_ns
+
+
+_deleted_cache: tuple[float, list[str]] = (-math.inf, [])
+
+
+def _own_deleted_ports(max_age_s: float = 1.0) -> list[str]:
+    """:func:`swarm_ros.shm.deleted_in_use` of this process, read at most once per ``max_age_s`` (wall s): the
+    members of a group process log their waits at once, and each read is the whole ``/proc/self/maps``
+    (py-spy at N = 300: a quarter of a stalled group's time)."""
+    global _deleted_cache
+    now = time.monotonic()
+    if now - _deleted_cache[0] >= max_age_s:
+        _deleted_cache = (now, shm.deleted_in_use())
+    return _deleted_cache[1]
 
 
 def probe_agent_id() -> int | None:

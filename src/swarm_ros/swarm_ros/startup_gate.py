@@ -21,7 +21,9 @@ What. One lock file per machine, beside the shared-memory files it protects
 (:data:`DEFAULT_PATH`; :data:`ENV` names another, ``off`` disables the gate). :func:`acquire`
 (called by ``node_common.init_ros`` before ``rclpy.init``, and by the launcher before its status
 watcher) takes an exclusive ``flock`` on it; :func:`release` (called once the process's nodes exist:
-its participant, its ports and its endpoints) lets the next process in. Imports and parameter
+its participant, its ports and its endpoints; world_sim and ``agent_group`` call it as soon as their first
+node, hence the participant and its ports, exists, since the thousands of endpoints they add next took
+minutes at N = 1000) lets the next process in. Imports and parameter
 parsing still overlap; only node construction is serialised. A process that does not get the gate
 within :data:`TIMEOUT_S` wall s (a process frozen while holding it) goes on without it and says
 so. The kernel drops an flock when its holder dies, so a killed process never blocks the others.

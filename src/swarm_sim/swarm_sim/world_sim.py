@@ -49,6 +49,7 @@ Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad param
 from __future__ import annotations
 
 import functools
+from collections import deque
 import math
 import os
 import sys
@@ -171,6 +172,8 @@ LIVELINESS_GRACE_S = 2.0
 #: announcing itself (a dead or stopped one would have left the graph) and Fast DDS missed reporting the
 #: recovery. Seen at N = 1000 under the start-up's load: 15 agents stayed "lost" for 430 s while they ran.
 LIVELINESS_STALE_S = 30.0
+#: Lockstep steps whose wall time scales the liveliness grace (:meth:`WorldSimNode._liveliness_grace`).
+STEP_WALLS_KEPT = 20
 
 class WorldSimNode(Node):
     """The world: integration, object and fragility model, mission phase, ``/clock`` and the recording.
@@ -193,6 +196,9 @@ class WorldSimNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("world_sim", **kwargs)
+        # its participant and ports exist: the rest only adds endpoints (about 4 per agent), which took minutes
+        # at N = 1000 under the start-up's load while every other process waited for the gate
+        startup_gate.release()
         self.exit_code = EXIT_ARRIVED
         self.done = False
         self._declare_and_validate()
@@ -224,6 +230,8 @@ class WorldSimNode(Node):
         self._published_step = -1
         self._next_behind_log = 0.0  # wall s (monotonic) of the next "not sustained" warning
         self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
+        self._start_flaps = [0, 0]  # cmd_vel liveliness losses and recoveries before the clock started
+        self._step_walls: deque[float] = deque(maxlen=STEP_WALLS_KEPT)  # lockstep: wall s of the last steps
         self._agents_seen: set[int] = set()  # discovery: agents whose cmd_vel and scan publishers were found
         self._last_wait_log = 0.0
         self.last_publish_wall = time.monotonic()
@@ -498,6 +506,13 @@ class WorldSimNode(Node):
             self.wall_start = time.monotonic()
             self.get_logger().info(f"all {self.n} agents{' and the central node' if self.expect_central else ''} "
                                    f"matched after {waited:.1f} s: starting the clock")
+            if any(self._start_flaps):
+                self.get_logger().info(f"during the start-up {self._start_flaps[0]} cmd_vel liveliness loss(es) and "
+                                       f"{self._start_flaps[1]} recovery(ies) were reported (lease "
+                                       f"{COMMAND_LIVELINESS_LEASE_S:g} s)")
+            for i in sorted(self._not_alive_since):  # passed by the stale rule (missing_peers): alive by the graph
+                self._believe_alive(i, f"still matched {time.monotonic() - self._not_alive_since[i]:.0f} s after its "
+                                       "liveliness loss")
             self._begin_step()
             if self.mode == "realtime":
                 self._rt_timer = self.create_timer(self.params.dt / self.rate, self._realtime_tick,
@@ -520,6 +535,8 @@ class WorldSimNode(Node):
                                     throttle_duration_sec=5.0)
             v = (0.0, 0.0)
         self.latest_cmds[i] = v
+        if self._not_alive_since and i in self._not_alive_since:
+            self._cmd_while_not_alive(i, stamp_ns)
         if self.mode == "lockstep" and stamp_ns == self.barrier.stamp_ns:
             if math.isnan(self.barrier.cmds[i, 0]):
                 self.barrier.n_cmds += 1  # v is finite: the row is set for good
@@ -533,6 +550,8 @@ class WorldSimNode(Node):
         except ConfigError as exc:
             self.get_logger().error(f"{agent_name(i)}: {exc}; ignored", throttle_duration_sec=5.0)
             return
+        if self._not_alive_since and i in self._not_alive_since:
+            self._cmd_while_not_alive(i, None)
         self.follower.offer(i, traj)
 
     def _on_scan(self, i: int, data: bytes) -> None:
@@ -661,7 +680,10 @@ class WorldSimNode(Node):
             self._finish_failed(timeout_reason(self.params.max_time))
             return
         self.barrier.reset(k, t_ns)
-        self.step_started_wall = time.monotonic()
+        now = time.monotonic()
+        if self.mode == "lockstep" and k > 0:
+            self._step_walls.append(now - self.step_started_wall)
+        self.step_started_wall = now
         if self.mode == "lockstep" and self.faults.active and self._begin_fault_step(k):
             return
         if self.mode == "realtime" and self.faults.active:
@@ -1026,26 +1048,72 @@ class WorldSimNode(Node):
                                 f"waiting for {', '.join(silent[:8]) or 'plans named in the ack'}")
 
     def _on_liveliness(self, i: int, status: Any) -> None:
-        """Liveliness of agent ``i``'s cmd_vel writer changed (``status.alive_count`` writers alive now)."""
+        """Liveliness of agent ``i``'s cmd_vel writer changed (``status.alive_count`` writers alive now).
+
+        Before the clock starts the changes are only counted (:attr:`_start_flaps`, logged once at the start;
+        the 5 s waiting line names who is still not alive): a loaded start-up of N = 1000 flapped thousands of
+        times, and a log line per change (rclpy's logger reads the caller's source line each time) kept
+        world_sim from answering its discovery check for minutes."""
+        quiet = not self.started
         if int(status.alive_count) > 0:
             if self._not_alive_since.pop(i, None) is not None:
-                self.get_logger().info(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer is alive again")
+                if quiet:
+                    self._start_flaps[1] += 1
+                else:
+                    self.get_logger().info(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer is alive again")
         elif i not in self._not_alive_since:
             self._not_alive_since[i] = time.monotonic()
-            self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
-                                      f"(lease {COMMAND_LIVELINESS_LEASE_S:g} s): its process is gone or stopped")
+            if quiet:
+                self._start_flaps[0] += 1
+            else:
+                self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
+                                          f"(lease {COMMAND_LIVELINESS_LEASE_S:g} s): its process is gone or stopped")
+
+    def _liveliness_grace(self) -> float:
+        """Wall s a cmd_vel writer stays without liveliness before its agent is taken as dead: LIVELINESS_GRACE_S,
+        or in lockstep twice the longest of the last STEP_WALLS_KEPT steps if that is longer. A step of a large
+        swarm on a loaded machine lasts tens of seconds (N = 1000: step 0 took 34 s), long enough for Fast DDS's
+        starved threads to miss 1 s leases of live agents, and then a step's delay is no cost to detect a
+        death in (the graph drops a dead participant after 20 s anyway)."""
+        walls = self._step_walls
+        return max(LIVELINESS_GRACE_S, 2.0 * max(walls)) if walls else LIVELINESS_GRACE_S
+
+    def _cmd_while_not_alive(self, i: int, stamp_ns: int | None) -> None:
+        """A command of agent ``i`` arrived while its cmd_vel writer counts as not alive (``_not_alive_since``):
+        proof of life once the command cannot predate the loss. Lockstep: a cmd_vel of the step under way that
+        began after the loss was reported (the agent acted on a state sent after it); real time (``stamp_ns``
+        None or not the barrier's): one that arrived more than a lease after the loss."""
+        since = self._not_alive_since[i]
+        if self.mode == "lockstep":
+            if stamp_ns != self.barrier.stamp_ns or self.step_started_wall <= since:
+                return
+        elif time.monotonic() - since <= COMMAND_LIVELINESS_LEASE_S:
+            return
+        self._believe_alive(i, "its commands still arrive")
+
+    def _believe_alive(self, i: int, why: str) -> None:
+        """Take agent ``i``'s writer as alive although Fast DDS reported its liveliness lost and no recovery since
+        (seen at N = 1000 under a loaded start-up: 14 running agents stayed "lost" for minutes and were taken as
+        killed at step 0). Fast DDS reports no further loss of a writer it holds as not alive, so from here on
+        its death is seen when it leaves the graph (its participant's lease, 20 s by default) or by the step
+        timeout, until Fast DDS reports it alive again."""
+        since = self._not_alive_since.pop(i)
+        self.get_logger().warning(
+            f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer counts as not alive since {time.monotonic() - since:.1f} "
+            f"s, but {why}: taken as alive (Fast DDS missed reporting the recovery); its death will be seen when it "
+            "leaves the graph")
 
     def _gone_why(self, i: int, now: float) -> str:
         """How agent ``i``'s node is seen to be gone at wall time ``now``, "" while it is not: it left the graph,
         or its cmd_vel writer has not asserted its liveliness for LIVELINESS_GRACE_S past its lease while the
         agent is not frozen by an injected fault (nor just back from one), so its process is gone or stopped
         though the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python
-        side does not lose it)."""
+        side does not lose it). A loss its own later commands contradict is dropped (:meth:`_cmd_while_not_alive`)."""
         topic = topics.cmd_vel_topic(i)
         if self._subs[topic].get_publisher_count() == 0:
             return f"left the graph (no publisher on {topic})"
         since = self._not_alive_since.get(i)
-        if since is None or now - since < LIVELINESS_GRACE_S or i in self.faults.health.frozen or \
+        if since is None or now - since < self._liveliness_grace() or i in self.faults.health.frozen or \
                 now - self.faults.resumed_wall.get(i, -math.inf) < 2 * LIVELINESS_GRACE_S + COMMAND_LIVELINESS_LEASE_S:
             return ""
         return f"stopped asserting its {topic} liveliness ({now - since:.1f} s past the {COMMAND_LIVELINESS_LEASE_S:g} s lease)"

@@ -637,11 +637,8 @@ class BagWriter:
             self._meta_key = key
             self._meta_blocks: list[str] = []
         blocks = self._meta_blocks
-        for i in range(len(blocks), len(items)):  # a new topic: its block, cut out of a one-topic dump
-            one = dict(items[i], message_count=_hole(6 + i))
-            text = _dump_yaml({"rosbag2_bagfile_information": dict(d, topics_with_message_count=[one])})
-            head = text.index("\n  topics_with_message_count:\n") + len("\n  topics_with_message_count:\n")
-            blocks.append(text[head:text.index("\n  compression_format:", head) + 1])
+        for i in range(len(blocks), len(items)):  # a new topic: its block
+            blocks.append(self._topic_block(d, items[i]["topic_metadata"], 6 + i))
         files = d["files"][0]
         values = [d["duration"]["nanoseconds"], d["starting_time"]["nanoseconds_since_epoch"], d["message_count"],
                   files["starting_time"]["nanoseconds_since_epoch"], files["duration"]["nanoseconds"],
@@ -649,6 +646,26 @@ class BagWriter:
         slot = next(line for line in self._meta_outer.splitlines(True) if _hole("topics") in line)
         text = self._meta_outer.replace(slot, "".join(blocks), 1)
         return _HOLE.sub(lambda m: str(int(values[int(m.group(1))])), text)
+
+    def _topic_block(self, d: dict[str, Any], meta: dict[str, Any], slot: int) -> str:
+        """One topic's block of metadata.yaml, its count as placeholder ``slot``. Cut out of a one-topic dump
+        of the document, made once per kind of topic (type, QoS, hash; the name and count as placeholders)
+        and filled in: at N = 1000 a dump per topic (about 4,000 of them) kept world_sim closing its bag for
+        minutes under load."""
+        def cut(one: dict[str, Any]) -> str:
+            text = _dump_yaml({"rosbag2_bagfile_information": dict(d, topics_with_message_count=[one])})
+            head = text.index("\n  topics_with_message_count:\n") + len("\n  topics_with_message_count:\n")
+            return text[head:text.index("\n  compression_format:", head) + 1]
+
+        name = _dump_yaml([meta["name"]])  # the name as the dumper writes a scalar: "- <scalar>\n"
+        if "\n" in name[:-1]:  # not one line (no topic name is): dump this one whole
+            return cut({"topic_metadata": meta, "message_count": _hole(slot)})
+        key = repr({k: v for k, v in meta.items() if k != "name"})
+        cache: dict[str, str] = self.__dict__.setdefault("_meta_kinds", {})
+        block = cache.get(key)
+        if block is None:
+            block = cache[key] = cut({"topic_metadata": dict(meta, name=_hole("name")), "message_count": _hole("count")})
+        return block.replace(f"'{_hole('name')}'", name[2:-1], 1).replace(f"'{_hole('count')}'", f"'{_hole(slot)}'", 1)
 
     def _write_metadata_yaml(self) -> None:
         text = self._metadata_text()
