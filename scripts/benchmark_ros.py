@@ -50,6 +50,7 @@ LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
 sys.path.insert(0, str(ROOT / "scripts"))
 from benchmark_discovery import launcher_config  # noqa: E402 - one home for the benchmarks' long-timeout config
 from launcher.topology import TRANSPORTS, UDP_FROM_N  # noqa: E402
+from swarm_core.reasons import is_timeout  # noqa: E402
 _TICK = os.sysconf("SC_CLK_TCK")
 
 
@@ -248,7 +249,8 @@ def table(results: list[dict]) -> str:
             "load 1 min |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         target = RTF_TARGETS.get(r["agents"])
-        capped = r.get("max_time") is not None  # a time-capped run ends failed (timeout); its rate still counts
+        # a time-capped run ends failed by its timeout; its rate still counts (not when it ended otherwise)
+        capped = r.get("max_time") is not None and is_timeout(r.get("failure"))
         rtf = r["rtf"] if r["outcome"] == "arrived" or (capped and r["rtf"]) else None
         rss = statistics.median(r["agent_rss_mb"]) if r["agent_rss_mb"] else None
         outcome = f"capped at {r['max_time']:g} s" if capped and r["outcome"] != "arrived" else r["outcome"]

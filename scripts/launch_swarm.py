@@ -5,6 +5,7 @@
                             [--seed S] [--rate R] [--out DIR] [--domain-id D]
                             [--agents-per-process K] [--set key=value ...] [--swarm-key FILE]
                             [--no-progress] [--hosts K] [--discovery simple|server]
+                            [--transport auto|shm|udp]
 
 Starts, by their installed entry points (``install/<pkg>/lib/<pkg>/<exe>``, or the same path under
 any ``AMENT_PREFIX_PATH`` prefix on a stock install):
@@ -24,7 +25,8 @@ yet, else named (:mod:`launcher.shm_watch`). Node logs go to
 
 ``--hosts K`` (root) runs the nodes on K simulated hosts, Linux network namespaces on a private
 bridge, Fast DDS over UDPv4 only; ``--discovery server`` uses a Fast DDS discovery server the
-launcher starts and stops (both in ``scripts/launcher/``, see :mod:`launcher.topology`). Every
+launcher starts and stops (both in ``scripts/launcher/``, see :mod:`launcher.topology`); ``--transport udp``
+(``auto``: from N = 200 agents on) keeps the run on this host over UDPv4 on the loopback only. Every
 namespace, veth and the bridge are removed afterwards, also after a crash of the launcher.
 
 The scenario is validated before anything starts: a bad one prints one line (field, reason, fix)

@@ -35,3 +35,15 @@ def test_quick_benchmark_measures_both_runs_and_the_memory_table(tmp_path, ros_w
     text = proc.stdout
     assert "| N | K | scenario | outcome | steps | stepping wall s | RTF |" in text
     assert "| one-agent process RSS (median of the K = 1 runs) |" in text and "| per additional agent, N = 4, K = 2 |" in text
+
+
+def test_table_says_capped_only_for_a_run_its_cap_ended() -> None:
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import benchmark_ros  # noqa: PLC0415
+
+    run = {"agents": 1000, "per_process": 100, "scenario": "open_field", "steps": 33, "stepping_wall_s": 261.2,
+           "rtf": 0.0063, "agent_rss_mb": [288.0], "load": (29.2, 11.4), "max_time": 10.0, "outcome": "failed"}
+    timed_out = benchmark_ros.table([dict(run, failure="timeout: not arrived after 10.0 s")])
+    interrupted = benchmark_ros.table([dict(run, failure="interrupted (SIGINT/SIGTERM)")])
+    assert "| capped at 10 s |" in timed_out and "| 0.01x | >= 0.5x | NO |" in timed_out, timed_out
+    assert "| failed |" in interrupted and "capped" not in interrupted and "| - |" in interrupted, interrupted

@@ -43,6 +43,11 @@ def timeout_reason(max_time: float) -> str:
     return f"timeout: not arrived after {max_time} s"
 
 
+def is_timeout(reason: str | None) -> bool:
+    """Whether a failure ``reason`` is :func:`timeout_reason`'s (the run reached its ``max_time``)."""
+    return bool(reason) and str(reason).startswith("timeout: not arrived after ")
+
+
 def broken_reason(why: str) -> str:
     """The object broke; ``why`` is :attr:`swarm_core.object_model.ObjectStatus.reason`."""
     return f"object broken: {why}"
