@@ -99,10 +99,11 @@ def test_transport_on_this_host(tmp_path):
     desc = ET.parse(path).getroot().find(f"{NS}profiles/{NS}transport_descriptors/{NS}transport_descriptor")
     assert [a.text for a in desc.find(f"{NS}interfaceWhiteList")] == ["127.0.0.1"]
     base = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": "/user.xml",
-            "ROS_STATIC_PEERS": "10.0.0.9"}
+            "ROS_STATIC_PEERS": "10.0.0.9", "ROS_LOCALHOST_ONLY": "1"}
     for env in (udp.place("robot_0", ["exe"], base)[1], udp.launcher_env(base)):
         assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == env["FASTDDS_DEFAULT_PROFILES_FILE"] == str(path)
         assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET" and "ROS_STATIC_PEERS" not in env
+        assert "ROS_LOCALHOST_ONLY" not in env  # rcl would ignore the range and bring shared memory back
     assert udp.place("robot_0", ["exe"], base)[0] == ["exe"] and udp.stop() == []
 
 

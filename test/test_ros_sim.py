@@ -200,9 +200,12 @@ def test_discovery_check_is_incremental_and_a_stale_liveliness_loss_counts_as_al
 
 def test_a_command_after_a_liveliness_loss_is_proof_of_life():
     """Fast DDS may miss reporting a writer's recovery (N = 1000, loaded start-up): world_sim then believes the
-    agent's own commands. Lockstep: only a cmd_vel of a step that began after the loss counts (an older one may
-    predate the death); once believed, the in-run rule no longer takes the agent as killed."""
+    agent's own commands, but only one stamped later than the sim time at which the loss was reported (an
+    older one may predate a death); once believed, the in-run rule no longer takes the agent as killed.
+    Before the clock starts the liveliness changes are only counted. In lockstep the grace grows with the
+    longest recent step, below half the step timeout."""
     import time
+    from types import SimpleNamespace
 
     from swarm_sim.world_sim import LIVELINESS_GRACE_S
 
@@ -211,23 +214,30 @@ def test_a_command_after_a_liveliness_loss_is_proof_of_life():
         sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
         cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", 10)
         h.spin_until(lambda: cmd.get_subscription_count() >= 1, what="robot_0's cmd_vel matched")
+        # before the clock: a loss and a recovery are counted (no log line each), the loss's sim time kept
+        sim._on_liveliness(0, SimpleNamespace(alive_count=0))
+        assert sim._start_flaps == [1, 0] and 0 in sim._not_alive_since and sim._not_alive_sim_ns[0] == 0
+        sim._on_liveliness(0, SimpleNamespace(alive_count=1))
+        assert sim._start_flaps == [1, 1] and 0 not in sim._not_alive_since and 0 not in sim._not_alive_sim_ns
+        sim._on_liveliness(0, SimpleNamespace(alive_count=0))  # lost at step 0 (t = 0)
         now = time.monotonic()
-        since = now - LIVELINESS_GRACE_S - 5.0
-        sim._not_alive_since[0] = since
+        since = sim._not_alive_since[0] = now - LIVELINESS_GRACE_S - 5.0
         assert "stopped asserting its /robot_0/cmd_vel liveliness" in sim._gone_why(0, now)
         sim._step_walls.extend([0.02, 4.0])  # a slow step lately (a large swarm): the grace is twice the longest
         assert sim._liveliness_grace() == 8.0 and sim._gone_why(0, now) == ""
+        sim._step_walls.append(30.0)  # capped at half the step timeout (20 s here)
+        assert sim._liveliness_grace() == 10.0
         sim._step_walls.clear()
-        assert sim._liveliness_grace() == LIVELINESS_GRACE_S
-        stamp = sim.barrier.stamp_ns
-        sim.step_started_wall = since - 0.5  # the step began before the loss: its command may predate it
-        sim._cmd_while_not_alive(0, stamp)
+        assert sim._liveliness_grace() == LIVELINESS_GRACE_S and sim._gone_why(0, now) != ""
+        sim._cmd_while_not_alive(0, 0)  # computed from the state of the loss's own step: may predate a death
+        assert sim._not_alive_since.get(0) == since
+        sim.faults.health.frozen[0] = 10  # frozen by a fault: its own rules apply
+        sim._cmd_while_not_alive(0, sim.dt_ns)
         assert 0 in sim._not_alive_since
-        sim.step_started_wall = since + 0.5  # a later step: the agent acted on a state sent after the loss
-        sim._cmd_while_not_alive(0, stamp + 1)  # not the step under way: no proof
-        assert 0 in sim._not_alive_since
-        sim._cmd_while_not_alive(0, stamp)
-        assert 0 not in sim._not_alive_since and sim._gone_why(0, time.monotonic()) == ""
+        del sim.faults.health.frozen[0]
+        sim._cmd_while_not_alive(0, sim.dt_ns)  # a later step's command: the agent acted after the loss
+        assert 0 not in sim._not_alive_since and 0 not in sim._not_alive_sim_ns
+        assert sim._gone_why(0, time.monotonic()) == ""
         h.fake.destroy_publisher(cmd)  # its death is then seen when it leaves the graph
         h.spin_until(lambda: sim._gone_why(0, time.monotonic()).startswith("left the graph"),
                      what="robot_0 gone once its publisher left")

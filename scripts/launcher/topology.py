@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Callable
 
 from launcher.discovery import MODES, DiscoveryServer, free_port
-from launcher.dds_profile import profile_env, write_profile
+from launcher.dds_profile import SOCKET_BUFFER_BYTES, profile_env, socket_buffer_bytes, write_profile
 from launcher.errors import ConfigError
 from launcher.hosts import HostNetwork, check_available
 
@@ -39,7 +39,8 @@ UDP_FROM_N = 200
 LOOPBACK = "127.0.0.1"
 #: set per run by the launcher (discovery always, profiles with --hosts), not taken from the user's shell
 _DISCOVERY_KEYS = ("ROS_DISCOVERY_SERVER", "ROS_SUPER_CLIENT")
-_PROFILE_KEYS = ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+_PROFILE_KEYS = ("ROS_STATIC_PEERS", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE",
+                 "ROS_LOCALHOST_ONLY")  # the last: rcl would ignore the discovery range and bring shared memory back
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
@@ -110,8 +111,15 @@ class Topology:
             lines.append(f"hosts: {self.net.describe()}; Fast DDS over UDPv4 only (profiles in {ddir})")
         elif self.transport == "udp":
             self._profiles[0] = self._profiles[-1] = write_profile(out / "dds" / "loopback.xml", LOOPBACK)
+            own = [k for k in _PROFILE_KEYS if os.environ.get(k)]
             lines.append(f"transport: Fast DDS over UDPv4 on the loopback only, no shared memory "
-                         f"(profile {self._profiles[0]})")
+                         f"(profile {self._profiles[0]})"
+                         + (f"; your {', '.join(own)} not used (--transport shm keeps them)" if own else ""))
+        if self.profiled and socket_buffer_bytes() < SOCKET_BUFFER_BYTES:
+            lines.append(f"note: UDP socket buffers capped at {socket_buffer_bytes()} bytes by net.core.rmem_max/"
+                         f"wmem_max; a large swarm's per-step burst may overflow them (raise both to "
+                         f"{SOCKET_BUFFER_BYTES}: sysctl -w net.core.rmem_max={SOCKET_BUFFER_BYTES} "
+                         f"net.core.wmem_max={SOCKET_BUFFER_BYTES})")
         if self.discovery == "server":
             if self.net is not None:
                 self.server = DiscoveryServer(self.net.address(0), 11811)

@@ -20,8 +20,10 @@ other agent).
 The members answer no services (``start_parameter_services=False`` and ``start_type_description_service``
 false: neither the six parameter services nor ``~/get_type_description``): those were 14 of a member's 26
 DDS endpoints (a request reader and a reply writer each), and at N = 1000 every endpoint is announced to every
-participant of the run. The group node has them: its parameters (``ros2 param get
-/agent_group_0to9 scenario``) are every member's, apart from each member's ``agent_id``.
+participant of the run. The group node keeps its services (``ros2 param list /agent_group_0to9``: its
+own ``agent_ids``, ``first_id``, ``count``, ``sensing_source``, ``use_sim_time``); a member's parameters are
+the process's command line and params file, which every member reads alike (plus its own ``agent_id``),
+and ``ros2 param`` cannot reach a member.
 
 Choose the members with ``agent_ids`` (integer list) or ``first_id`` + ``count``; every
 other parameter (scenario, n_agents, seed, overrides, sensing_source, lockstep, use_sim_time ...)

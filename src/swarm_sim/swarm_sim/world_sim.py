@@ -231,6 +231,8 @@ class WorldSimNode(Node):
         self._next_behind_log = 0.0  # wall s (monotonic) of the next "not sustained" warning
         self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
         self._start_flaps = [0, 0]  # cmd_vel liveliness losses and recoveries before the clock started
+        self._not_alive_sim_ns: dict[int, int] = {}  # agent -> sim ns (step index x dt) when the loss was reported
+        self._step_had_death = False  # lockstep: an unscheduled death was taken in the step under way
         self._step_walls: deque[float] = deque(maxlen=STEP_WALLS_KEPT)  # lockstep: wall s of the last steps
         self._agents_seen: set[int] = set()  # discovery: agents whose cmd_vel and scan publishers were found
         self._last_wait_log = 0.0
@@ -551,7 +553,7 @@ class WorldSimNode(Node):
             self.get_logger().error(f"{agent_name(i)}: {exc}; ignored", throttle_duration_sec=5.0)
             return
         if self._not_alive_since and i in self._not_alive_since:
-            self._cmd_while_not_alive(i, None)
+            self._cmd_while_not_alive(i, round(traj.t0 * 1e9))
         self.follower.offer(i, traj)
 
     def _on_scan(self, i: int, data: bytes) -> None:
@@ -681,8 +683,9 @@ class WorldSimNode(Node):
             return
         self.barrier.reset(k, t_ns)
         now = time.monotonic()
-        if self.mode == "lockstep" and k > 0:
-            self._step_walls.append(now - self.step_started_wall)
+        if self.mode == "lockstep" and k > 0 and not self._step_had_death:  # a step that waited for a death
+            self._step_walls.append(now - self.step_started_wall)  # would make the next detection slower
+        self._step_had_death = False
         self.step_started_wall = now
         if self.mode == "lockstep" and self.faults.active and self._begin_fault_step(k):
             return
@@ -1056,6 +1059,7 @@ class WorldSimNode(Node):
         world_sim from answering its discovery check for minutes."""
         quiet = not self.started
         if int(status.alive_count) > 0:
+            self._not_alive_sim_ns.pop(i, None)
             if self._not_alive_since.pop(i, None) is not None:
                 if quiet:
                     self._start_flaps[1] += 1
@@ -1063,6 +1067,7 @@ class WorldSimNode(Node):
                     self.get_logger().info(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer is alive again")
         elif i not in self._not_alive_since:
             self._not_alive_since[i] = time.monotonic()
+            self._not_alive_sim_ns[i] = int(self.world.step_index) * self.dt_ns
             if quiet:
                 self._start_flaps[0] += 1
             else:
@@ -1074,22 +1079,25 @@ class WorldSimNode(Node):
         or in lockstep twice the longest of the last STEP_WALLS_KEPT steps if that is longer. A step of a large
         swarm on a loaded machine lasts tens of seconds (N = 1000: step 0 took 34 s), long enough for Fast DDS's
         starved threads to miss 1 s leases of live agents, and then a step's delay is no cost to detect a
-        death in (the graph drops a dead participant after 20 s anyway)."""
+        death in (the graph drops a dead participant after 20 s anyway). A step in which a death was taken is not
+        counted (it waited for the death), and the grace stays below half the step timeout."""
         walls = self._step_walls
-        return max(LIVELINESS_GRACE_S, 2.0 * max(walls)) if walls else LIVELINESS_GRACE_S
+        if not walls:
+            return LIVELINESS_GRACE_S
+        # below half the step timeout, so that a death is still taken by these rules rather than ending the run
+        return max(LIVELINESS_GRACE_S, min(2.0 * max(walls), 0.5 * self.step_timeout))
 
-    def _cmd_while_not_alive(self, i: int, stamp_ns: int | None) -> None:
-        """A command of agent ``i`` arrived while its cmd_vel writer counts as not alive (``_not_alive_since``):
-        proof of life once the command cannot predate the loss. Lockstep: a cmd_vel of the step under way that
-        began after the loss was reported (the agent acted on a state sent after it); real time (``stamp_ns``
-        None or not the barrier's): one that arrived more than a lease after the loss."""
-        since = self._not_alive_since[i]
-        if self.mode == "lockstep":
-            if stamp_ns != self.barrier.stamp_ns or self.step_started_wall <= since:
-                return
-        elif time.monotonic() - since <= COMMAND_LIVELINESS_LEASE_S:
+    def _cmd_while_not_alive(self, i: int, stamp_ns: int) -> None:
+        """A command of agent ``i`` stamped ``stamp_ns`` (sim ns: the pose sample or step state it was computed
+        from) arrived while its cmd_vel writer counts as not alive (``_not_alive_since``): proof of life when
+        the stamp is later than the sim time at which the loss was reported (``_not_alive_sim_ns``), since the
+        agent then acted on a state sent after the loss (a command written before a death, delivered late, has
+        an older stamp). An agent frozen by a fault, dead or lost is left to those rules."""
+        health = self.faults.health
+        if i in health.frozen or i in health.dead or i in health.lost:
             return
-        self._believe_alive(i, "its commands still arrive")
+        if stamp_ns > self._not_alive_sim_ns.get(i, -1):
+            self._believe_alive(i, "its commands still arrive")
 
     def _believe_alive(self, i: int, why: str) -> None:
         """Take agent ``i``'s writer as alive although Fast DDS reported its liveliness lost and no recovery since
@@ -1098,6 +1106,7 @@ class WorldSimNode(Node):
         its death is seen when it leaves the graph (its participant's lease, 20 s by default) or by the step
         timeout, until Fast DDS reports it alive again."""
         since = self._not_alive_since.pop(i)
+        self._not_alive_sim_ns.pop(i, None)
         self.get_logger().warning(
             f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer counts as not alive since {time.monotonic() - since:.1f} "
             f"s, but {why}: taken as alive (Fast DDS missed reporting the recovery); its death will be seen when it "
@@ -1131,6 +1140,7 @@ class WorldSimNode(Node):
         def done(i: int) -> bool:  # its part of the step under way is in: its command, and its ack if it acks
             return lockstep and not np.isnan(b.cmds[i, 0]) and not (acker == agent_name(i) and b.ack is None)
 
+        self._step_had_death = True
         for i in self.faults.died(gone, step, done):
             k = step + 1 if done(i) else step
             self.get_logger().warning(f"{agent_name(i)} {gone[i]} and no fault injected it: taken as killed from "

@@ -658,7 +658,7 @@ class BagWriter:
             return text[head:text.index("\n  compression_format:", head) + 1]
 
         name = _dump_yaml([meta["name"]])  # the name as the dumper writes a scalar: "- <scalar>\n"
-        if "\n" in name[:-1]:  # not one line (no topic name is): dump this one whole
+        if "\n" in name[:-1] or len(name) > 1000:  # may fold at another column in place: dump this one whole
             return cut({"topic_metadata": meta, "message_count": _hole(slot)})
         key = repr({k: v for k, v in meta.items() if k != "name"})
         cache: dict[str, str] = self.__dict__.setdefault("_meta_kinds", {})
