@@ -80,6 +80,16 @@ def _shm_segments(pid: int) -> list[str]:
         return []
 
 
+def _assert_same_figures(run: dict, ref: dict) -> None:
+    """The mission figures of ``run`` equal ``ref``'s: floats to 1e-9, the rest exactly."""
+    for key in FIGURES:
+        a, b = run[key], ref[key]
+        if isinstance(a, float):
+            assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9), (key, a, b)
+        else:
+            assert a == b, (key, a, b)
+
+
 def _wait_clock(out: Path, proc: subprocess.Popen, timeout: float = 180) -> bool:
     from ros_harness import wait_until
     log = out / "logs" / "world_sim.log"
@@ -130,13 +140,8 @@ def test_four_hosts_lockstep_equals_the_single_host_run_over_udp_only_and_leaves
     assert rm["reached_target"] is True and rm["hosts"] == 4
     assert rm["process_hosts"] == {"world_sim": 0, "central": 0, "robot_0": 1, "robot_1": 2, "robot_2": 3,
                                    "robot_3": 1}
-    for key in FIGURES:
-        for ref in (rs, head):
-            a, b = rm[key], ref[key]
-            if isinstance(a, float):
-                assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9), (key, a, b)
-            else:
-                assert a == b, (key, a, b)
+    for ref in (rs, head):
+        _assert_same_figures(rm, ref)
 
     # nothing left: no namespace, veth or bridge of this run, no process
     assert _leftovers(pm.pid) == []
@@ -167,12 +172,7 @@ def test_udp_on_the_loopback_uses_no_shared_memory_and_equals_headless(tmp_path)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["transport"] == "udp" and summary["hosts"] == 0
     head = HeadlessMission(load_scenario("open_field", n_agents=4, seed=1), seed=1).run().summary
-    for key in FIGURES:
-        a, b = summary[key], head[key]
-        if isinstance(a, float):
-            assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9), (key, a, b)
-        else:
-            assert a == b, (key, a, b)
+    _assert_same_figures(summary, head)
     assert not [p for p in pids if pid_alive(p)]
 
 

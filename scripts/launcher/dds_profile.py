@@ -9,7 +9,8 @@ replaces them with its own shared-memory + UDPv4 pair, under ``OFF`` it allows n
 ``--hosts`` run uses ``SUBNET`` with this profile: built-in transports off (no shared memory, no
 default UDP on every interface), one UDPv4 transport whitelisted to the host's address, so that
 every byte, discovery and data, crosses the bridge. Its socket buffers are as large as the kernel allows
-(up to :data:`SOCKET_BUFFER_BYTES`), so that a large swarm's per-step burst of small messages fits. Discovery stays the default simple discovery
+(up to :data:`SOCKET_BUFFER_BYTES`), so that a large swarm's per-step burst of small messages fits.
+Discovery stays the default simple discovery
 (multicast 239.255.0.1 through the bridge) unless ``ROS_DISCOVERY_SERVER`` makes the participant a
 discovery-server client.
 """

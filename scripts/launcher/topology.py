@@ -115,8 +115,8 @@ class Topology:
             lines.append(f"transport: Fast DDS over UDPv4 on the loopback only, no shared memory "
                          f"(profile {self._profiles[0]})"
                          + (f"; your {', '.join(own)} not used (--transport shm keeps them)" if own else ""))
-        if self.profiled and socket_buffer_bytes() < SOCKET_BUFFER_BYTES:
-            lines.append(f"note: UDP socket buffers capped at {socket_buffer_bytes()} bytes by net.core.rmem_max/"
+        if self.profiled and (buffer := socket_buffer_bytes()) < SOCKET_BUFFER_BYTES:
+            lines.append(f"note: UDP socket buffers capped at {buffer} bytes by net.core.rmem_max/"
                          f"wmem_max; a large swarm's per-step burst may overflow them (raise both to "
                          f"{SOCKET_BUFFER_BYTES}: sysctl -w net.core.rmem_max={SOCKET_BUFFER_BYTES} "
                          f"net.core.wmem_max={SOCKET_BUFFER_BYTES})")

@@ -50,8 +50,8 @@ from swarm_ros.pose_clock import PoseClock
 from swarm_ros.qos import state_sub_qos
 
 
-#: rclpy's parameter that starts a node's ``~/get_type_description`` service (rclpy.type_description_service)
-TYPE_SERVICE_PARAM = "start_type_description_service"
+#: Keeps rclpy from starting a node's ``~/get_type_description`` service (rclpy.type_description_service)
+NO_TYPE_SERVICE = Parameter("start_type_description_service", Parameter.Type.BOOL, False)
 
 
 class AgentGroupNode(Node):
@@ -85,7 +85,7 @@ class AgentGroupNode(Node):
         for i in self.agent_ids:
             self.members.append(AgentNode(i, shared_inputs=True, context=self.context, start_parameter_services=False,
                                           parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i),
-                                                               Parameter(TYPE_SERVICE_PARAM, Parameter.Type.BOOL, False)]))
+                                                               NO_TYPE_SERVICE]))
         self.n_agents = self.members[0].n_agents
         self.lockstep = self.members[0].lockstep
         #: samples taken by the shared subscriptions (each handed to every member)
@@ -135,7 +135,7 @@ def _member_ids(overrides: list[Parameter] | None, context: Any = None) -> list[
     """The members from ``agent_ids`` (wins when non-empty) or ``first_id`` + ``count``, read before the node
     exists (its name says who they are): from ``parameter_overrides`` and the command line's ``-p``."""
     probe = rclpy.create_node("_agent_group_probe", context=context, start_parameter_services=False,
-                              enable_rosout=False, parameter_overrides=[*(overrides or []), Parameter(TYPE_SERVICE_PARAM, Parameter.Type.BOOL, False)])  # hidden name
+                              enable_rosout=False, parameter_overrides=[*(overrides or []), NO_TYPE_SERVICE])  # hidden name
     try:
         ids = list(probe.declare_parameter("agent_ids", Parameter.Type.INTEGER_ARRAY).value or [])
         first = probe.declare_parameter("first_id", 0).value

@@ -38,14 +38,18 @@ def blocked_reason(seq: int, strategy: str = "proposed") -> str:
             "(Assumption 2 failed: no free circle of radius r_c ahead)")
 
 
+#: The start of :func:`timeout_reason`'s text (what :func:`is_timeout` recognises).
+_TIMEOUT = "timeout: not arrived after "
+
+
 def timeout_reason(max_time: float) -> str:
     """Not arrived within ``max_time`` s of sim time."""
-    return f"timeout: not arrived after {max_time} s"
+    return f"{_TIMEOUT}{max_time} s"
 
 
 def is_timeout(reason: str | None) -> bool:
     """Whether a failure ``reason`` is :func:`timeout_reason`'s (the run reached its ``max_time``)."""
-    return bool(reason) and str(reason).startswith("timeout: not arrived after ")
+    return bool(reason) and str(reason).startswith(_TIMEOUT)
 
 
 def broken_reason(why: str) -> str:

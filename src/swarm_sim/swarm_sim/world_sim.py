@@ -49,11 +49,11 @@ Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad param
 from __future__ import annotations
 
 import functools
-from collections import deque
 import math
 import os
 import sys
 import time
+from collections import deque
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -1114,7 +1114,7 @@ class WorldSimNode(Node):
 
     def _gone_why(self, i: int, now: float) -> str:
         """How agent ``i``'s node is seen to be gone at wall time ``now``, "" while it is not: it left the graph,
-        or its cmd_vel writer has not asserted its liveliness for LIVELINESS_GRACE_S past its lease while the
+        or its cmd_vel writer has not asserted its liveliness for :meth:`_liveliness_grace` past its lease while the
         agent is not frozen by an injected fault (nor just back from one), so its process is gone or stopped
         though the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python
         side does not lose it). A loss its own later commands contradict is dropped (:meth:`_cmd_while_not_alive`)."""

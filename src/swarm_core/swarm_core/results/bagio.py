@@ -372,6 +372,8 @@ class BagWriter:
         self._torn = False
         #: (topic, data, log_time, publish_time, sequence) of every message not yet in a chunk on disk
         self._pending: list[tuple[str, bytes, int, int, int]] = []
+        #: metadata.yaml topic block per kind of topic (:meth:`_topic_block`), name and count as placeholders
+        self._meta_kinds: dict[str, str] = {}
         self._stream = open(self.mcap_path, "wb")
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[self.compression]
@@ -661,10 +663,9 @@ class BagWriter:
         if "\n" in name[:-1] or len(name) > 1000:  # may fold at another column in place: dump this one whole
             return cut({"topic_metadata": meta, "message_count": _hole(slot)})
         key = repr({k: v for k, v in meta.items() if k != "name"})
-        cache: dict[str, str] = self.__dict__.setdefault("_meta_kinds", {})
-        block = cache.get(key)
+        block = self._meta_kinds.get(key)
         if block is None:
-            block = cache[key] = cut({"topic_metadata": dict(meta, name=_hole("name")), "message_count": _hole("count")})
+            block = self._meta_kinds[key] = cut({"topic_metadata": dict(meta, name=_hole("name")), "message_count": _hole("count")})
         return block.replace(f"'{_hole('name')}'", name[2:-1], 1).replace(f"'{_hole('count')}'", f"'{_hole(slot)}'", 1)
 
     def _write_metadata_yaml(self) -> None:
