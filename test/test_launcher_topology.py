@@ -36,6 +36,24 @@ def test_profile_is_udpv4_only_on_one_address(tmp_path):
     size = dds_profile.socket_buffer_bytes()  # a large swarm's per-step burst must fit the socket buffers
     assert 0 < size <= dds_profile.SOCKET_BUFFER_BYTES
     assert desc.find(f"{NS}receiveBufferSize").text == desc.find(f"{NS}sendBufferSize").text == str(size)
+    writer = root.find(f"{NS}profiles/{NS}data_writer")  # every writer's default: a loss repaired in 0.1 s, not 3 s
+    assert writer.get("is_default_profile") == "true"
+    period = writer.find(f"{NS}times/{NS}heartbeatPeriod")
+    assert (int(period.find(f"{NS}sec").text), int(period.find(f"{NS}nanosec").text)) == (0, 100_000_000)  # N = 0
+
+
+@pytest.mark.parametrize(("n", "period_ns"), [(0, 100_000_000), (300, 100_000_000), (301, 3_000_000_000),
+                                              (1000, 3_000_000_000)])
+def test_heartbeat_period_by_swarm_size(tmp_path, n, period_ns):
+    """A lost reliable sample is repaired after one heartbeat period: 0.1 s up to N = 300; larger swarms keep Fast
+    DDS's 3 s (shorter periods flooded world_sim's socket with heartbeats at N = 1000)."""
+    assert round(dds_profile.heartbeat_period_s(n) * 1e9) == period_ns
+    root = ET.parse(dds_profile.write_profile(tmp_path / "h.xml", "127.0.0.1", n_agents=n)).getroot()
+    writer = root.find(f"{NS}profiles/{NS}data_writer")
+    assert writer.get("is_default_profile") == "true"  # every writer of the participant starts from it
+    hb = writer.find(f"{NS}times/{NS}heartbeatPeriod")
+    assert int(hb.find(f"{NS}sec").text) * 10**9 + int(hb.find(f"{NS}nanosec").text) == period_ns
+    assert 0 <= int(hb.find(f"{NS}nanosec").text) < 10**9
 
 
 def test_names_are_unique_per_run_and_fit_interface_names(monkeypatch):
@@ -91,11 +109,13 @@ def test_transport_on_this_host(tmp_path):
     assert topology.Topology(0, "simple", tag="5", n_agents=topology.UDP_FROM_N - 1).transport == "shm"
     assert topology.Topology(0, "simple", tag="5", n_agents=topology.UDP_FROM_N).transport == "udp"  # auto
     assert topology.Topology(0, "simple", tag="5", transport="shm", n_agents=1000).transport == "shm"
-    udp = topology.Topology(0, "simple", tag="5", transport="udp", n_agents=4)
+    udp = topology.Topology(0, "simple", tag="5", transport="udp", n_agents=1000)
     assert udp.transport == "udp"
     lines = udp.start(tmp_path)
     assert any("UDPv4 on the loopback only" in line for line in lines), lines
     path = tmp_path / "dds" / "loopback.xml"
+    hb = ET.parse(path).getroot().find(f"{NS}profiles/{NS}data_writer/{NS}times/{NS}heartbeatPeriod")
+    assert hb.find(f"{NS}sec").text == "3"  # the run's N reaches the profile (N = 1000: Fast DDS's period)
     desc = ET.parse(path).getroot().find(f"{NS}profiles/{NS}transport_descriptors/{NS}transport_descriptor")
     assert [a.text for a in desc.find(f"{NS}interfaceWhiteList")] == ["127.0.0.1"]
     base = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": "/user.xml",

@@ -76,6 +76,7 @@ class Topology:
         self.transport = "udp" if hosts or transport == "udp" or (transport == "auto" and n_agents >= UDP_FROM_N) \
             else "shm"
         self.discovery = discovery
+        self.n_agents = int(n_agents)  # sets the profiles' heartbeat period (dds_profile.heartbeat_period_s)
         self.tag = str(os.getpid()) if tag is None else tag
         self.net: HostNetwork | None = None
         self.server: DiscoveryServer | None = None
@@ -106,11 +107,12 @@ class Topology:
             self.net.create()
             ddir = out / "dds"
             for i in range(self.k):
-                self._profiles[i] = write_profile(ddir / f"host{i}.xml", self.net.address(i))
-            self._profiles[-1] = write_profile(ddir / "launcher.xml", self.net.bridge_address)
+                self._profiles[i] = write_profile(ddir / f"host{i}.xml", self.net.address(i), self.n_agents)
+            self._profiles[-1] = write_profile(ddir / "launcher.xml", self.net.bridge_address, self.n_agents)
             lines.append(f"hosts: {self.net.describe()}; Fast DDS over UDPv4 only (profiles in {ddir})")
         elif self.transport == "udp":
-            self._profiles[0] = self._profiles[-1] = write_profile(out / "dds" / "loopback.xml", LOOPBACK)
+            self._profiles[0] = self._profiles[-1] = write_profile(out / "dds" / "loopback.xml", LOOPBACK,
+                                                                   self.n_agents)
             own = [k for k in _PROFILE_KEYS if os.environ.get(k)]
             lines.append(f"transport: Fast DDS over UDPv4 on the loopback only, no shared memory "
                          f"(profile {self._profiles[0]})"
