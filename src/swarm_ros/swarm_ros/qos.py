@@ -80,10 +80,16 @@ AGENT_GOAL_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
 NEIGHBOUR_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
 EVENTS_QOS = ACK_QOS
 RECORD_LATCHED_QOS = _keep_last(50, _RELIABLE, _TRANSIENT_LOCAL)
-#: ``/swarm/map_delta``: every delta of the master's map, reliable, transient local, deep (map_replica.py)
-MAP_DELTA_QOS = _keep_last(100_000, _RELIABLE, _TRANSIENT_LOCAL)
-#: ``/swarm/events`` and ``/swarm/fault_applied``: every event kept for a late reader (the launcher, the bag)
-EVENT_LOG_QOS = _keep_last(10_000, _RELIABLE, _TRANSIENT_LOCAL)
+#: The deepest keep-last history Fast DDS 2.14 keeps: its default ``max_samples_per_instance`` (400), which
+#: rmw_fastrtps does not raise; a deeper ROS depth is cut to it with a ``HISTORY DEPTH ... is inconsistent``
+#: warning in every node log (seen with the 100000 and 10000 these two profiles asked for before).
+FASTDDS_MAX_DEPTH = 400
+#: ``/swarm/map_delta``: the master's map deltas, reliable, transient local, as deep as Fast DDS keeps
+#: (map_replica.py; every agent takes them live from the start, a late joiner gets the newest 400)
+MAP_DELTA_QOS = _keep_last(FASTDDS_MAX_DEPTH, _RELIABLE, _TRANSIENT_LOCAL)
+#: ``/swarm/events`` and ``/swarm/fault_applied``: the events kept for a late reader (the launcher, the bag), the
+#: newest 400
+EVENT_LOG_QOS = _keep_last(FASTDDS_MAX_DEPTH, _RELIABLE, _TRANSIENT_LOCAL)
 RECORD_RELIABLE_QOS = _keep_last(100, _RELIABLE, _VOLATILE)
 RECORD_SENSOR_QOS = _keep_last(50, _BEST_EFFORT, _VOLATILE)
 REALTIME_STREAM_SUB_QOS = _keep_last(10, _BEST_EFFORT, _VOLATILE)
