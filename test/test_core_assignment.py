@@ -247,3 +247,57 @@ def pdist_(p):
 def test_matching_cost():
     total, worst = assignment.matching_cost(np.array([[0, 0], [0, 0]], float), np.array([[3, 4], [1, 0]], float))
     assert total == pytest.approx(6.0) and worst == pytest.approx(5.0)
+
+
+def test_blocked_paths_keep_the_clearance_or_move_away():
+    """:func:`assignment.blocked_paths` (m, world frame): a path is blocked when it comes nearer to a
+    standing robot than ``min(clearance, its distance now)``; one already closer may only move away."""
+    stand = np.array([[1.0, 0.0]])
+    start = np.array([[0.0, 0.0], [1.05, 0.0]])
+    goals = np.array([[2.0, 0.0], [2.0, 1.0], [-1.0, 0.0], [2.0, 0.1]])
+    b = assignment.blocked_paths(start, goals, stand, 0.125)
+    # (0, 0): straight through it; 0.447 m off; away; 0.05 m off. (1.05, 0), 5 cm from it: away, away, back, away
+    assert b.tolist() == [[True, False, False, True], [False, False, True, False]]
+    assert assignment.blocked_paths(start, goals, np.zeros((0, 2)), 0.125).sum() == 0
+    assert assignment.paths_blocked(start, goals[[0, 2]], stand, 0.125).tolist() == [True, True]
+    assert assignment.paths_blocked(start, goals[[1, 0]], stand, 0.125).tolist() == [False, False]
+
+
+def test_matching_around_blocked_pairs_or_no_clear_paths():
+    """:func:`assignment.optimal_matching` with ``blocked``: the optimum over the clear pairs; none: NoClearPaths."""
+    from swarm_core.errors import NoClearPaths
+
+    start = np.array([[0.0, 0.0], [0.0, 1.0]])
+    goals = np.array([[5.0, 0.0], [5.0, 1.0]])
+    assert assignment.optimal_matching(start, goals, "squared").tolist() == [0, 1]
+    for rule in ("squared", "total", "bottleneck"):
+        blocked = np.array([[True, False], [False, False]])
+        assert assignment.optimal_matching(start, goals, rule, blocked=blocked).tolist() == [1, 0]
+        with pytest.raises(NoClearPaths, match=r"agent rows \[0\] have no goal"):
+            assignment.optimal_matching(start, goals, rule, blocked=np.array([[True, True], [False, False]]))
+        with pytest.raises(NoClearPaths, match="no assignment gives every agent a goal"):
+            assignment.optimal_matching(start, goals, rule, blocked=np.array([[True, False], [True, False]]))
+    c = np.array([20.0, 30.0])
+    plain = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), 2, matching="squared", start_positions=start)
+    none = assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), 2, matching="squared", start_positions=start,
+                                   standing=np.zeros((0, 2)))
+    assert np.array_equal(plain.goals, none.goals)
+    with pytest.raises(ConfigError, match="clearance"):
+        assignment.assign_goals(c, R_C, N_SUB, rect(10, 6, c), 2, matching="squared", start_positions=start,
+                                standing=np.array([[1.0, 1.0]]), clearance=-1.0)
+
+
+def test_synchronised_separation_and_the_capt_bound():
+    """Least distance (m) on synchronised straight paths: head-on swap meets, parallel keeps apart; and
+    the min-sum-of-squares matching keeps every agent at least CAPT's bound from the others."""
+    sep = assignment.synchronised_separation(np.array([[0.0, 0.0], [2.0, 0.0]]), np.array([[2.0, 0.0], [0.0, 0.0]]))
+    assert sep == pytest.approx([0.0, 0.0])
+    sep = assignment.synchronised_separation(np.array([[0.0, 0.0], [0.0, 1.0]]), np.array([[3.0, 0.0], [3.0, 1.0]]))
+    assert sep == pytest.approx([1.0, 1.0])
+    assert assignment.capt_bound(np.array([[0.0, 0.0], [0.0, 1.0]]), np.array([[3.0, 0.0], [3.0, 2.0]])) == \
+        pytest.approx([1 / np.sqrt(2)] * 2)
+    rng = np.random.default_rng(4)
+    start, goals = rng.uniform(-5, 5, (30, 2)), triangle_centroids(np.zeros(2), R_C, N_SUB)[::40][:30]
+    perm = assignment.optimal_matching(start, goals, "squared")
+    assert np.all(assignment.synchronised_separation(start, goals[perm]) >=
+                  assignment.capt_bound(start, goals[perm]) - 1e-12)

@@ -265,3 +265,70 @@ def test_a_node_that_left_the_graph_is_taken_as_killed_at_the_step_under_way_or_
     h.begin_step(401, 4)
     assert not h.acts(4) and [e["step"] for e in h.events] == [400, 401]
     assert h.summary()["faults"][1]["spec"] == "kill:agent=4@20.05"
+
+
+# ------------------------------------------------------------------- re-plan around robots that stand
+@pytest.mark.parametrize("n, seed, faults, lost", [
+    (10, 0, ["kill:agent=9@3"], [9]),  # Phase 1: agent 6 followed 9's line and drove into it (t = 7.45 s)
+    (20, 2, ["kill:agent=17@6"], [17]),  # Phase 2: the formation, placed next to 17, swept over it (t = 21.85 s)
+])
+def test_a_replan_keeps_every_live_agent_clear_of_the_lost_robots_that_stand(n, seed, faults, lost):
+    """A lost agent stands where it stopped (goal = its pose, :func:`swarm_core.mission_faults.replan_goals`);
+    the re-plan (:func:`swarm_core.mission_faults.plan_replan`) takes it as an obstacle: the circle keeps
+    ``r_c + circle_margin`` (m, world frame) from it, so do the Phase 2 circles (the map goes to the master),
+    and no live agent's straight Phase 1 path runs through it. Before, both runs ended in a collision
+    with the standing robot (times above); Eq. 1's repulsion cannot steer round it."""
+    scen = load_scenario("open_field", n_agents=n, seed=seed)
+    run = HeadlessMission(scen, seed=seed, faults=parse_faults(faults, n)).run()
+    s, pos = run.summary, run.trajectories["positions"]
+    assert s["reached_target"] and s["collisions"] == 0 and s["agent_pairs_in_contact"] == [], s["failure_reason"]
+    assert [e["kind"] for e in s["events"]] == ["fault", "agent_lost", "replan"]
+    p = scen.params
+    live = [i for i in range(n) if i not in lost]
+    stand = pos[-1, lost]
+    assert np.array_equal(stand, pos[s["events"][-1]["step"], lost])  # it never moved after the loss
+    gap = np.hypot(*(pos[:, live, None, :] - stand[None, None, :, :]).transpose(3, 0, 1, 2))
+    assert gap.min() > 2 * p.agent_radius  # never touched (the metrics' contact rule)
+    centre = np.asarray(s["phase1_center"])
+    assert np.hypot(*(stand - centre).T).min() >= p.r_c + p.circle_margin - 1e-9
+
+
+def test_a_replan_plans_around_the_standing_robots_and_without_them_is_the_plain_plan():
+    """:meth:`CentralPlanner.plan` with ``standing`` (m, world frame): the standing robots join the circle
+    fit's obstacle points (they stay in the map the master gets), every live path keeps
+    :meth:`CentralPlanner.standing_clearance` from them; no standing robots: the plain plan, bit for bit."""
+    from swarm_core.assignment import paths_blocked
+    from swarm_core.mission_faults import plan_replan
+    from swarm_core.roles import CentralPlanner
+
+    scen = load_scenario("open_field", n_agents=10, seed=0)
+    pos, p = scen.starts.copy(), scen.params
+    plain = CentralPlanner(scen, 0).plan(pos, np.zeros((0, 2)))
+    again = plan_replan(CentralPlanner(scen, 0), pos, np.zeros((0, 2)), list(range(10)))  # nobody lost
+    assert np.array_equal(again.goals, plain.goals) and np.array_equal(again.center, plain.center)
+    central = CentralPlanner(scen, 0)
+    live = [0, 1, 2, 3, 4, 5, 7, 8, 9]
+    plan = plan_replan(central, pos, np.zeros((0, 2)), live)
+    assert plan.goals.shape == (9, 2)
+    assert np.hypot(*(pos[6] - plan.center)) >= p.r_c + p.circle_margin - 1e-9
+    assert not paths_blocked(pos[live], plan.goals, pos[[6]], central.standing_clearance()).any()
+    assert any(np.array_equal(q, pos[6]) for q in central.fitter.points)  # in the map for Phase 2
+    assert central.standing_clearance() == pytest.approx(2 * p.agent_radius + p.v_max * p.dt)
+
+
+def test_a_replan_with_no_clear_paths_stops_the_mission_with_the_reason(monkeypatch):
+    """When no circle and matching keep the paths clear of the standing robots
+    (:class:`~swarm_core.errors.NoClearPaths`), the swarm stops at the re-plan step with a "no clear
+    re-plan:" reason instead of driving into them."""
+    from swarm_core import mission
+    from swarm_core.errors import NoClearPaths
+
+    def refuse(*_args, **_kwargs):
+        raise NoClearPaths("agent rows [3] have no goal whose straight path keeps clear of the standing robots")
+
+    monkeypatch.setattr(mission, "plan_replan", refuse)
+    s = _run("open_field", 4, ["kill:agent=1@5"])
+    assert not s["reached_target"] and s["collisions"] == 0
+    assert s["failure_reason"] == ("no clear re-plan: agent rows [3] have no goal whose straight path keeps clear "
+                                   "of the standing robots")
+    assert s["sim_time_s"] == pytest.approx(6.0)  # lost at 6.00 s: nothing moves after the decision

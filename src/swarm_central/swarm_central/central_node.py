@@ -55,8 +55,8 @@ from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import LaserScan, PointCloud2
-from swarm_core.errors import ConfigError, NoFreeCircle
-from swarm_core.mission_faults import replan_goals
+from swarm_core.errors import ConfigError, NoClearPaths, NoFreeCircle
+from swarm_core.mission_faults import plan_replan, replan_goals
 from swarm_core.mission_timed import central_fused, timing_for_spec
 from swarm_core.admission import NO_MASTER
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, agent_loss_decision, first_term,
@@ -408,16 +408,17 @@ class CentralNode(Node):
 
     def _replan(self, step: int, stamp_ns: int, positions: np.ndarray, acting: list[int]) -> None:
         """Agent loss before loading (:attr:`LossAction.REPLAN`), as the headless runner: plan again from the
-        step-k scans of the ``acting`` agents and the poses of the live ones, send every agent its goal under
+        step-k scans of the ``acting`` agents and the poses of the live ones, around the lost ones standing
+        (:func:`swarm_core.mission_faults.plan_replan`), send every agent its goal under
         the next goals seq (a lost agent's is where it stands, :func:`swarm_core.mission_faults.replan_goals`)
         and the fitter's map (the master starts from it), and restart the Phase 1 schedule at this step."""
         stamp = convert.ns_to_stamp(stamp_ns)
         held = self._scans[stamp_ns]
         points = convert.scans_to_world_points([held[i] for i in acting], positions[acting])
         live = self._live()
-        try:
-            self.plan = self.planner.plan(positions[live], points)
-        except (NoFreeCircle, ConfigError) as exc:
+        try:  # the lost agents stand: obstacles to the plan (the headless runner's call)
+            self.plan = plan_replan(self.planner, positions, points, live)
+        except (NoFreeCircle, NoClearPaths, ConfigError) as exc:
             self._fail(f"Phase 1 re-plan failed at step {step}: {exc}")
             return
         self._points_pub.publish(convert.points_to_cloud(self.planner.fitter.points, stamp))

@@ -26,23 +26,37 @@
   paths keep apart by at least the goal/start spacing / sqrt(2), so no two agents meet while
   forming (the paper's index order lets a late agent drive through an agent already seated on a
   neighbouring goal).
+* Standing robots (a Phase 1 re-plan after agent loss, :func:`swarm_core.mission_faults.plan_replan`):
+  the agents declared lost stand where they stopped and take no part in the assignment, so CAPT's
+  guarantee, which holds between agents that all move under one assignment, says nothing about them,
+  and Eq. 1's repulsion is far too weak beside the attraction to steer round one (at 5 cm it is
+  about 0.06 m/s against ``k_c ||p - Omega||`` of metres per second). With ``standing`` positions
+  the optimal matchings take only the pairs whose straight path keeps clear of every standing robot
+  (:func:`blocked_paths`; the central planner's clearance is the contact distance ``2 agent_radius``
+  plus the step ``v_max dt`` an agent still makes on its old goal,
+  :meth:`~swarm_core.roles.CentralPlanner.standing_clearance`) and raise
+  :class:`~swarm_core.errors.NoClearPaths` when no such assignment exists. ``"index"`` keeps the
+  paper's order and gives no such guarantee (nor does it between moving agents).
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import shapely
 
-from swarm_core.errors import ConfigError
+from swarm_core.errors import ConfigError, NoClearPaths
 from swarm_core.geometry import as_points, as_polygon
-from swarm_core.packing import _center, local_triangle_centroids
+from swarm_core.packing import _center, centroid_spacing, local_triangle_centroids
 from swarm_core.params import MATCHING_RULES, SEGMENT_PAIR_RULES
 from swarm_core.vocabulary import SegmentCounts, SegmentPair, segment_counts_of
 
 #: Distances equal to within this (m) are ties in the Eq. 11-12 order.
 TIE_QUANTUM = 1e-9
+#: A path counts as keeping its clearance from a standing robot to within this (m) (:func:`blocked_paths`).
+CLEARANCE_TOL = 1e-9
 #: The matchings that reorder the Eq. 11-12 goals by the agents' start positions (all of
 #: ``MATCHING_RULES`` but the paper's ``"index"``).
 OPTIMAL_CRITERIA = tuple(rule for rule in MATCHING_RULES if rule != "index")
@@ -104,12 +118,18 @@ def farthest_first_order(offsets: np.ndarray) -> np.ndarray:
 
 def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.ndarray, n_agents: int,
                  segment_pair: str = "opposite_max_min", matching: str = "index",
-                 start_positions: np.ndarray | None = None) -> Assignment:
+                 start_positions: np.ndarray | None = None, standing: np.ndarray | None = None,
+                 clearance: float | None = None) -> Assignment:
     """Eqs. 10-12: goals for ``n_agents`` agents in the circle ``(center, r_c)`` packed with n x n sub-squares.
 
     ``footprint_world`` is the object's polygon ``(K, 2)`` in the world frame (placed at ``O_c``).
+    ``standing`` ``(S, 2)`` m, world frame: robots that stand still and are not assigned (lost agents
+    in a re-plan); an optimal matching keeps every agent's straight path at least ``clearance`` m from
+    them (:func:`blocked_paths`; default the goal spacing ``2 r_c / (3 n)``; module docstring). None
+    or no rows: the plain Eqs. 10-12 (+ matching), bit for bit.
     Raises :class:`ConfigError` (field ``n_agents``) when a chosen segment holds fewer centroids under
-    the object than the agents it must take, and for unknown rules or missing start positions.
+    the object than the agents it must take, and for unknown rules or missing start positions;
+    :class:`~swarm_core.errors.NoClearPaths` when no matching keeps the paths clear of ``standing``.
     """
     c = _center(center)
     if int(n_agents) != n_agents or n_agents < 1:
@@ -154,7 +174,14 @@ def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.nda
         if start.shape[0] != n_agents:
             raise ConfigError("start_positions", f"expected {n_agents} start positions, got {start.shape[0]}",
                               "pass one [x, y] row per agent")
-        perm = optimal_matching(start, goals, matching)
+        blocked = None
+        if standing is not None and as_points(standing, "standing").shape[0]:
+            gap = centroid_spacing(r_c, n) if clearance is None else float(clearance)
+            if not (math.isfinite(gap) and gap >= 0.0):
+                raise ConfigError("clearance", f"must be a finite distance >= 0 m, got {clearance}",
+                                  "pass the clearance from standing robots in metres, or None for 2 r_c / (3 n)")
+            blocked = blocked_paths(start, goals, standing, gap)
+        perm = optimal_matching(start, goals, matching, blocked=blocked)
         goals = goals[perm]
         goal_segments = goal_segments[perm]
     return Assignment(goals=goals, goal_segments=goal_segments, chosen_segments=(first, second),
@@ -168,10 +195,102 @@ def _squared_distance_matrix(start: np.ndarray, goals: np.ndarray) -> np.ndarray
     return result
 
 
-def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str) -> np.ndarray:
+def paths_blocked(start: np.ndarray, goals: np.ndarray, standing: np.ndarray, clearance: float) -> np.ndarray:
+    """``(N,)`` bool: agent i's straight path ``start[i] -> goals[i]`` is blocked by a standing robot, the rule
+    of :func:`blocked_paths` for the pairs of one assignment (``start``, ``goals`` ``(N, 2)``, m)."""
+    s = as_points(start, "start_positions")
+    g = as_points(goals, "goals")
+    if s.shape != g.shape:
+        raise ConfigError("goals", f"{g.shape[0]} goals for {s.shape[0]} agents", "pass one goal per agent")
+    out = np.zeros(s.shape[0], dtype=bool)
+    for yj in as_points(standing, "standing"):
+        out |= _too_near(s - yj, g - s, clearance)
+    return out
+
+
+def _too_near(a: np.ndarray, b: np.ndarray, clearance: float) -> np.ndarray:
+    """``a`` ``(..., 2)`` standing robot -> start, ``b`` ``(..., 2)`` start -> goal (m): the path comes nearer
+    than ``min(clearance, ||a||)`` (less :data:`CLEARANCE_TOL`) to the robot, ``(...)`` bool."""
+    ab = np.einsum("...k,...k->...", a, b)
+    bb = np.einsum("...k,...k->...", b, b)
+    t = np.clip(np.divide(-ab, bb, out=np.zeros_like(ab), where=bb > 0.0), 0.0, 1.0)
+    q = a + t[..., None] * b  # the path's nearest point, relative to the robot
+    d = np.sqrt(np.einsum("...k,...k->...", q, q))
+    d0 = np.sqrt(np.einsum("...k,...k->...", a, a))
+    result: np.ndarray = d < np.minimum(clearance, d0) - CLEARANCE_TOL
+    return result
+
+
+def synchronised_separation(start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """``(N,)`` m: each agent's least distance to any other while all move on straight lines ``start -> goals``
+    reaching the same fraction of their paths at every instant (``phase1_sync``; Eq. 1 without repulsion).
+
+    For agents i, j with ``dx = start_i - start_j`` and ``dg = goals_i - goals_j`` the distance at fraction
+    ``s`` is ``||dx + s (dg - dx)||``, minimised over ``s`` in [0, 1]. ``inf`` for a single agent.
+    """
+    s = as_points(start, "start_positions")
+    g = as_points(goals, "goals")
+    n = s.shape[0]
+    out = np.full(n, np.inf)
+    for lo in range(0, n, 256):  # row blocks keep the (rows, N, 2) arrays small for large swarms
+        dx = s[lo:lo + 256, None, :] - s[None, :, :]
+        e = (g[lo:lo + 256, None, :] - g[None, :, :]) - dx
+        ee = np.einsum("ijk,ijk->ij", e, e)
+        xe = np.einsum("ijk,ijk->ij", dx, e)
+        t = np.clip(np.divide(-xe, ee, out=np.zeros_like(xe), where=ee > 0.0), 0.0, 1.0)
+        q = dx + t[:, :, None] * e
+        d = np.sqrt(np.einsum("ijk,ijk->ij", q, q))
+        rows = np.arange(d.shape[0])
+        d[rows, lo + rows] = np.inf
+        out[lo:lo + 256] = d.min(axis=1)
+    return out
+
+
+def capt_bound(start: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """``(N,)`` m: the separation CAPT guarantees each agent under a min-sum-of-squares assignment,
+    ``min_j min(||start_i - start_j||, ||goals_i - goals_j||) / sqrt(2)`` (Turpin et al. 2014)."""
+    s = as_points(start, "start_positions")
+    g = as_points(goals, "goals")
+    if s.shape[0] < 2:
+        return np.full(s.shape[0], np.inf)
+    from scipy.spatial import cKDTree  # lazy: keeps scipy out of agent processes (RSS)
+
+    ds = np.asarray(cKDTree(s).query(s, k=2)[0])[:, 1]
+    dg = np.asarray(cKDTree(g).query(g, k=2)[0])[:, 1]
+    result: np.ndarray = np.minimum(ds, dg) / math.sqrt(2.0)
+    return result
+
+
+def blocked_paths(start: np.ndarray, goals: np.ndarray, standing: np.ndarray, clearance: float) -> np.ndarray:
+    """``(N, M)`` bool: agent i's straight path ``start[i] -> goals[k]`` passes a standing robot too close.
+
+    ``start`` ``(N, 2)``, ``goals`` ``(M, 2)``, ``standing`` ``(S, 2)`` m (world frame), ``clearance`` m.
+    A path is blocked when it comes nearer to some standing robot ``y`` than ``min(clearance,
+    ||start[i] - y||)`` (less :data:`CLEARANCE_TOL`): a path clears every standing robot by the
+    clearance, and an agent that already stands closer than that may only move away (its path never
+    gets nearer than it is). With ``phase1_sync`` each agent moves along that straight line
+    (Eq. 1's attraction; the repulsion cannot bend it), so an unblocked path keeps the clearance.
+    """
+    s = as_points(start, "start_positions")
+    g = as_points(goals, "goals")
+    out = np.zeros((s.shape[0], g.shape[0]), dtype=bool)
+    y = as_points(standing, "standing")
+    if y.shape[0] == 0 or s.shape[0] == 0 or g.shape[0] == 0:
+        return out
+    b = g[None, :, :] - s[:, None, :]  # (N, M, 2) path vectors
+    for yj in y:
+        a = np.broadcast_to((s - yj)[:, None, :], b.shape)  # standing robot -> start
+        out |= _too_near(a, b, clearance)
+    return out
+
+
+def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str,
+                     blocked: np.ndarray | None = None) -> np.ndarray:
     """Permutation ``perm`` so agent i takes ``goals[perm[i]]``, optimal for ``criterion``.
 
-    ``start`` ``(N, 2)`` and ``goals`` ``(N, 2)`` in metres, world frame.
+    ``start`` ``(N, 2)`` and ``goals`` ``(N, 2)`` in metres, world frame. ``blocked`` ``(N, N)`` bool:
+    pairs that may not be matched (:func:`blocked_paths`); the optimum is then taken over the other
+    pairs, and :class:`~swarm_core.errors.NoClearPaths` is raised when they hold no perfect matching.
     ``"total"``: minimum sum of start-to-goal distances (Hungarian, ``linear_sum_assignment``).
     ``"bottleneck"``: minimum largest distance, found by binary search over the sorted distinct
     distances with a bipartite perfect-matching check (Hopcroft-Karp); then minimum total among the
@@ -187,6 +306,15 @@ def optimal_matching(start: np.ndarray, goals: np.ndarray, criterion: str) -> np
                           "pass one start position per goal")
     from scipy.optimize import linear_sum_assignment  # lazy: keeps scipy out of agent processes (RSS)
 
+    if blocked is not None and np.any(blocked):
+        allowed = ~np.asarray(blocked, dtype=bool)
+        if not _perfect(allowed, squared.shape[0]):
+            stuck = np.flatnonzero(~allowed.any(axis=1))
+            why = (f"agent rows {stuck.tolist()} have no goal" if stuck.size
+                   else "no assignment gives every agent a goal")
+            raise NoClearPaths(f"{why} whose straight path keeps clear of the standing robots "
+                               f"({int(allowed.sum())} of {allowed.size} start-goal pairs are clear)")
+        squared = np.where(allowed, squared, np.inf)
     if criterion == "squared":
         rows, cols = linear_sum_assignment(squared)
     else:

@@ -64,6 +64,14 @@ def swept_distance(origin: np.ndarray, ends: np.ndarray, points: np.ndarray) -> 
     return segment_distance_matrix(points, np.hstack([starts, ends]))
 
 
+def _ring(center: np.ndarray, r: float, step: float) -> np.ndarray:
+    """Candidate centres on the circle of radius ``r`` m about ``center``, about ``step`` m apart (at least 8)."""
+    k = max(8, int(math.ceil(2 * math.pi * r / step)))
+    a = np.arange(k) * (2 * math.pi / k)
+    result: np.ndarray = center + r * np.column_stack([np.cos(a), np.sin(a)])
+    return result
+
+
 class CircleFitter:
     """Fits free virtual circles of radius ``params.r_c`` (see the module docstring).
 
@@ -199,12 +207,7 @@ class CircleFitter:
         local = self._local(centroid, limit + self.radius, pts)
         for lo in range(0, radii.size, 8):
             ring_r = radii[lo:lo + 8]
-            cands = []
-            for r in ring_r:
-                k = max(8, int(math.ceil(2 * math.pi * r / step)))
-                a = np.arange(k) * (2 * math.pi / k)
-                cands.append(centroid + r * np.column_stack([np.cos(a), np.sin(a)]))
-            cand = np.vstack(cands)
+            cand = np.vstack([_ring(centroid, float(r), step) for r in ring_r])
             ok = self.disc_free(cand, local) & self._visible(centroid, cand, local)
             if np.any(ok):
                 good = cand[ok]
@@ -226,6 +229,27 @@ class CircleFitter:
                 return result
         raise NoFreeCircle(f"no free circle of radius r_c + margin = {self.radius:.2f} m within {limit:.1f} m of the "
                            f"swarm centroid {np.round(centroid, 2).tolist()}")
+
+    def free_ring_centres(self, positions: np.ndarray, points: np.ndarray, max_search: float | None = None) -> np.ndarray:
+        """Every free centre on :meth:`initial`'s candidate rings, nearest the swarm centroid first, ``(C, 2)`` m.
+
+        The same rings (every 0.25 m out to ``max_search``, default ``r_c``), the same tests (free
+        disc, the line from the centroid visible) against ``points`` ``(K, 2)`` as given (the store is
+        not changed), no refinement; ties in distance keep the ring order. Used when the nearest
+        centre is not good enough for a reason the fitter does not know (a re-plan around robots that
+        stand, :meth:`swarm_core.roles.CentralPlanner.plan`)."""
+        pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+        centroid = pos.mean(axis=0)
+        limit = self.params.r_c if max_search is None else max_search
+        step = 0.25
+        cand = np.vstack([centroid[None]] + [_ring(centroid, float(r), step)
+                                             for r in np.arange(step, limit + 1e-9, step)])
+        local = self._local(centroid, limit + self.radius, pts)
+        good = cand[self.disc_free(cand, local) & self._visible(centroid, cand, local)]
+        d = np.einsum("ij,ij->i", good - centroid, good - centroid)
+        result: np.ndarray = good[np.argsort(d, kind="stable")]
+        return result
 
     # ---------------------------------------------------------------- Phase 2
     def next(self, center: np.ndarray, target: np.ndarray, points: np.ndarray) -> FitResult:

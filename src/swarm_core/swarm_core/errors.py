@@ -19,3 +19,8 @@ class ConfigError(ValueError):
 
 class NoFreeCircle(RuntimeError):
     """No free virtual circle of radius r_c can be fitted (the paper's Assumption 2 fails)."""
+
+
+class NoClearPaths(RuntimeError):
+    """No goal assignment keeps every live agent's straight Phase 1 path clear of the robots that stand
+    (agents declared lost, :func:`swarm_core.assignment.blocked_paths`): the re-plan cannot form safely."""

@@ -34,15 +34,15 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.errors import ConfigError, NoClearPaths, NoFreeCircle
 from swarm_core.network.model import NetworkModel
 from swarm_core.network.spec import NetworkSpec
 from swarm_core.metrics import convergence_time
 from swarm_core.faults import Fault
-from swarm_core.mission_faults import apply_replan, begin_fault_step
+from swarm_core.mission_faults import apply_replan, begin_fault_step, plan_replan
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, Term, distance_to_target,
                                  phase_after_replan, phase_in_force, planner_in_charge)
-from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
+from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, no_clear_paths_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
 from swarm_core.sensing import scan_points
@@ -190,12 +190,15 @@ class HeadlessMission:
             if fs is not None:
                 if fs.loss is not None and fs.loss.action is LossAction.REPLAN:
                     # the central node plans again from step-k data (begin_fault_step failed the mission
-                    # if it is gone): the acting agents' scans, the live agents' poses
+                    # if it is gone): the acting agents' scans, the live agents' poses, the lost ones standing
                     live = health.live()
                     try:
-                        plan = central.plan(positions[live], points)
+                        plan = plan_replan(central, positions, points, live)
                     except NoFreeCircle as exc:
                         phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                        break
+                    except NoClearPaths as exc:
+                        phase, failure = MissionPhase.FAILED, no_clear_paths_reason(str(exc))
                         break
                     apply_replan(brains, world, plan, live, positions)
                     pending = [item for item in pending if item[1] not in ("goals", "region", "load", "master")]

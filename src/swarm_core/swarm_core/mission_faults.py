@@ -15,12 +15,12 @@ import numpy as np
 
 from swarm_core.params import Params
 from swarm_core.protocol import LossAction, LossDecision, Term, agent_loss_decision, expected_master
-from swarm_core.roles import AgentBrain, WorldModel
+from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel
 from swarm_core.swarm_health import SwarmHealth
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, agent_name
 
-__all__ = ["claim_successor", "record_failover", "loss_reaction", "replan_goals", "apply_replan", "replan_failure",
-           "central_lost_reason", "StepFaults", "begin_fault_step"]
+__all__ = ["claim_successor", "record_failover", "loss_reaction", "plan_replan", "replan_goals", "apply_replan",
+           "replan_failure", "central_lost_reason", "StepFaults", "begin_fault_step"]
 
 
 def claim_successor(health: SwarmHealth, term: Term, n_agents: int, step: int) -> Term | None:
@@ -76,6 +76,22 @@ def loss_reaction(world: WorldModel, health: SwarmHealth, lost: list[int], step:
     if decision.action is not LossAction.SAFE_STOP:
         health.event(step, decision.action.value.replace(" ", "_"), decision.reason)
     return decision
+
+
+def plan_replan(central: CentralPlanner, positions: np.ndarray, points: np.ndarray, live: Sequence[int]) -> Phase1Plan:
+    """The central node's Phase 1 re-plan after agent loss, for the ``live`` agents (ascending ids).
+
+    ``positions`` ``(N, 2)`` m: every agent's pose at the step of the decision (world frame);
+    ``points`` ``(K, 2)`` m: the fused scans of the agents that act. The other agents (lost) stand
+    where they are (their goal is where they stand, :func:`replan_goals`): they are obstacles to the
+    plan, passed in ascending id order as :meth:`CentralPlanner.plan`'s ``standing``, so the circle
+    and its successors keep clear of them and no live agent's path runs through one. The headless
+    runner and the central node both call this. Raises what :meth:`CentralPlanner.plan` raises."""
+    pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
+    rows = [int(i) for i in live]
+    keep = set(rows)
+    standing = pos[[i for i in range(pos.shape[0]) if i not in keep]]
+    return central.plan(pos[rows], points, standing=standing)
 
 
 def replan_goals(plan: Phase1Plan, live: Sequence[int], positions: np.ndarray) -> Phase1Plan:

@@ -1,8 +1,8 @@
 """Failure reasons: the one text of each way a mission ends FAILED that the headless runner and the sim share.
 
 They end up in ``MissionStatus.failure_reason`` and the summary's ``failure_reason``; scripts and
-tests match on their first words ("collision:", "timeout:", "object broken:", "no free circle:"), so
-change them here only.
+tests match on their first words ("collision:", "timeout:", "object broken:", "no free circle:",
+"no clear re-plan:"), so change them here only.
 """
 
 from __future__ import annotations
@@ -36,6 +36,12 @@ def blocked_reason(seq: int, strategy: str = "proposed") -> str:
     """
     return (f"no free circle: {REGION_OWNER.get(strategy, 'the')} region seq {int(seq)} is blocked "
             "(Assumption 2 failed: no free circle of radius r_c ahead)")
+
+
+def no_clear_paths_reason(detail: str) -> str:
+    """A Phase 1 re-plan found no goal matching whose paths keep clear of the lost robots standing in the
+    way (:class:`swarm_core.errors.NoClearPaths`; ``detail`` its text): the swarm stops where it is."""
+    return f"no clear re-plan: {detail}"
 
 
 #: The start of :func:`timeout_reason`'s text (what :func:`is_timeout` recognises).

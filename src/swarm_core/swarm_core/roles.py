@@ -22,10 +22,11 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from swarm_core.assignment import assign_goals
+from swarm_core.assignment import (CLEARANCE_TOL, Assignment, assign_goals, capt_bound, paths_blocked,
+                                   synchronised_separation)
 from swarm_core.circle_fit import CircleFitter
 from swarm_core.dynamics import eq1_velocity, eq1_velocity_views, integrate, saturate
-from swarm_core.errors import ConfigError, NoFreeCircle
+from swarm_core.errors import ConfigError, NoClearPaths, NoFreeCircle
 from swarm_core.geometry import polygon_segments
 from swarm_core.metrics import MetricsAccumulator
 from swarm_core.object_model import ObjectModel, ObjectStatus
@@ -40,6 +41,11 @@ __all__ = ["CentralPlanner", "AgentBrain", "MasterPlanner", "WorldModel", "batch
            "NoFreeCircle"]
 
 
+#: A re-plan around standing robots tries at most this many free ring centres besides the fitter's own
+#: (:meth:`CentralPlanner.plan`): each try is one goal assignment (Hungarian, about 10 ms at N = 300).
+CLEAR_TRIES = 48
+
+
 # ----------------------------------------------------------------------------------- central node
 class CentralPlanner:
     """Phase 1 decisions of the central controller (paper Sec. III)."""
@@ -51,23 +57,89 @@ class CentralPlanner:
         self.fitter = CircleFitter(self.params, bounds=scenario.bounds)
         self.last_plan: Phase1Plan | None = None
 
-    def plan(self, positions: np.ndarray, scan_points: np.ndarray) -> Phase1Plan:
+    def plan(self, positions: np.ndarray, scan_points: np.ndarray, standing: np.ndarray | None = None) -> Phase1Plan:
         """Fit the first free circle near the swarm, pack it and assign goals (Eqs. 7-12).
 
-        ``positions`` ``(N, 2)``, ``scan_points`` ``(K, 2)`` the fused obstacle points (Eq. 5).
-        The object footprint is centred at O_c. Raises NoFreeCircle or ConfigError.
+        ``positions`` ``(N, 2)`` m of the agents to plan for, ``scan_points`` ``(K, 2)`` m the fused
+        obstacle points (Eq. 5), world frame. ``standing`` ``(S, 2)`` m: robots that stand still and get
+        no goal (the lost agents of a re-plan, :func:`swarm_core.mission_faults.plan_replan`). They are
+        obstacles: their positions join the obstacle points of the circle fit (after the scan points),
+        so the circle keeps ``r_c + circle_margin`` from them and, as the fitter's map goes to the
+        master, so does every Phase 2 circle (the object is never placed or carried over one); and
+        every live agent's straight path keeps :meth:`standing_clearance` from them (the circle and
+        matching are chosen for it, :meth:`_clear_of`).
+        None or no rows: the plan without them, bit for bit.
+        The object footprint is centred at O_c. Raises NoFreeCircle, NoClearPaths or ConfigError.
         """
         p = self.params
         pos = np.asarray(positions, dtype=np.float64).reshape(-1, 2)
-        center = self.fitter.initial(pos, scan_points)
-        footprint_world = self.scenario.footprint_local + center
-        a = assign_goals(center, p.r_c, p.n, footprint_world, pos.shape[0], segment_pair=p.segment_pair,
-                         matching=p.matching, start_positions=pos)
+        still = None if standing is None else np.asarray(standing, dtype=np.float64).reshape(-1, 2)
+        if still is not None and still.shape[0] == 0:
+            still = None
+        obstacles = scan_points if still is None else np.vstack([np.asarray(scan_points, dtype=np.float64)
+                                                                 .reshape(-1, 2), still])
+        center = self.fitter.initial(pos, obstacles)
+        if still is None:
+            a = assign_goals(center, p.r_c, p.n, self.scenario.footprint_local + center, pos.shape[0],
+                             segment_pair=p.segment_pair, matching=p.matching, start_positions=pos)
+        else:
+            center, a = self._clear_of(center, pos, obstacles, still)
         self.last_plan = Phase1Plan(center=np.asarray(center, dtype=np.float64).copy(), radius=float(p.r_c), n=int(p.n),
                                     centroid_spacing=float(p.centroid_spacing), chosen_segments=tuple(a.chosen_segments),
                                     segment_counts=segment_counts_of(a.segment_counts), matching=a.matching,
                                     goals=np.asarray(a.goals, dtype=np.float64), goal_segments=np.asarray(a.goal_segments))
         return self.last_plan
+
+    def _clear_of(self, center: np.ndarray, pos: np.ndarray, obstacles: np.ndarray,
+                  still: np.ndarray) -> tuple[np.ndarray, Assignment]:
+        """The circle and goals of a re-plan around the robots ``still`` ``(S, 2)`` m that stand (:meth:`plan`).
+
+        First choice: the plain assignment (the configured matching; CAPT with ``"squared"``) in a free
+        circle whose every straight path keeps :meth:`standing_clearance` from each standing robot:
+        ``center`` (the fitter's) if it is one, else the nearest of at most :data:`CLEAR_TRIES` free ring
+        centres (:meth:`CircleFitter.free_ring_centres`) that is. Then CAPT's guarantee between the
+        moving agents holds unchanged. Else, with an optimal matching, the matching restricted to the
+        clear pairs in ``center`` (:func:`~swarm_core.assignment.assign_goals` with ``standing``), taken
+        only if no two agents come closer on their synchronised paths than CAPT's bound
+        (:func:`~swarm_core.assignment.synchronised_separation` >= :func:`~swarm_core.assignment.capt_bound`).
+        Else :class:`~swarm_core.errors.NoClearPaths`."""
+        p = self.params
+        gap = self.standing_clearance()
+        fp = self.scenario.footprint_local
+
+        def plain(c: np.ndarray) -> Assignment:
+            return assign_goals(c, p.r_c, p.n, fp + c, pos.shape[0], segment_pair=p.segment_pair,
+                                matching=p.matching, start_positions=pos)
+
+        first = plain(center)
+        if not paths_blocked(pos, first.goals, still, gap).any():
+            return center, first
+        store = self.fitter.points if p.accumulate_points else obstacles
+        for c in self.fitter.free_ring_centres(pos, store)[:CLEAR_TRIES]:
+            a = plain(c)
+            if not paths_blocked(pos, a.goals, still, gap).any():
+                return np.asarray(c, dtype=np.float64).copy(), a
+        if p.matching == "index":
+            raise NoClearPaths(f"the paper's index matching sends an agent within {gap:.3f} m of a standing robot in "
+                               f"each of {CLEAR_TRIES + 1} circles tried; use an optimal matching (e.g. 'squared')")
+        a = assign_goals(center, p.r_c, p.n, fp + center, pos.shape[0], segment_pair=p.segment_pair,
+                         matching=p.matching, start_positions=pos, standing=still, clearance=gap)
+        short = synchronised_separation(pos, a.goals) < capt_bound(pos, a.goals) - CLEARANCE_TOL
+        if short.any():
+            raise NoClearPaths(f"no circle of {CLEAR_TRIES + 1} tried has paths clear of the standing robots, and "
+                               f"matching round them brings {int(short.sum())} agents closer than CAPT's bound")
+        return center, a
+
+    def standing_clearance(self) -> float:
+        """How far (m) a re-plan keeps every live agent's straight path from a standing robot's centre.
+
+        The contact distance ``2 agent_radius`` plus ``v_max dt``: a plan decided from step-k poses is
+        in force from step k+1, so an agent makes one more step of at most ``v_max dt`` on its old goal
+        first, and its real path (from ``p(k+1)``) lies within that distance of the planned one (from
+        ``p(k)``). So even an agent at full speed never touches a standing robot; one at its Phase 1
+        synchronised speed ``limit_i < v_max`` keeps ``(v_max - limit_i) dt`` more."""
+        p = self.params
+        return float(2.0 * p.agent_radius + p.v_max * p.dt)
 
     def first_region(self) -> RegionResult:
         """The Phase 1 circle as region seq 1 (mode "initial")."""
