@@ -64,6 +64,17 @@ def swept_distance(origin: np.ndarray, ends: np.ndarray, points: np.ndarray) -> 
     return segment_distance_matrix(points, np.hstack([starts, ends]))
 
 
+#: m: the spacing of the candidate rings around the swarm centroid, and of the candidates along each ring
+#: (:meth:`CircleFitter.initial`, :meth:`CircleFitter.free_ring_centres`).
+RING_STEP_M = 0.25
+
+
+def _ring_radii(limit: float) -> np.ndarray:
+    """The radii (m) of the candidate rings: every :data:`RING_STEP_M` out to ``limit`` m."""
+    result: np.ndarray = np.arange(RING_STEP_M, limit + 1e-9, RING_STEP_M)
+    return result
+
+
 def _ring(center: np.ndarray, r: float, step: float) -> np.ndarray:
     """Candidate centres on the circle of radius ``r`` m about ``center``, about ``step`` m apart (at least 8)."""
     k = max(8, int(math.ceil(2 * math.pi * r / step)))
@@ -188,8 +199,8 @@ class CircleFitter:
     def initial(self, positions: np.ndarray, points: np.ndarray, max_search: float | None = None) -> np.ndarray:
         """First free circle near the swarm: the free centre closest to the swarm centroid, ``(2,)`` m.
 
-        Candidates lie on rings every 0.25 m around the centroid (about 0.25 m apart along each
-        ring), out to ``max_search`` (default ``r_c``: the swarm's centroid stays inside the circle,
+        Candidates lie on rings every :data:`RING_STEP_M` (0.25 m) around the centroid (about as far apart
+        along each ring), out to ``max_search`` (default ``r_c``: the swarm's centroid stays inside the circle,
         so a circle cannot be fitted behind a wall the agents sensed); the straight line from the
         centroid to the centre must also pass no sensed point closer than ``VISIBILITY_CLEARANCE``.
         The best is refined on a 2 cm grid around it (a few rounds, until it stops improving).
@@ -202,12 +213,11 @@ class CircleFitter:
             result: np.ndarray = centroid
             return result
         limit = self.params.r_c if max_search is None else max_search
-        step = 0.25
-        radii = np.arange(step, limit + 1e-9, step)
+        radii = _ring_radii(limit)
         local = self._local(centroid, limit + self.radius, pts)
         for lo in range(0, radii.size, 8):
             ring_r = radii[lo:lo + 8]
-            cand = np.vstack([_ring(centroid, float(r), step) for r in ring_r])
+            cand = np.vstack([_ring(centroid, float(r), RING_STEP_M) for r in ring_r])
             ok = self.disc_free(cand, local) & self._visible(centroid, cand, local)
             if np.any(ok):
                 good = cand[ok]
@@ -242,9 +252,7 @@ class CircleFitter:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         centroid = pos.mean(axis=0)
         limit = self.params.r_c if max_search is None else max_search
-        step = 0.25
-        cand = np.vstack([centroid[None]] + [_ring(centroid, float(r), step)
-                                             for r in np.arange(step, limit + 1e-9, step)])
+        cand = np.vstack([centroid[None]] + [_ring(centroid, float(r), RING_STEP_M) for r in _ring_radii(limit)])
         local = self._local(centroid, limit + self.radius, pts)
         good = cand[self.disc_free(cand, local) & self._visible(centroid, cand, local)]
         d = np.einsum("ij,ij->i", good - centroid, good - centroid)
