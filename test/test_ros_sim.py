@@ -31,6 +31,7 @@ from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_core.reasons import blocked_reason  # noqa: E402
 from swarm_core.scenario import load_scenario  # noqa: E402
 from swarm_msgs.msg import GoalAssignment, MissionStatus, StepAck, VirtualRegion  # noqa: E402
+from swarm_ros.qos import AGENT_COMMAND_QOS, command_watch_lease_s  # noqa: E402
 from swarm_sim.world_sim import WorldSimNode  # noqa: E402
 
 N = 4
@@ -62,7 +63,7 @@ class FakeSwarm:
         self.scan_pubs = []
         for i in range(N):
             node = h.add(Node("agent", namespace=f"/robot_{i}", context=h.ctx))
-            self.cmd_pubs.append(node.create_publisher(TwistStamped, f"/robot_{i}/cmd_vel", RELIABLE))
+            self.cmd_pubs.append(node.create_publisher(TwistStamped, f"/robot_{i}/cmd_vel", AGENT_COMMAND_QOS))
             self.scan_pubs.append(node.create_publisher(LaserScan, f"/robot_{i}/scan", qos_profile_sensor_data))
             node.create_subscription(MissionStatus, "/swarm/status", lambda m: None, RELIABLE)
             node.create_subscription(PoseArray, "/swarm/poses", lambda m: None, RELIABLE)
@@ -179,7 +180,7 @@ def test_discovery_check_is_incremental_and_a_stale_liveliness_loss_counts_as_al
     h = Harness(offset=63)
     try:
         sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))  # no recording
-        cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", 10)
+        cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", AGENT_COMMAND_QOS)
         scan = h.fake.create_publisher(LaserScan, "/robot_0/scan", qos_profile_sensor_data)
         h.spin_until(lambda: cmd.get_subscription_count() >= 1 and scan.get_subscription_count() >= 1,
                      what="robot_0's publishers matched")
@@ -198,6 +199,39 @@ def test_discovery_check_is_incremental_and_a_stale_liveliness_loss_counts_as_al
         h.close()
 
 
+def test_one_cmd_vel_reader_per_agent_and_a_writer_without_lease_is_named():
+    """world_sim holds one reader per agent's cmd_vel (it requests the 1 s liveliness lease): with a second one
+    Fast DDS would address every command to all of the sim's readers (qos docstring). A writer offering no
+    lease (``ros2 topic pub``, a default-QoS node) does not match: the sim names it, and the start gate says
+    why robot_0 is missing."""
+    from rclpy.event_handler import PublisherEventCallbacks
+
+    h = Harness(offset=76)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
+        told = []
+        plain = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", 10,
+                                        event_callbacks=PublisherEventCallbacks(incompatible_qos=told.append))
+        good = h.fake.create_publisher(TwistStamped, "/robot_1/cmd_vel", AGENT_COMMAND_QOS)
+        h.spin_until(lambda: good.get_subscription_count() >= 1 and 0 in sim.incompatible_cmd_vel and told,
+                     what="robot_1's writer matched and robot_0's told incompatible")
+        assert plain.get_subscription_count() == 0
+        assert any(m.startswith("robot_0 (no publisher on /robot_0/cmd_vel; one offers incompatible QoS")
+                   for m in sim.missing_peers())
+        assert 1 not in sim.incompatible_cmd_vel
+        def sim_readers(i: int) -> list:
+            return [e for e in h.fake.get_subscriptions_info_by_topic(f"/robot_{i}/cmd_vel") if e.node_name == "world_sim"]
+
+        h.spin_until(lambda: all(sim_readers(i) for i in range(N)), what="the sim's cmd_vel readers in the graph")
+        assert [len(sim_readers(i)) for i in range(N)] == [1] * N
+        # the lease the readers request: 1 s in a small run, N / 100 s from N = 100 on (the agents offer 1 s)
+        lease = sim._subs["/robot_0/cmd_vel"].qos_profile.liveliness_lease_duration
+        assert sim.watch_lease_s == 1.0 and lease.nanoseconds == 1_000_000_000
+        assert command_watch_lease_s(100) == 1.0 and command_watch_lease_s(1000) == 10.0
+    finally:
+        h.close()
+
+
 def test_a_command_after_a_liveliness_loss_is_proof_of_life():
     """Fast DDS may miss reporting a writer's recovery (N = 1000, loaded start-up): world_sim then believes the
     agent's own commands, but only one stamped later than the sim time at which the loss was reported (an
@@ -212,7 +246,7 @@ def test_a_command_after_a_liveliness_loss_is_proof_of_life():
     h = Harness(offset=68)
     try:
         sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
-        cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", 10)
+        cmd = h.fake.create_publisher(TwistStamped, "/robot_0/cmd_vel", AGENT_COMMAND_QOS)
         h.spin_until(lambda: cmd.get_subscription_count() >= 1, what="robot_0's cmd_vel matched")
         # before the clock: a loss and a recovery are counted (no log line each), the loss's sim time kept
         sim._on_liveliness(0, SimpleNamespace(alive_count=0))

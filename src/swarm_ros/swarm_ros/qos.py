@@ -9,9 +9,19 @@
   process is gone or stopped (Fast DDS asserts it from its own C++ thread every 2/3 of the lease, whatever
   the Python side is doing; the participant lease, 20 s by default, is what the graph would take). Any
   reader with the default (infinite) requested lease stays compatible, but only a reader that requests
-  a finite lease is told (Fast DDS checks the reader's lease): ``LIVELINESS_WATCH_QOS`` is world_sim's
-  extra best-effort, depth-1 reader per agent that does (measured here: a SIGKILLed writer reported
-  not alive 1 s after the kill; the graph still listed it 14 s later).
+  a finite lease is told (Fast DDS checks the reader's lease): world_sim's one cmd_vel reader per agent
+  requests it (:func:`command_watch_qos`; measured here: a SIGKILLed writer reported not alive 1 s after
+  the kill; the graph still listed it 14 s later). So world_sim hears only a cmd_vel writer that offers
+  a lease of at most :data:`COMMAND_LIVELINESS_LEASE_S` (the agents' ``AGENT_COMMAND_QOS``); any other
+  (``ros2 topic pub``, a teleop node) is told incompatible and world_sim logs which topic and why. It
+  once had a second, best-effort reader per agent for the lease; one reader is also what Fast DDS
+  needs to address a sample to it: a writer with two or more matched readers of different entity ids
+  sends every sample and heartbeat to ``ENTITYID_UNKNOWN``, and the receiving participant then offers
+  it to every one of its readers (``MessageReceiver::findAllReaders``). Measured here (2-core machine,
+  UDPv4 loopback, 1000 TwistStamped/s into a participant that holds 3000 other readers; ``python
+  scripts/benchmark_dds_dispatch.py``): 99 us of the receiver's CPU per sample with one reader of the
+  topic, 643 us with two, against 98 and 108 us without the 3000 readers. At N = 1000 world_sim
+  holds about 3N readers.
 * ``STATE_QOS`` poses, odometry, status, object: reliable, volatile, depth 10. In real time their
   readers use ``REALTIME_STREAM_SUB_QOS`` (:func:`state_sub_qos`): best effort, volatile, depth 10. Each
   sample supersedes the one before (an agent acts on the newest pose sample, its robot runs on its command
@@ -69,9 +79,6 @@ COMMAND_LIVELINESS_LEASE_S = 1.0
 AGENT_COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=_RELIABLE,
                                durability=_VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
                                liveliness_lease_duration=Duration(seconds=COMMAND_LIVELINESS_LEASE_S))
-LIVELINESS_WATCH_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=_BEST_EFFORT,
-                                  durability=_VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
-                                  liveliness_lease_duration=Duration(seconds=COMMAND_LIVELINESS_LEASE_S))
 STATE_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
 LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
@@ -101,5 +108,29 @@ def state_sub_qos(lockstep: bool) -> QoSProfile:
 
 
 def command_record_qos(lockstep: bool) -> QoSProfile:
-    """world_sim's reader of cmd_vel and cmd_trajectory: ``RECORD_RELIABLE_QOS`` in lockstep, else ``RECORD_SENSOR_QOS``."""
+    """world_sim's reader of cmd_trajectory: ``RECORD_RELIABLE_QOS`` in lockstep, else ``RECORD_SENSOR_QOS``."""
     return RECORD_RELIABLE_QOS if lockstep else RECORD_SENSOR_QOS
+
+
+def command_watch_lease_s(n_agents: int) -> float:
+    """Wall s: the liveliness lease world_sim's cmd_vel readers request in a run of ``n_agents``:
+    :data:`COMMAND_LIVELINESS_LEASE_S` up to N = 100, N / 100 s beyond (10 s at N = 1000).
+
+    Fast DDS times a writer's liveliness by the *reader's* requested lease (``StatefulReader::matched_writer_add``
+    registers the writer with the reader's lease), so the agents keep offering 1 s (compatible with any longer
+    request: offered <= requested) while a large run tolerates longer stalls of Fast DDS's threads. Seen at
+    N = 1000 on the 2-core machine (2026-12-21, load 6-30): at step 0, 7 of 1000 live agents' writers went
+    unasserted for 5.6-6.0 s and one for 19.8 s in step 1, and were taken as killed; the Phase 1 re-plan round
+    them then failed the mission. A death is still seen within the lease plus the grace."""
+    return max(COMMAND_LIVELINESS_LEASE_S, float(n_agents) / 100.0)
+
+
+def command_watch_qos(lockstep: bool, lease_s: float = COMMAND_LIVELINESS_LEASE_S) -> QoSProfile:
+    """world_sim's one reader of an agent's cmd_vel: :func:`command_record_qos`, requesting automatic liveliness
+    with a lease of ``lease_s`` (:func:`command_watch_lease_s`; at least the :data:`COMMAND_LIVELINESS_LEASE_S`
+    that ``AGENT_COMMAND_QOS`` offers), so the reader is told within that lease that the agent's process is gone
+    or stopped; a writer offering a longer lease or none does not match it."""
+    base = command_record_qos(lockstep)
+    return QoSProfile(history=base.history, depth=base.depth, reliability=base.reliability,
+                      durability=base.durability, liveliness=LivelinessPolicy.AUTOMATIC,
+                      liveliness_lease_duration=Duration(seconds=lease_s))

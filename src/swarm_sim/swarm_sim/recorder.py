@@ -25,6 +25,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable
 
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
@@ -111,17 +112,18 @@ class TopicRecorder:
     # -- registering topics -------------------------------------------------------------------
 
     def add(self, topic: str, msg_type_str: str, qos_profile: QoSProfile | int = 10,
-            on_message: MessageHook | None = None) -> None:
+            on_message: MessageHook | None = None, event_callbacks: SubscriptionEventCallbacks | None = None) -> None:
         """Subscribe (raw) to ``topic`` of type ``pkg/msg/Type`` with ``qos_profile`` and record it.
 
         Choose a QoS compatible with the publishers: reliable topics can be recorded with a
         reliable subscription, best-effort ones (sensor data) need a best-effort one; subscribe
         transient-local to latched topics to get the message published before the recorder.
+        ``event_callbacks`` are the subscription's QoS events (liveliness, incompatible QoS).
         """
         entry = self._register(topic, msg_type_str, qos_profile, on_message, None)
         entry.subscription = self._node.create_subscription(
             entry.msg_class(), topic, functools.partial(self._on_raw, entry),
-            qos_profile, raw=True, callback_group=self._callback_group)
+            qos_profile, raw=True, callback_group=self._callback_group, event_callbacks=event_callbacks)
 
     def add_published(self, publisher: Publisher, msg_type_str: str | None = None,
                       on_message: MessageHook | None = None) -> None:

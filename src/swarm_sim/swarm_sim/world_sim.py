@@ -59,7 +59,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion, TwistStamped
+from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -93,7 +93,9 @@ from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.cdr import ClockTemplate, OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
-from swarm_ros.qos import COMMAND_LIVELINESS_LEASE_S, EVENTS_QOS, LIVELINESS_WATCH_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS, RECORD_SENSOR_QOS, STATE_QOS, command_record_qos
+from swarm_ros.qos import (EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS,
+                           RECORD_SENSOR_QOS, STATE_QOS, command_watch_lease_s,
+                           command_watch_qos)
 from visualization_msgs.msg import MarkerArray
 
 from swarm_sim.sim_faults import SimFaults
@@ -230,6 +232,10 @@ class WorldSimNode(Node):
         self._published_step = -1
         self._next_behind_log = 0.0  # wall s (monotonic) of the next "not sustained" warning
         self._not_alive_since: dict[int, float] = {}  # agent -> wall s its cmd_vel writer lost its liveliness
+        #: wall s: the liveliness lease this node's cmd_vel readers request (longer in a large run; qos module)
+        self.watch_lease_s = command_watch_lease_s(self.n)
+        #: agents with a cmd_vel writer that offered QoS the sim's reader cannot take (no liveliness lease, ...)
+        self.incompatible_cmd_vel: set[int] = set()
         self._start_flaps = [0, 0]  # cmd_vel liveliness losses and recoveries before the clock started
         self._not_alive_sim_ns: dict[int, int] = {}  # agent -> sim ns (step index x dt) when the loss was reported
         self._step_had_death = False  # lockstep: an unscheduled death was taken in the step under way
@@ -362,9 +368,19 @@ class WorldSimNode(Node):
     def _build_recorder(self) -> None:
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
         subs: list[tuple[str, str, QoSProfile, Any]] = []
+        #: each agent's cmd_vel writer offers a liveliness lease (qos.AGENT_COMMAND_QOS); its one reader here
+        #: requests it (the reader's lease is the one Fast DDS checks): so the sim learns within about a second
+        #: that an agent's process is gone or stopped (the graph keeps a SIGKILLed participant about 20 s). One
+        #: reader, not a second one for the lease: Fast DDS addresses a writer's samples to its reader only when it
+        #: has one (else to every reader of this participant, about 3N of them; qos module docstring)
+        events: dict[str, SubscriptionEventCallbacks] = {}
+        watch_qos = command_watch_qos(self.mode == "lockstep", self.watch_lease_s)
         for i in range(self.n):
-            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", command_record_qos(self.mode == "lockstep"),
+            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", watch_qos,
                          lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
+            events[topics.cmd_vel_topic(i)] = SubscriptionEventCallbacks(
+                liveliness=functools.partial(self._on_liveliness, i),
+                incompatible_qos=functools.partial(self._on_incompatible_cmd_vel, i))
             subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
                          lambda _t, data, _ns, i=i: self._on_scan(i, data)))
             if self.central_plans:
@@ -399,20 +415,13 @@ class WorldSimNode(Node):
             for pub in own:
                 self.recorder.add_published(pub)
             for topic, typ, qos, hook in subs:
-                self.recorder.add(topic, typ, qos, on_message=hook)
+                self.recorder.add(topic, typ, qos, on_message=hook, event_callbacks=events.get(topic))
         else:
             from swarm_sim.recorder import get_message  # noqa: PLC0415
             for topic, typ, qos, hook in subs:
                 cb = (lambda data, h=hook, t=topic: h(t, data, self._sim_ns())) if hook else (lambda data: None)
-                self.create_subscription(get_message(typ), topic, cb, qos, raw=True)
+                self.create_subscription(get_message(typ), topic, cb, qos, raw=True, event_callbacks=events.get(topic))
         self._subs = {sub.topic_name: sub for sub in self.subscriptions}
-        # each agent's cmd_vel writer offers a liveliness lease (qos.AGENT_COMMAND_QOS); a second reader that
-        # requests it (the reader's lease is the one Fast DDS checks) is how the sim learns within about a
-        # second that an agent's process is gone or stopped: the graph keeps a SIGKILLed participant ~20 s
-        for i in range(self.n):
-            self.create_subscription(TwistStamped, topics.cmd_vel_topic(i), lambda _data: None, LIVELINESS_WATCH_QOS,
-                                     raw=True, event_callbacks=SubscriptionEventCallbacks(
-                                         liveliness=functools.partial(self._on_liveliness, i)))
 
     def _admitted(self, handler: Any) -> Any:
         """A recorder hook that passes the sample through the acceptance rules before ``handler``."""
@@ -469,7 +478,8 @@ class WorldSimNode(Node):
             if not full and i in self._agents_seen and i not in self._not_alive_since:
                 continue
             if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() < 1:
-                missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)})")
+                missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)}"
+                               f"{'; one offers incompatible QoS, see the error above' if i in self.incompatible_cmd_vel else ''})")
             elif self._subs[topics.scan_topic(i)].get_publisher_count() < 1:
                 missing.append(f"{agent_name(i)} (no publisher on {topics.scan_topic(i)})")
             elif i in self._not_alive_since and now - self._not_alive_since[i] < LIVELINESS_STALE_S:
@@ -511,7 +521,7 @@ class WorldSimNode(Node):
             if any(self._start_flaps):
                 self.get_logger().info(f"during the start-up {self._start_flaps[0]} cmd_vel liveliness loss(es) and "
                                        f"{self._start_flaps[1]} recovery(ies) were reported (lease "
-                                       f"{COMMAND_LIVELINESS_LEASE_S:g} s)")
+                                       f"{self.watch_lease_s:g} s)")
             for i in sorted(self._not_alive_since):  # passed by the stale rule (missing_peers): alive by the graph
                 self._believe_alive(i, f"still matched {time.monotonic() - self._not_alive_since[i]:.0f} s after its "
                                        "liveliness loss")
@@ -1072,7 +1082,18 @@ class WorldSimNode(Node):
                 self._start_flaps[0] += 1
             else:
                 self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
-                                          f"(lease {COMMAND_LIVELINESS_LEASE_S:g} s): its process is gone or stopped")
+                                          f"(lease {self.watch_lease_s:g} s): its process is gone or stopped")
+
+    def _on_incompatible_cmd_vel(self, i: int, status: Any) -> None:
+        """A writer on agent ``i``'s cmd_vel does not match this node's reader (``status.last_policy_kind``, e.g.
+        liveliness: it offers no lease of at most :attr:`watch_lease_s`): its commands do not reach the sim."""
+        policy = getattr(status.last_policy_kind, "name", str(status.last_policy_kind))
+        self.incompatible_cmd_vel.add(i)
+        self.get_logger().error(
+            f"a {topics.cmd_vel_topic(i)} writer offers QoS this sim cannot take (policy {policy}): its commands are "
+            f"ignored. Fix: offer a reliable{'' if self.mode == 'lockstep' else ' or best-effort'} writer with automatic "
+            f"liveliness and a lease of at most {self.watch_lease_s:g} s (swarm_ros.qos.AGENT_COMMAND_QOS; "
+            "`ros2 topic pub` offers none)", throttle_duration_sec=5.0)
 
     def _liveliness_grace(self) -> float:
         """Wall s a cmd_vel writer stays without liveliness before its agent is taken as dead: LIVELINESS_GRACE_S,
@@ -1123,9 +1144,9 @@ class WorldSimNode(Node):
             return f"left the graph (no publisher on {topic})"
         since = self._not_alive_since.get(i)
         if since is None or now - since < self._liveliness_grace() or i in self.faults.health.frozen or \
-                now - self.faults.resumed_wall.get(i, -math.inf) < 2 * LIVELINESS_GRACE_S + COMMAND_LIVELINESS_LEASE_S:
+                now - self.faults.resumed_wall.get(i, -math.inf) < 2 * LIVELINESS_GRACE_S + self.watch_lease_s:
             return ""
-        return f"stopped asserting its {topic} liveliness ({now - since:.1f} s past the {COMMAND_LIVELINESS_LEASE_S:g} s lease)"
+        return f"stopped asserting its {topic} liveliness ({now - since:.1f} s past the {self.watch_lease_s:g} s lease)"
 
     def _node_died(self, gone: dict[int, str]) -> None:
         """Agents whose nodes left the graph with no fault injected: taken as killed (SimFaults.died) at the step
