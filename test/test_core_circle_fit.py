@@ -236,3 +236,26 @@ def test_fitter_never_returns_a_circle_holding_an_obstacle_point(pts, tx, ty, st
         assert np.all((d1 >= R - 1e-9) | ((d0 < R) & (d1 > d0)))
         assert np.hypot(*(r.center - c)) <= params.phase2_step + 1e-9
         c = r.center
+
+
+def test_free_ring_centres_in_ring_chunks_equal_all_rings_at_once():
+    """free_ring_centres tests eight rings at a time (all ~3,600 candidates at once took about 1 GB at N = 1000):
+    the same free centres in the same order (nearest the centroid first, ties in ring order) as testing every
+    ring at once, here with two walls that block the centres on part of most rings."""
+    from swarm_core import circle_fit
+
+    f = CircleFitter(P)
+    pos = np.random.default_rng(5).uniform(-2.0, 2.0, size=(30, 2))
+    pts = np.vstack([wall(-30, 10, 30, 10), wall(-9, -30, -9, 30)])  # free: about y <= 1.2 and x >= -0.2
+    got = f.free_ring_centres(pos, pts)
+    centroid = pos.mean(axis=0)
+    radii = circle_fit._ring_radii(P.r_c)
+    assert radii.size > 16  # several chunks of eight rings
+    cand = np.vstack([centroid[None]] + [circle_fit._ring(centroid, float(r), circle_fit.RING_STEP_M) for r in radii])
+    local = f._local(centroid, P.r_c + f.radius, pts)
+    good = cand[f.disc_free(cand, local) & f._visible(centroid, cand, local)]
+    d = np.einsum("ij,ij->i", good - centroid, good - centroid)
+    want = good[np.argsort(d, kind="stable")]
+    assert 0 < got.shape[0] < cand.shape[0] and np.array_equal(got, want)
+    near = f.free_ring_centres(pos, pts, max_search=0.1)  # no ring inside 0.1 m: the centroid alone
+    assert np.array_equal(near, want[:1]) and np.array_equal(want[0], centroid)

@@ -252,9 +252,16 @@ class CircleFitter:
         pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
         centroid = pos.mean(axis=0)
         limit = self.params.r_c if max_search is None else max_search
-        cand = np.vstack([centroid[None]] + [_ring(centroid, float(r), RING_STEP_M) for r in _ring_radii(limit)])
+        radii = _ring_radii(limit)
         local = self._local(centroid, limit + self.radius, pts)
-        good = cand[self.disc_free(cand, local) & self._visible(centroid, cand, local)]
+        parts = []
+        # eight rings at a time, as initial(): all rings at once made (points, candidates) arrays of about 1 GB
+        # at N = 1000 (3,600 candidates; central's RSS 1.4 GB in a re-plan round three standing robots)
+        for lo in range(0, max(radii.size, 1), 8):  # the centroid alone when no ring fits in max_search
+            cand = np.vstack(([centroid[None]] if lo == 0 else [])
+                             + [_ring(centroid, float(r), RING_STEP_M) for r in radii[lo:lo + 8]])
+            parts.append(cand[self.disc_free(cand, local) & self._visible(centroid, cand, local)])
+        good = np.vstack(parts)
         d = np.einsum("ij,ij->i", good - centroid, good - centroid)
         result: np.ndarray = good[np.argsort(d, kind="stable")]
         return result
