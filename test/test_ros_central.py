@@ -266,9 +266,12 @@ def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
         scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
         poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
         status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        acks: list[StepAck] = []
+        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
         h.spin_until(lambda: status_pub.get_subscription_count() >= 1 and poses_pub.get_subscription_count() >= 1
                      and all(pub.get_subscription_count() >= 1 for pub in scan_pubs)
-                     and fake.count_publishers("/swarm/goals") == 1, 30.0, "central node up")
+                     and fake.count_publishers("/swarm/goals") == 1
+                     and fake.count_publishers("/swarm/step_ack") == 1, 30.0, "central node up")
         world = WorldModel(s, s.seed)
         ranges, _ = world.sense()
         stamp = _stamp(0, p.dt)
@@ -287,7 +290,10 @@ def test_central_exits_1_with_one_clear_line_when_no_free_circle(tmp_path):
     assert proc.returncode == 1, err
     assert "Traceback" not in err
     lines = [ln for ln in err.splitlines() if ln.startswith("central_node: ")]
-    assert len(lines) == 1 and "Phase 1 planning failed at step 0: no free circle" in lines[0], err
+    assert len(lines) == 1 and "Phase 1 planning failed at step 0: no free circle: " in lines[0], err
+    # the step's last ack carries the mission's failure reason, the headless runner's words (the sim ends with it)
+    assert [(a.step, a.failure.split(":")[0]) for a in acks] == [(0, "no free circle")], acks
+    assert lines[0].endswith(acks[0].failure)
 
 
 def test_real_time_mode_forms_loads_designates_and_moves_on():

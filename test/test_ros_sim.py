@@ -362,6 +362,24 @@ def test_central_exit_fails_the_mission_naming_it():
         h.close()
 
 
+def test_a_failure_in_the_central_nodes_ack_ends_the_mission_with_its_words():
+    """The central node that cannot plan sends the step's ack with the mission's failure reason (the headless
+    runner's words, swarm_core.reasons) before it exits: the sim fails with that text, not only "exited"."""
+    h = Harness(offset=77)
+    try:
+        sim = h.add(WorldSimNode(context=h.ctx, parameter_overrides=_params(None)))
+        fake = FakeSwarm(h)
+        h.spin_until(lambda: 0 in fake.status, 20.0, "step 0")
+        reason = "no clear re-plan: agent rows [3] have no goal whose straight path keeps clear of the standing robots"
+        fake.ack(0, failure=reason)
+        h.spin_until(lambda: sim.done, 10.0, "the sim to end the mission")
+        assert sim.exit_code == 1 and sim.failure == reason
+        h.spin_until(lambda: any(m.phase == MissionStatus.FAILED and m.failure_reason == reason
+                                 for m in fake.status.values()), 10.0, "the final status")
+    finally:
+        h.close()
+
+
 def test_an_agent_that_exits_unasked_is_taken_as_killed_not_a_dead_mission():
     """Issue 11: an agent node that leaves the graph with no fault injected is a kill at the step under way
     (SwarmHealth.died), so the protocol's loss rules decide; the mission does not end "node died"."""

@@ -49,8 +49,10 @@ import time
 
 import numpy as np
 import rclpy
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, PoseArray
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.subscription import Subscription
@@ -61,6 +63,7 @@ from swarm_core.mission_timed import central_fused, timing_for_spec
 from swarm_core.admission import NO_MASTER
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, agent_loss_decision, first_term,
                                  live_master_choice, planner_in_charge)
+from swarm_core.reasons import planning_failure_reason
 from swarm_core.roles import CentralPlanner
 from swarm_core.scenario import Scenario
 from swarm_core.strategies import check_ros_supported, make_coordinator
@@ -387,7 +390,7 @@ class CentralNode(Node):
         try:
             self.plan = self.planner.plan(positions, points)
         except (NoFreeCircle, ConfigError) as exc:
-            self._fail(f"Phase 1 planning failed at step {step}: {exc}")
+            self._fail_plan("planning", step, stamp, exc)
             return
         region = self.planner.first_region()
         self._points_pub.publish(convert.points_to_cloud(self.planner.fitter.points, stamp))
@@ -419,7 +422,7 @@ class CentralNode(Node):
         try:  # the lost agents stand: obstacles to the plan (the headless runner's call)
             self.plan = plan_replan(self.planner, positions, points, live)
         except (NoFreeCircle, NoClearPaths, ConfigError) as exc:
-            self._fail(f"Phase 1 re-plan failed at step {step}: {exc}")
+            self._fail_plan("re-plan", step, stamp, exc)
             return
         self._points_pub.publish(convert.points_to_cloud(self.planner.fitter.points, stamp))
         self.goals_seq += 1
@@ -464,6 +467,19 @@ class CentralNode(Node):
         self.schedule.designated(step)
         self.get_logger().info(f"step {step}: Phase 2 starts (strategy centralized: the central node plans it, "
                                "no master)")
+
+    def _fail_plan(self, what: str, step: int, stamp: Time, exc: Exception) -> None:
+        """Phase 1 ``what`` ("planning", "re-plan") of ``step`` raised ``exc``: in lockstep send the step's ack with
+        the mission's failure reason (:func:`swarm_core.reasons.planning_failure_reason`, the headless runner's
+        words), which the sim ends the mission with, and wait (at most 2 s) until the sim's reader has it; then
+        :meth:`_fail` (the sim's fallback when no ack comes: this node left the graph)."""
+        reason = planning_failure_reason(exc)
+        if self.lockstep:
+            self._ack_pub.publish(StepAck(header=convert.header(stamp), node=CENTRAL, step=int(step),
+                                          goals_seq=self.goals_seq, region_seq=self.region_seq, load_seq=self.load_seq,
+                                          master_term=self.master_term, failure=reason))
+            self._ack_pub.wait_for_all_acked(Duration(seconds=2.0))
+        self._fail(f"Phase 1 {what} failed at step {step}: {reason}")
 
     def _fail(self, reason: str) -> None:
         """Planning failure: one clear log line, exit code 1 (the sim fails the mission)."""

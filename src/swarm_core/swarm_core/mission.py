@@ -42,7 +42,7 @@ from swarm_core.faults import Fault
 from swarm_core.mission_faults import apply_replan, begin_fault_step, plan_replan
 from swarm_core.protocol import (CentralAction, LossAction, Phase1Schedule, Schedule, Term, distance_to_target,
                                  phase_after_replan, phase_in_force, planner_in_charge)
-from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, no_clear_paths_reason, timeout_reason
+from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, planning_failure_reason, timeout_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, WorldModel, batch_commands, batch_on_region
 from swarm_core.scenario import Scenario, scenario_to_dict
 from swarm_core.sensing import scan_points
@@ -194,11 +194,8 @@ class HeadlessMission:
                     live = health.live()
                     try:
                         plan = plan_replan(central, positions, points, live)
-                    except NoFreeCircle as exc:
-                        phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
-                        break
-                    except NoClearPaths as exc:
-                        phase, failure = MissionPhase.FAILED, no_clear_paths_reason(str(exc))
+                    except (NoFreeCircle, NoClearPaths) as exc:
+                        phase, failure = MissionPhase.FAILED, planning_failure_reason(exc)
                         break
                     apply_replan(brains, world, plan, live, positions)
                     pending = [item for item in pending if item[1] not in ("goals", "region", "load", "master")]
@@ -227,7 +224,7 @@ class HeadlessMission:
                     try:
                         plan = central.plan(positions, points)
                     except NoFreeCircle as exc:
-                        phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                        phase, failure = MissionPhase.FAILED, planning_failure_reason(exc)
                         break
                     phase1.planned(k)
                     at = k + 1 + coord.phase1("plan", k, positions)

@@ -42,7 +42,7 @@ from swarm_core.network.spec import NetworkSpec
 from swarm_core.params import Params
 from swarm_core.pose_view import PoseView
 from swarm_core.protocol import CentralAction, Phase1Schedule, Schedule, distance_to_target, first_term, phase_in_force
-from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, timeout_reason
+from swarm_core.reasons import blocked_reason, broken_reason, collision_reason, planning_failure_reason, timeout_reason
 from swarm_core.roles import (AgentBrain, CentralPlanner, MasterPlanner, WorldModel, batch_commands,
                               batch_commands_views)
 from swarm_core.timed_plan import Knots, MasterPath, PlanTiming, plan_timing
@@ -378,7 +378,7 @@ def run_timed(mission: Any, network: NetworkModel | None, progress: Any = None,
             try:
                 plan = central.plan(positions, fused)
             except NoFreeCircle as exc:
-                phase, failure = MissionPhase.FAILED, f"no free circle: {exc}"
+                phase, failure = MissionPhase.FAILED, planning_failure_reason(exc)
                 break
             phase1.planned(k)
             central_scans.clear()

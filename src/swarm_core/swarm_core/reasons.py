@@ -38,6 +38,25 @@ def blocked_reason(seq: int, strategy: str = "proposed") -> str:
             "(Assumption 2 failed: no free circle of radius r_c ahead)")
 
 
+def no_free_circle_reason(detail: str) -> str:
+    """A planner found no free circle (:class:`swarm_core.errors.NoFreeCircle`; ``detail`` its text)."""
+    return f"no free circle: {detail}"
+
+
+def planning_failure_reason(exc: Exception) -> str:
+    """The mission's failure reason when a Phase 1 plan or re-plan raised ``exc``: :func:`no_free_circle_reason`,
+    :func:`no_clear_paths_reason`, else (a :class:`~swarm_core.errors.ConfigError` of the plan, e.g. too few
+    goals under the object) ``"Phase 1 planning failed: ..."``. The headless runner ends with it and the central
+    node sends it in its last step ack, so a ROS run fails with the same words."""
+    from swarm_core.errors import NoClearPaths, NoFreeCircle  # noqa: PLC0415 (reasons stays import-light)
+
+    if isinstance(exc, NoFreeCircle):
+        return no_free_circle_reason(str(exc))
+    if isinstance(exc, NoClearPaths):
+        return no_clear_paths_reason(str(exc))
+    return f"Phase 1 planning failed: {exc}"
+
+
 def no_clear_paths_reason(detail: str) -> str:
     """A Phase 1 re-plan found no goal matching whose paths keep clear of the lost robots standing in the
     way (:class:`swarm_core.errors.NoClearPaths`; ``detail`` its text): the swarm stops where it is."""

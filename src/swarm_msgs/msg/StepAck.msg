@@ -10,3 +10,5 @@ uint32 goals_seq            # latest GoalAssignment.seq published by this node (
 uint32 region_seq           # latest VirtualRegion.seq published by this node (0 = none)
 uint32 load_seq             # latest ObjectLoad.seq published by this node (0 = none)
 uint32 master_term          # latest MasterDesignation.term published by this node (0 = none)
+string failure              # "" normally; else the planner could not plan this step and stops: the mission's
+                            # failure reason (swarm_core.reasons, the headless runner's text), which the sim ends with

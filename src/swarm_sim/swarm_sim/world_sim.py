@@ -633,6 +633,11 @@ class WorldSimNode(Node):
         if self.mode != "lockstep":
             return
         msg = deserialize_message(data, StepAck)
+        if msg.failure and msg.node == CENTRAL and self._planner_in_charge() == CENTRAL:
+            # the central node could not plan (its last ack names why, the headless runner's words): fail with them
+            self.get_logger().error(f"step {int(msg.step)}: {CENTRAL} could not plan: {msg.failure}")
+            self._finish_failed(str(msg.failure))
+            return
         planner = self._planner_in_charge()
         if self.faults.active and self.faults.claim is None and not self.faults.planner_acts(planner):
             return  # a silenced planner's late ack (its signal landed after it sent it) is not the barrier's

@@ -34,6 +34,7 @@ import numpy as np
 
 from swarm_core.errors import NoFreeCircle
 from swarm_core.protocol import CentralAction, Phase1Schedule, Schedule, phase_in_force
+from swarm_core.reasons import planning_failure_reason
 from swarm_core.roles import AgentBrain, CentralPlanner, MasterPlanner, batch_on_region
 from swarm_core.scenario import Scenario
 from swarm_core.sensing import scan_points
@@ -208,7 +209,7 @@ class DecentralizedAgent:
         try:
             self.plan = self.central.plan(pos, points)
         except NoFreeCircle as exc:
-            self.failure = f"no free circle: {exc}"
+            self.failure = planning_failure_reason(exc)
             return
         self.phase1.planned(self.step)
         self._pending += [("goals", self.plan), ("region", self.central.first_region())]
