@@ -475,9 +475,7 @@ class CentralNode(Node):
         :meth:`_fail` (the sim's fallback when no ack comes: this node left the graph)."""
         reason = planning_failure_reason(exc)
         if self.lockstep:
-            self._ack_pub.publish(StepAck(header=convert.header(stamp), node=CENTRAL, step=int(step),
-                                          goals_seq=self.goals_seq, region_seq=self.region_seq, load_seq=self.load_seq,
-                                          master_term=self.master_term, failure=reason))
+            self._ack(step, convert.stamp_to_ns(stamp), failure=reason)
             self._ack_pub.wait_for_all_acked(Duration(seconds=2.0))
         self._fail(f"Phase 1 {what} failed at step {step}: {reason}")
 
@@ -488,10 +486,11 @@ class CentralNode(Node):
         self.exit_code = EXIT_FAILURE
         rclpy.try_shutdown(context=self.context)
 
-    def _ack(self, step: int, stamp_ns: int) -> None:
+    def _ack(self, step: int, stamp_ns: int, failure: str = "") -> None:
+        """This node's StepAck of ``step`` (its seqs; ``failure``: the mission's failure reason, :meth:`_fail_plan`)."""
         self._ack_pub.publish(StepAck(header=convert.header(convert.ns_to_stamp(stamp_ns)), node=CENTRAL,
                                       step=int(step), goals_seq=self.goals_seq, region_seq=self.region_seq,
-                                      load_seq=self.load_seq, master_term=self.master_term))
+                                      load_seq=self.load_seq, master_term=self.master_term, failure=failure))
 
     def _step_back(self, step: int) -> None:
         """The designation is in force: the master is in charge from ``step`` on; stop acking."""

@@ -12,7 +12,8 @@
   a finite lease is told (Fast DDS checks the reader's lease): world_sim's one cmd_vel reader per agent
   requests it (:func:`command_watch_qos`; measured here: a SIGKILLed writer reported not alive 1 s after
   the kill; the graph still listed it 14 s later). So world_sim hears only a cmd_vel writer that offers
-  a lease of at most :data:`COMMAND_LIVELINESS_LEASE_S` (the agents' ``AGENT_COMMAND_QOS``); any other
+  a lease of at most the one its reader requests (:func:`command_watch_lease_s`; the agents'
+  ``AGENT_COMMAND_QOS`` offers :data:`COMMAND_LIVELINESS_LEASE_S`); any other
   (``ros2 topic pub``, a teleop node) is told incompatible and world_sim logs which topic and why. It
   once had a second, best-effort reader per agent for the lease; one reader is also what Fast DDS
   needs to address a sample to it: a writer with two or more matched readers of different entity ids
@@ -108,7 +109,8 @@ def state_sub_qos(lockstep: bool) -> QoSProfile:
 
 
 def command_record_qos(lockstep: bool) -> QoSProfile:
-    """world_sim's reader of cmd_trajectory: ``RECORD_RELIABLE_QOS`` in lockstep, else ``RECORD_SENSOR_QOS``."""
+    """The base of world_sim's cmd_vel reader (:func:`command_watch_qos`): ``RECORD_RELIABLE_QOS`` in lockstep,
+    else ``RECORD_SENSOR_QOS`` (the same as its cmd_trajectory reader, which exists only in real time)."""
     return RECORD_RELIABLE_QOS if lockstep else RECORD_SENSOR_QOS
 
 
