@@ -2,11 +2,14 @@
 """Benchmark of the full multi-process ROS 2 system against the issue-10 targets (prints a table; not a test).
 
     scripts/benchmark_ros.py [--runs 10:1,100:10] [--full] [--quick] [--scenario narrow_corners] [--seed 1]
-                             [--max-time S] [--discovery simple|server] [--transport auto|shm|udp] [--out DIR]
+                             [--max-time S] [--discovery simple|server] [--transport auto|shm|udp]
+                             [--batch on|off|both] [--out DIR]
 
 Each run is ``scripts/launch_swarm.py`` in lockstep (``--rate 0``, recording on, as the launcher
 runs by default) with N agents and K agent nodes per process (``N:K[:scenario]``; K = 1 is one
-``agent_node`` process per agent, K > 1 uses ``agent_group``). ``--full`` adds
+``agent_node`` process per agent, K > 1 uses ``agent_group``, whose members' step outputs go out as one batch
+per group and kind, swarm_ros.batch; ``--batch both`` runs every K > 1 item batched and then with
+``--no-batch``, a pair measured in one invocation). ``--full`` adds
 ``1000:100:open_field``; ``--quick`` runs ``4:1:open_field,4:2:open_field`` only (a smoke check of
 the measuring, minutes not tens of minutes). Figures per run:
 
@@ -100,10 +103,10 @@ def process_kind(pid: int) -> str:
 
 
 def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float | None = None,
-            discovery: str = "simple", config: Path | None = None, transport: str = "auto") -> dict:
+            discovery: str = "simple", config: Path | None = None, transport: str = "auto", batch: bool = True) -> dict:
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", scenario, "--agents", str(n),
            "--seed", str(seed), "--rate", "0", "--agents-per-process", str(k), "--out", str(out),
-           "--discovery", discovery, "--transport", transport]
+           "--discovery", discovery, "--transport", transport, *([] if batch else ["--no-batch"])]
     if config is not None:
         cmd += ["--config", str(config)]
     if max_time is not None:
@@ -146,7 +149,7 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
     agent_kind = "agent_node" if k <= 1 else "agent_group"
     mb = 1024.0
     return {
-        "agents": n, "per_process": k, "exit": proc.returncode, "outcome": summary.get("final_phase"),
+        "agents": n, "per_process": k, "batch": summary.get("agent_batch"), "exit": proc.returncode, "outcome": summary.get("final_phase"),
         "failure": summary.get("failure_reason"), "sim_time_s": summary.get("sim_time_s"),
         "steps": summary.get("steps"), "stepping_wall_s": summary.get("stepping_wall_time_s"),
         "wall_s": wall, "rtf": summary.get("real_time_factor"),
@@ -245,8 +248,8 @@ def _ok(value: float | None, target: float, larger_better: bool) -> str:
 
 def table(results: list[dict]) -> str:
     """The targets table (markdown): one row per run, then the memory rows."""
-    rows = ["| N | K | scenario | outcome | steps | stepping wall s | RTF | target | met | agent RSS MB (median) | "
-            "load 1 min |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = ["| N | K | batch | scenario | outcome | steps | stepping wall s | RTF | target | met | agent RSS MB (median) | "
+            "CPU ms/step: sim / central / agents | load 1 min |", "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         target = RTF_TARGETS.get(r["agents"])
         # a time-capped run ends failed by its timeout; its rate still counts (not when it ended otherwise)
@@ -254,10 +257,12 @@ def table(results: list[dict]) -> str:
         rtf = r["rtf"] if r["outcome"] == "arrived" or (capped and r["rtf"]) else None
         rss = statistics.median(r["agent_rss_mb"]) if r["agent_rss_mb"] else None
         outcome = f"capped at {r['max_time']:g} s" if capped and r["outcome"] != "arrived" else r["outcome"]
-        rows.append(f"| {r['agents']} | {r['per_process']} | {r['scenario']} | {outcome} | {r['steps']} | "
-                    f"{r['stepping_wall_s'] or 0:.1f} | {r['rtf'] or 0:.2f}x | "
+        step_ms = ("-" if r.get("step_ms_sim") is None else
+                   f"{r['step_ms_sim']:.1f} / {r['step_ms_central']:.1f} / {r['step_ms_agents']:.1f}")
+        rows.append(f"| {r['agents']} | {r['per_process']} | {'yes' if r.get('batch') else 'no'} | {r['scenario']} | "
+                    f"{outcome} | {r['steps']} | {r['stepping_wall_s'] or 0:.1f} | {r['rtf'] or 0:.2f}x | "
                     f"{f'>= {target:g}x' if target else '-'} | {_ok(rtf, target, True) if target else '-'} | "
-                    f"{rss or 0:.0f} | {r['load'][0]:.1f} -> {r['load'][1]:.1f} |")
+                    f"{rss or 0:.0f} | {step_ms} | {r['load'][0]:.1f} -> {r['load'][1]:.1f} |")
     singles = [v for r in results if r["per_process"] == 1 for v in r["agent_rss_mb"]]
     one = statistics.median(singles) if singles else None
     rows.append("")
@@ -289,8 +294,13 @@ def main() -> int:
     ap.add_argument("--transport", choices=TRANSPORTS, default="auto",
                     help=f"Fast DDS transport of every run (launcher --transport; auto: UDPv4 on the loopback from "
                          f"N = {UDP_FROM_N} on, else shared memory)")
+    ap.add_argument("--batch", choices=("on", "off", "both"), default="on",
+                    help="agent groups (K > 1) write batches (on: the launcher's default), per-agent topics (off, "
+                         "launcher --no-batch), or each K > 1 run twice in turn, batched first (both: a paired ratio)")
     args = ap.parse_args()
     runs = parse_runs(QUICK_RUNS if args.quick else args.runs + ("," + FULL_RUN if args.full else ""), args.scenario)
+    plan = [(n, k, sc, b) for n, k, sc in runs
+            for b in ((True, False) if args.batch == "both" and k > 1 else (args.batch != "off",))]
     base = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="benchmark_ros_"))
     base.mkdir(parents=True, exist_ok=True)
     # the start-up of a large swarm can outlast the default 60 s discovery timeout: the figures are what is
@@ -299,14 +309,14 @@ def main() -> int:
     print(f"benchmark_ros: seed {args.seed}, lockstep, recording, {args.discovery} discovery, transport {args.transport}"
           f"{'' if config is None else ', discovery timeout 600 s'}; machine: {os.cpu_count()} CPUs; runs in {base}")
     results = []
-    for idx, (n, k, scenario) in enumerate(runs):
+    for idx, (n, k, scenario, batch) in enumerate(plan):
         load0 = os.getloadavg()[0]
-        r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}", args.max_time,
-                    args.discovery, config, args.transport)
+        r = run_one(n, k, scenario, args.seed, base / f"{idx}_n{n}_k{k}_{scenario}{'' if batch else '_nobatch'}",
+                    args.max_time, args.discovery, config, args.transport, batch)
         r["scenario"], r["load"], r["max_time"] = scenario, (load0, os.getloadavg()[0]), args.max_time
         results.append(r)
         rss, pss = r["agent_rss_mb"], r["agent_pss_mb"]
-        print(f"\nN = {n:3d} ({scenario}, load {r['load'][0]:.1f} -> {r['load'][1]:.1f}), {k} agent(s)/process ({r['agent_processes']} agent processes): {r['outcome']} "
+        print(f"\nN = {n:3d} ({scenario}, load {r['load'][0]:.1f} -> {r['load'][1]:.1f}), {k} agent(s)/process ({r['agent_processes']} agent processes{', batched' if r['batch'] else ''}): {r['outcome']} "
               f"{('(' + r['failure'] + ')') if r['failure'] else ''}")
         if r["rtf"]:
             print(f"  sim {r['sim_time_s']:.1f} s in {r['steps']} steps, stepping wall {r['stepping_wall_s']:.1f} s "

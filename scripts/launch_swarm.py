@@ -75,7 +75,7 @@ WATCHER_CLOSE_TIMEOUT_S = 10.0
 _HUNG_DDS = False
 
 CONFIG_KEYS = {"scenario", "agents", "seed", "rate", "out", "agents_per_process", "overrides", "world_sim", "shutdown",
-               "swarm_key", "robots", "faults", "net"}
+               "swarm_key", "robots", "faults", "net", "batch"}
 WORLD_SIM_KEYS = set(launch_defaults.WORLD_SIM)
 SHUTDOWN_KEYS = set(launch_defaults.SHUTDOWN)
 
@@ -92,6 +92,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--out", help="output directory (bag/, summary.json, logs/)")
     ap.add_argument("--domain-id", type=int, help="ROS_DOMAIN_ID for the run (default: derived from the PID)")
     ap.add_argument("--agents-per-process", type=int, help="agents per process (1 = agent_node each)")
+    ap.add_argument("--no-batch", dest="batch", action="store_false", default=None,
+                    help="agent groups write each agent's cmd_vel and scan on its own topics (default in lockstep: one "
+                         "batch per group and step, swarm_ros.batch)")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                     help="mission parameter override (Params field), repeatable, e.g. --set v_max=1.0")
     ap.add_argument("--swarm-key", metavar="FILE",
@@ -148,7 +151,7 @@ def load_config(args: argparse.Namespace) -> dict[str, Any]:
     cfg["overrides"] = overrides
     for key, value in (("scenario", args.scenario), ("agents", args.agents), ("seed", args.seed), ("rate", args.rate),
                        ("out", args.out), ("agents_per_process", args.agents_per_process), ("swarm_key", args.swarm_key),
-                       ("robots", args.robots)):
+                       ("robots", args.robots), ("batch", args.batch)):
         if value is not None:
             cfg[key] = value
     # a setting the config file leaves out (and the command line does not give): the one default
@@ -162,6 +165,9 @@ def load_config(args: argparse.Namespace) -> dict[str, Any]:
         cfg["swarm_key"] = str(Path(cfg["swarm_key"]).resolve())
         load_key(cfg["swarm_key"], field="--swarm-key")  # a missing or short key file fails before any node starts
     cfg.setdefault("robots", "sim")
+    cfg.setdefault("batch", True)
+    if not isinstance(cfg["batch"], bool):
+        raise ConfigError("batch", f"bad value {cfg['batch']!r}", "write batch: true or batch: false (or pass --no-batch)")
     cfg["faults"] = [str(f) for f in (cfg.get("faults") or [])] + list(args.faults)
     if args.net is not None:
         cfg["net"] = args.net
@@ -457,6 +463,16 @@ def _stop_flag() -> dict[str, Any]:
     return flag
 
 
+def batch_size(cfg: dict[str, Any], scenario: Any) -> int:
+    """The ``agent_batch`` of the run: the group size K when agent groups (K > 1) run in lockstep without timed
+    plans (``--net``) and with a strategy other than decentralized, unless ``--no-batch``; else 0 (per-agent
+    topics). swarm_ros.batch says why."""
+    k = int(cfg["agents_per_process"])
+    ok = (k > 1 and cfg.get("batch", True) and float(cfg["rate"]) == 0.0 and cfg.get("robots", "sim") == "sim"
+          and scenario.params.plan_timing != "timed" and scenario.params.strategy != "decentralized")
+    return k if ok else 0
+
+
 def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[str, list[str]]]:
     """(name, argv) of every child; parameters go in through YAML params files in ``<out>/params``."""
     pdir = out / "params"
@@ -485,6 +501,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
         sim_params["expect_central"] = False
     if cfg.get("faults"):
         sim_params["faults"] = ",".join(cfg["faults"])  # lockstep: the sim holds each fault's step (launcher/faults.py)
+    if batch_size(cfg, scenario):  # the groups' outputs as batches; every node derives the groups from K
+        agents["agent_batch"] = sim_params["agent_batch"] = int(cfg["agents_per_process"])
     files = {
         "mission": {"/**": {"ros__parameters": agents}},
         "world_sim": {"/world_sim": {"ros__parameters": sim_params}},
@@ -729,6 +747,7 @@ def run(argv: list[str] | None = None) -> int:
     summary["stepping_wall_time_s"] = stepping_wall
     summary["real_time_factor"] = (sim_time / stepping_wall) if stepping_wall else None
     summary["processes"] = len(children)
+    summary["agent_batch"] = batch_size(cfg, scenario)  # 0: every agent on its own topics (swarm_ros.batch)
     summary["startup_wall_time_s"] = (t_first_status - t_launch) if t_first_status is not None else None
     summary["launch_time_unix"] = t_launch_unix  # wall clock (s since 1970) at the launcher's start
     summary["hosts"] = topo.k

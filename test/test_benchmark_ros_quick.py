@@ -32,8 +32,9 @@ def test_quick_benchmark_measures_both_runs_and_the_memory_table(tmp_path, ros_w
         # CPU per step while stepping: found both marks in world_sim's log, and less than the whole run's CPU
         assert 0 < r["step_ms_sim"] * r["steps"] / 1e3 <= r["cpu_sim_s"], r
         assert 0 < r["step_ms_agents"] * r["steps"] / 1e3 <= r["cpu_agents_s"], r
+    assert [r["batch"] for r in rows] == [0, 2], rows  # the group run batches (the launcher's default)
     text = proc.stdout
-    assert "| N | K | scenario | outcome | steps | stepping wall s | RTF |" in text
+    assert "| N | K | batch | scenario | outcome | steps | stepping wall s | RTF |" in text
     assert "| one-agent process RSS (median of the K = 1 runs) |" in text and "| per additional agent, N = 4, K = 2 |" in text
 
 

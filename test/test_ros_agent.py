@@ -239,6 +239,70 @@ def test_agent_group_builds_members():
         h.close()
 
 
+def test_batched_agent_group_writes_one_sample_per_kind_and_step():
+    """``agent_batch`` 3: the group 3..5 writes its members' step cmd_vel and scans as one AgentBatch per kind and
+    step on /agent_group_3to5/{cmd_vel,scan}, each entry the bytes the member would have written on its own topic
+    (which then has no writer)."""
+    from rclpy.parameter import Parameter
+    from swarm_msgs.msg import AgentBatch
+    from swarm_ros.batch import batch_topic, decode_batch
+    from swarm_ros.cdr import read_twist_stamped
+    from swarm_ros.qos import BATCH_CMD_QOS, BATCH_SCAN_QOS
+    from rclpy.serialization import deserialize_message
+
+    h = Harness(offset=14)
+    try:
+        group = h.add(AgentGroupNode(context=h.ctx, parameter_overrides=[
+            Parameter("first_id", Parameter.Type.INTEGER, 3), Parameter("count", Parameter.Type.INTEGER, 3),
+            Parameter("agent_batch", Parameter.Type.INTEGER, 3)]))
+        for m in group.members:
+            h.add(m)
+        got: dict[str, list] = {"cmd_vel": [], "scan": []}
+        for kind, qos in (("cmd_vel", BATCH_CMD_QOS), ("scan", BATCH_SCAN_QOS)):
+            h.fake.create_subscription(AgentBatch, batch_topic([3, 4, 5], kind),
+                                       lambda data, k=kind: got[k].append(decode_batch(data, 10)), qos, raw=True)
+        s = load_scenario("narrow_corners", check_path=False)
+        world = FakeWorld(h, s, agents=[])
+        h.spin_until(lambda: world.poses.get_subscription_count() == 1 and all(
+            h.fake.count_publishers(batch_topic([3, 4, 5], k)) == 1 for k in got), what="group matched")
+        for i in (3, 4, 5):  # the members' own step topics are not created
+            assert h.fake.count_publishers(topics.cmd_vel_topic(i)) == 0 and h.fake.count_publishers(topics.scan_topic(i)) == 0
+        world.publish_map()
+        pos = np.asarray(s.starts, dtype=np.float64).copy()
+        for k in range(3):
+            world.publish_step(k, pos + 0.01 * k)
+            h.spin_until(lambda k=k: len(got["cmd_vel"]) == k + 1 and len(got["scan"]) == k + 1, what=f"step-{k} batches")
+            for kind in got:
+                b = got[kind][k]
+                assert b.kind == kind and b.stamp_ns == world.stamp_ns(k) and [i for i, _ in b.entries] == [3, 4, 5]
+            for _i, entry in got["cmd_vel"][k].entries:  # each entry is the member's TwistStamped
+                stamp_ns, vx, vy = read_twist_stamped(entry)
+                assert stamp_ns == world.stamp_ns(k) and np.isfinite([vx, vy]).all()
+            for i, entry in got["scan"][k].entries:  # ... and its LaserScan, sensed at this step's poses
+                scan = deserialize_message(entry, LaserScan)
+                assert convert.stamp_to_ns(scan.header.stamp) == world.stamp_ns(k)
+                assert scan.header.frame_id == topics.base_link_frame(i)
+        assert group.batcher is not None and group.batcher.written == {"cmd_vel": 3, "scan": 3}
+    finally:
+        h.close()
+
+
+def test_batched_group_must_be_one_of_the_runs_every_node_derives():
+    from rclpy.parameter import Parameter
+    from swarm_core.errors import ConfigError
+
+    h = Harness(offset=15)
+    try:
+        with pytest.raises(ConfigError, match="not one of the batched groups"):
+            AgentGroupNode(context=h.ctx, parameter_overrides=[
+                Parameter("first_id", Parameter.Type.INTEGER, 2), Parameter("count", Parameter.Type.INTEGER, 3),
+                Parameter("agent_batch", Parameter.Type.INTEGER, 3)])
+        with pytest.raises(ConfigError, match="agent_batch"):  # a single agent process does not batch
+            AgentNode(2, context=h.ctx, parameter_overrides=[Parameter("agent_batch", Parameter.Type.INTEGER, 3)])
+    finally:
+        h.close()
+
+
 def test_group_node_name_round_trip():
     assert topics.group_node_name([0, 1, 2, 3]) == "agent_group_0to3"
     assert topics.group_node_name([7, 2, 3, 9, 8]) == "agent_group_2to3_7to9"

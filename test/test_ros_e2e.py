@@ -118,7 +118,9 @@ def test_lockstep_run_of_10_agent_processes_matches_headless_and_records_a_reada
 
 def test_lockstep_run_of_agent_groups_matches_headless(tmp_path):
     """``--agents-per-process 2``: each group process reads ``/swarm/poses`` and ``/swarm/status`` once for its
-    members (issue 10.3); the sim sees whose readers those are and starts, and the figures are the headless ones."""
+    members (issue 10.3) and writes their step outputs as one batch per kind (swarm_ros.batch); the sim sees whose
+    readers and writers those are and starts, the figures are the headless ones, and the bag holds every agent's
+    cmd_vel and scan under its own topic, readable by rosbags, as a run without batches records them."""
     out = tmp_path / "run"
     proc, err = start_launcher(["--scenario", "open_field", "--agents", "4", "--seed", "1", "--rate", "0",
                                 "--agents-per-process", "2", "--out", str(out), "--domain-id", str(_domain(72))],
@@ -136,6 +138,14 @@ def test_lockstep_run_of_agent_groups_matches_headless(tmp_path):
         assert abs(ros[key] - head[key]) <= 1e-9, (key, ros[key], head[key])
     for key in FLOAT_KEYS:
         assert math.isclose(ros[key], head[key], rel_tol=1e-9, abs_tol=1e-12), (key, ros[key], head[key])
+    assert ros["agent_batch"] == 2
+    counts = _rosbags_decode_all(out / "bag")  # every entry decodes as the agent's own message type
+    steps = ros["steps"]
+    for i in range(4):
+        assert counts.get(f"/robot_{i}/cmd_vel") in (steps, steps + 1), f"robot_{i}: one command per step"
+        assert counts.get(f"/robot_{i}/scan", 0) >= steps, f"robot_{i}: one scan per step"
+    assert not [t for t in counts if t.startswith("/agent_group")], sorted(counts)  # the entries are recorded
+    assert startup_problems(out / "bag") == []
 
 
 def test_sigint_mid_run_leaves_a_readable_bag_and_no_process(tmp_path):

@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/NeighbourFlood.msg"
   "msg/ConsensusState.msg"
   "msg/AgentDecision.msg"
+  "msg/AgentBatch.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

@@ -41,13 +41,14 @@ from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
-from swarm_msgs.msg import MissionStatus
+from swarm_msgs.msg import AgentBatch, MissionStatus
 
 from swarm_agent.agent_node import AgentNode, decode_pose_sample
 from swarm_ros import startup_gate, topics
-from swarm_ros.node_common import default_sim_time, run_node_main
+from swarm_ros.batch import StepBatcher, batch_groups, declare_batch
+from swarm_ros.node_common import declare_mission, default_sim_time, run_node_main
 from swarm_ros.pose_clock import PoseClock
-from swarm_ros.qos import state_sub_qos
+from swarm_ros.qos import BATCH_CMD_QOS, BATCH_SCAN_QOS, state_sub_qos
 
 
 #: Keeps rclpy from starting a node's ``~/get_type_description`` service (rclpy.type_description_service)
@@ -81,11 +82,14 @@ class AgentGroupNode(Node):
             raise ConfigError("sensing_source", f"'{sensing}' is not supported in a group",
                               "run robots with a real lidar as single agent_node processes")
         self.agent_ids: list[int] = [int(i) for i in ids]
+        self.batcher = self._make_batcher()
         self.members: list[AgentNode] = []
         for i in self.agent_ids:
-            self.members.append(AgentNode(i, shared_inputs=True, context=self.context, start_parameter_services=False,
+            self.members.append(AgentNode(i, shared_inputs=True, batcher=self.batcher, context=self.context,
+                                          start_parameter_services=False,
                                           parameter_overrides=[Parameter("agent_id", Parameter.Type.INTEGER, i),
-                                                               NO_TYPE_SERVICE]))
+                                                               Parameter("agent_batch", Parameter.Type.INTEGER,
+                                                                         self.batch_k), NO_TYPE_SERVICE]))
         self.n_agents = self.members[0].n_agents
         self.lockstep = self.members[0].lockstep
         #: samples taken by the shared subscriptions (each handed to every member)
@@ -95,6 +99,20 @@ class AgentGroupNode(Node):
         self.create_subscription(MissionStatus, topics.STATUS, self._on_status, state_sub_qos(self.lockstep))
         self.get_logger().info(f"group of {len(self.members)} agents: {self.agent_ids}; one {topics.POSES} and one "
                                f"{topics.STATUS} reader for all")
+
+    def _make_batcher(self) -> StepBatcher | None:
+        """The group's :class:`~swarm_ros.batch.StepBatcher` when ``agent_batch`` K > 0 (lockstep; the members write
+        their step's scan and cmd_vel into it), None otherwise. The group must be one of the runs of K ids every
+        node derives from K (:func:`swarm_ros.batch.batch_groups`), or nobody would read its batches."""
+        scenario = declare_mission(self)
+        k = self.batch_k = declare_batch(self, bool(self.declare_parameter("lockstep", True).value), scenario.params)
+        if k == 0:
+            return None
+        if self.agent_ids not in batch_groups(scenario.n_agents, k):
+            raise ConfigError("agent_batch", f"the group {self.agent_ids} is not one of the batched groups of K = {k} "
+                              f"consecutive ids of N = {scenario.n_agents} (0..{k - 1}, {k}..{2 * k - 1}, ...)",
+                              f"start groups first_id:=<multiple of {k}> count:={k}, or pass agent_batch:=0")
+        return StepBatcher(self, self.agent_ids, {"cmd_vel": BATCH_CMD_QOS, "scan": BATCH_SCAN_QOS}, AgentBatch)
 
     def _put_poses(self, data: bytes) -> bool:
         sample = decode_pose_sample(self, data, self.n_agents)

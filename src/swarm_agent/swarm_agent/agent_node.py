@@ -63,6 +63,7 @@ from swarm_core.vocabulary import CENTRAL, MissionPhase, RegionResult, agent_nam
 from swarm_msgs.msg import AgentGoal, CommandTrajectory, GoalAssignment, MasterDesignation, MissionStatus, ObstacleMap, VirtualRegion
 from swarm_ros import convert, shm, topics
 from swarm_ros.admission import Admission, load_swarm_key, sign_message
+from swarm_ros.batch import StepBatcher, declare_batch
 from swarm_ros.matched import MatchGate
 from swarm_ros.cdr import CommandTrajectoryTemplate, LaserScanTemplate, TwistStampedTemplate, read_odometry
 from swarm_ros.convert import ScanData
@@ -127,7 +128,8 @@ class AgentNode(Node):
     value); in real time ``/robot_<i>/odom`` (pose in ``world``) when it arrives, else the poses row.
     """
 
-    def __init__(self, agent_id: int | None = None, shared_inputs: bool = False, **kwargs) -> None:
+    def __init__(self, agent_id: int | None = None, shared_inputs: bool = False, batcher: StepBatcher | None = None,
+                 **kwargs) -> None:
         """``agent_id`` names the node ``/robot_<i>/agent`` (None: the ``agent_id`` parameter decides).
 
         ``shared_inputs``: the node does not subscribe to the per-step topics ``/swarm/poses`` and
@@ -248,10 +250,22 @@ class AgentNode(Node):
         self._last_progress = time.monotonic()
         self._ended_logged = False
 
-        self._scan_pub = None
-        if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
-            self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
-        self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), AGENT_COMMAND_QOS)
+        #: lockstep agent group with batches (swarm_ros.batch): the step's scan and cmd_vel go into the group's
+        #: AgentBatch samples instead of this agent's own topics, which are then not created; the master role
+        #: reads the other agents' scans batched
+        self.batch_k = declare_batch(self, self.lockstep, self.params)
+        if (self.batch_k > 0) != (batcher is not None):
+            raise ConfigError("agent_batch", f"{self.batch_k} in {'an agent_group' if batcher else 'a single agent_node'} "
+                              "process that " + ("was given no batcher" if self.batch_k else "batches"),
+                              "agent_batch is set for agent_group processes only (the launcher does it)")
+        self._batch = batcher
+        self._scan_pub: Any = None
+        if batcher is not None:
+            self._scan_pub, self._cmd_pub = batcher.publishers["scan"], batcher.publishers["cmd_vel"]
+        else:
+            if self.sensing_source == "simulated" or self.scan_input_topic != self.own_scan_topic:
+                self._scan_pub = self.create_publisher(LaserScan, self.own_scan_topic, SENSOR_QOS)
+            self._cmd_pub = self.create_publisher(TwistStamped, topics.cmd_vel_topic(self.agent_id), AGENT_COMMAND_QOS)
         self._cmd_tpl = TwistStampedTemplate(topics.WORLD_FRAME)
         #: the simulated scan's wire form (m beams from beta, Eq. 3); a real lidar's scans are passed on as received
         self._scan_tpl = LaserScanTemplate(convert.ranges_to_scan(
@@ -515,7 +529,7 @@ class AgentNode(Node):
         if mine and self.master is None:
             self.get_logger().info(f"designated master, term {msg.term}: {msg.reason}")
             self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, int(msg.term),
-                                     bounds=self.scenario.bounds, key=self.swarm_key)
+                                     bounds=self.scenario.bounds, key=self.swarm_key, batch=self.batch_k)
 
     def _apply_plans(self, goals_seq: int, region_seq: int, master_term: int, step: int) -> None:
         """Bring the brain up to the plans in force (seqs from the status, or the latest held)."""
@@ -563,8 +577,17 @@ class AgentNode(Node):
                 return None
             scan = src
         if self._scan_pub is not None and self._scan_due(stamp_ns):
-            self._scan_pub.publish(self._scan_wire(scan))
+            self._send_scan(scan)
         return scan
+
+    def _send_scan(self, scan: "LaserScan | ScanData") -> None:
+        """Write ``scan`` on /robot_<i>/scan, or (batched) hand its bytes to the group's batch of its step."""
+        wire = self._scan_wire(scan)
+        if self._batch is None:
+            self._scan_pub.publish(wire)
+            return
+        assert isinstance(wire, bytes) and isinstance(scan, ScanData)  # groups sense simulated only
+        self._batch.put("scan", self.agent_id, scan.stamp_ns, wire)
 
     def _scan_wire(self, scan: "LaserScan | ScanData") -> "LaserScan | bytes":
         """What goes out on /robot_<i>/scan for ``scan``: a simulated scan's CDR bytes (the message
@@ -596,7 +619,11 @@ class AgentNode(Node):
     def _publish_command(self, stamp_ns: int, v: np.ndarray, samples: np.ndarray | None) -> None:
         """``cmd_vel`` ``v`` ``(2,)`` m/s (world) and, in real time, the trajectory ``samples`` ``(H, 2)`` m/s, both
         stamped ``stamp_ns``, as CDR bytes from templates (:mod:`swarm_ros.cdr`: no message objects per tick)."""
-        self._cmd_pub.publish(self._cmd_tpl.serialize(stamp_ns, float(v[0]), float(v[1])))
+        wire = self._cmd_tpl.serialize(stamp_ns, float(v[0]), float(v[1]))
+        if self._batch is None:
+            self._cmd_pub.publish(wire)
+        else:
+            self._batch.put("cmd_vel", self.agent_id, stamp_ns, wire)
         if self._traj_pub is None or samples is None:
             return
         if samples.shape[0] == self._traj_tpl.horizon:
@@ -736,7 +763,7 @@ class AgentNode(Node):
         ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
         scan = convert.ranges_to_scan_data(ranges, stamp_ns, self.agent_id, self.params.beta, self.params.sensor_range)
         if self._scan_pub is not None:
-            self._scan_pub.publish(self._scan_wire(scan))
+            self._send_scan(scan)
         self._command(positions, stamp_ns)
         self._step_done(step, scan)
         if self._log_end(step, status):
@@ -979,8 +1006,8 @@ class AgentNode(Node):
             return
         if time.monotonic() - self._last_progress >= self.resend_period:
             if self.timed and self._prev_scan is not None:
-                self._scan_pub.publish(self._scan_wire(self._prev_scan))  # timed plans: the planners wait for the step before's
-            self._scan_pub.publish(self._scan_wire(self._last_scan))
+                self._send_scan(self._prev_scan)  # timed plans: the planners wait for the step before's
+            self._send_scan(self._last_scan)
             self._resends += 1
             self._last_progress = time.monotonic()
 

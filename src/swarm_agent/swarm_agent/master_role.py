@@ -15,7 +15,6 @@ another agent simply destroys it here and creates it there: master failover need
 
 from __future__ import annotations
 
-import functools
 from collections.abc import Callable
 
 import numpy as np
@@ -26,12 +25,13 @@ from swarm_core.params import Params
 from swarm_core.protocol import Schedule
 from swarm_core.roles import MasterPlanner
 from swarm_core.vocabulary import RegionResult, agent_name
-from swarm_msgs.msg import StepAck, VirtualRegion
+from swarm_msgs.msg import AgentBatch, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
 from swarm_ros.admission import sign_message
+from swarm_ros.batch import BatchedInputs
 from swarm_ros.matched import MatchGate
-from swarm_ros.qos import ACK_QOS, LATCHED_QOS, MAP_DELTA_QOS, SENSOR_QOS
+from swarm_ros.qos import ACK_QOS, BATCH_SCAN_QOS, LATCHED_QOS, MAP_DELTA_QOS, SENSOR_QOS
 from swarm_ros.step_cache import StepCache
 
 
@@ -39,7 +39,7 @@ class MasterRole:
     """Master duties of agent ``agent_id`` for designation ``term`` (see module docstring)."""
 
     def __init__(self, node: Node, agent_id: int, n_agents: int, params: Params, term: int,
-                 bounds: np.ndarray | None = None, key: bytes | None = None) -> None:
+                 bounds: np.ndarray | None = None, key: bytes | None = None, batch: int = 0) -> None:
         self.node = node
         self.key = key  # swarm key: regions are signed with it (swarm_core.signing), None = unsigned
         self.agent_id = int(agent_id)
@@ -58,9 +58,9 @@ class MasterRole:
         self._acked_step = -1
         self._last_plan_ns: int | None = None  # real time: stamp of the last plan (on the grid)
         self._first_plan_ns: int | None = None  # real time: stamp of the term's first plan, the grid's origin
-        self._subs = [node.create_subscription(LaserScan, topics.scan_topic(j),
-                                               functools.partial(self._on_scan_cdr, j), SENSOR_QOS, raw=True)
-                      for j in range(self.n_agents) if j != self.agent_id]
+        #: the other agents' scans, per agent or in their groups' batches (swarm_ros.batch)
+        self._scan_in = BatchedInputs(node, "scan", self.n_agents, [j for j in range(self.n_agents) if j != self.agent_id],
+                                      batch, self._on_scan_cdr, SENSOR_QOS, BATCH_SCAN_QOS, LaserScan, AgentBatch)
         self._region_pub = node.create_publisher(VirtualRegion, topics.REGION, LATCHED_QOS)
         self._delta_pub = node.create_publisher(PointCloud2, topics.MAP_DELTA, MAP_DELTA_QOS)
         self._acting: list[int] = list(range(self.n_agents))  # the agents whose scans the step fuses
@@ -99,12 +99,10 @@ class MasterRole:
     def destroy(self) -> None:
         """Drop every subscription and publisher of the role (designation moved elsewhere)."""
         self._ack_gate.cancel()
-        for sub in self._subs:
-            self.node.destroy_subscription(sub)
+        self._scan_in.destroy()
         self.node.destroy_publisher(self._region_pub)
         self.node.destroy_publisher(self._delta_pub)
         self.node.destroy_publisher(self._ack_pub)
-        self._subs = []
         self._scans.clear()
 
     # --- data -------------------------------------------------------------------------------

@@ -43,7 +43,6 @@ docs/ARCHITECTURE.md, "Lockstep protocol").
 
 from __future__ import annotations
 
-import functools
 import sys
 import time
 
@@ -70,15 +69,16 @@ from swarm_core.strategies import check_ros_supported, make_coordinator
 from swarm_core.strategies.centralized import GoalTable
 from swarm_core.vocabulary import RegionResult
 from swarm_core.vocabulary import CENTRAL, MissionPhase, Phase1Plan, agent_name
-from swarm_msgs.msg import AgentGoal, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
+from swarm_msgs.msg import AgentBatch, AgentGoal, GoalAssignment, MasterDesignation, MissionStatus, ObjectLoad, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
 from swarm_ros.admission import load_swarm_key, sign_message
+from swarm_ros.batch import BatchedInputs, declare_batch
 from swarm_ros.matched import MatchGate
 from swarm_core.network import sizes
 from swarm_ros.net_filter import declare_network
 from swarm_ros.node_common import EXIT_FAILURE, declare_mission, default_sim_time, run_node_main
-from swarm_ros.qos import ACK_QOS, AGENT_GOAL_QOS, LATCHED_QOS, SENSOR_QOS, state_sub_qos
+from swarm_ros.qos import ACK_QOS, AGENT_GOAL_QOS, BATCH_SCAN_QOS, LATCHED_QOS, SENSOR_QOS, state_sub_qos
 from swarm_ros.step_cache import StepCache
 
 
@@ -146,9 +146,10 @@ class CentralNode(Node):
         self._region_in_force: RegionResult | None = None  # centralized: the newest region decided (in force next step)
         self._goal_pubs = [self.create_publisher(AgentGoal, topics.goal_topic(i), AGENT_GOAL_QOS)
                            for i in range(self.n_agents)] if self.central_plans else []
-        self._scan_subs = [self.create_subscription(LaserScan, topics.scan_topic(i),
-                                                    functools.partial(self._on_scan, i), SENSOR_QOS, raw=True)
-                           for i in range(self.n_agents)]
+        #: every agent's scan, per agent or in its group's batch (swarm_ros.batch, parameter agent_batch)
+        self._scan_in = BatchedInputs(self, "scan", self.n_agents, list(range(self.n_agents)),
+                                      declare_batch(self, self.lockstep, self.params), self._on_scan, SENSOR_QOS,
+                                      BATCH_SCAN_QOS, LaserScan, AgentBatch)
         self._started = time.monotonic()
         self._last_wait_log = 0.0
         if self.lockstep:
@@ -165,13 +166,13 @@ class CentralNode(Node):
     # --- start-up -----------------------------------------------------------------------------
 
     def _wait_for_scans(self) -> None:
-        missing = [i for i, s in enumerate(self._scan_subs) if s.get_publisher_count() == 0]
+        missing = self._scan_in.missing()
         if missing:
             now = time.monotonic()
             if now - self._last_wait_log > 5.0:
                 self._last_wait_log = now
-                self.get_logger().info(f"waiting for scan publishers of {len(missing)} agents "
-                                       f"(e.g. {topics.scan_topic(missing[0])})")
+                self.get_logger().info(f"waiting for the publishers of {len(missing)} scan topic(s) "
+                                       f"(e.g. {missing[0]})")
             return
         self.destroy_timer(self._match_timer)
         self.get_logger().info(f"all {self.n_agents} scan publishers matched after "
@@ -513,9 +514,7 @@ class CentralNode(Node):
 
     def _drop_scans(self) -> None:
         """No Phase 1 decision needs scans any more (designated): drop the N scan subscriptions."""
-        for sub in self._scan_subs:
-            self.destroy_subscription(sub)
-        self._scan_subs = []
+        self._scan_in.destroy()
         self._scans.clear()
 
     def _retire_region_writer(self) -> None:

@@ -81,6 +81,11 @@ AGENT_COMMAND_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliab
                                durability=_VOLATILE, liveliness=LivelinessPolicy.AUTOMATIC,
                                liveliness_lease_duration=Duration(seconds=COMMAND_LIVELINESS_LEASE_S))
 STATE_QOS = _keep_last(10, _RELIABLE, _VOLATILE)
+#: An agent group's batched step outputs (swarm_ros.batch, lockstep only): the cmd_vel batch is written as an agent's
+#: cmd_vel (AGENT_COMMAND_QOS, so world_sim's reader watches the group's liveliness), the scan batch reliable: one
+#: lost sample would be K scans, and in lockstep the barrier waits for them anyway
+BATCH_CMD_QOS = AGENT_COMMAND_QOS
+BATCH_SCAN_QOS = STATE_QOS
 LATCHED_QOS = _keep_last(1, _RELIABLE, _TRANSIENT_LOCAL)
 LATCHED_SUB_QOS = _keep_last(10, _RELIABLE, _TRANSIENT_LOCAL)
 ACK_QOS = _keep_last(100, _RELIABLE, _VOLATILE)

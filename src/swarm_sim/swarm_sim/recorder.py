@@ -73,6 +73,7 @@ class _Entry:
         self.last: bytes | None = None
         self.last_time_ns = -1
         self.subscription: Any = None
+        self.offered: QoSProfile | None = None  # a relayed topic's writers' QoS (add_relayed)
         self._msg_class: Any = None
 
     def msg_class(self) -> Any:
@@ -131,10 +132,24 @@ class TopicRecorder:
         msgtype = msg_type_str or _type_name(publisher.msg_type)
         self._register(publisher.topic_name, msgtype, publisher.qos_profile, on_message, publisher)
 
+    def add_relayed(self, topic: str, msg_type_str: str, offered_qos: QoSProfile) -> None:
+        """Record ``topic`` via :meth:`record` without subscribing to it: its messages reach this node inside other
+        messages (an agent group's batches, swarm_ros.batch); ``offered_qos`` is what the bag lists as its writers'
+        QoS (the profile the topic's own writers would offer)."""
+        entry = self._register(topic, msg_type_str, offered_qos, None, None)
+        entry.offered = offered_qos
+
+    def subscription(self, topic: str) -> Any:
+        """The raw subscription :meth:`add` made for ``topic`` (None for a published or relayed topic)."""
+        entry = self._entries.get(topic)
+        if entry is None:
+            raise ConfigError(topic, "is not recorded", "call add(topic, ...) first")
+        return entry.subscription
+
     def record(self, topic_or_publisher: str | Publisher, msg: Any,
                log_time_ns: int | None = None) -> None:
         """Write ``msg`` (a message object published by this node, or its CDR bytes when the node
-        serialised it once to publish it) on a topic from :meth:`add_published`."""
+        serialised it once to publish it) on a topic from :meth:`add_published` or :meth:`add_relayed`."""
         topic = topic_or_publisher if isinstance(topic_or_publisher, str) else topic_or_publisher.topic_name
         entry = self._entries.get(topic)
         if entry is None:
@@ -205,6 +220,8 @@ class TopicRecorder:
     def _offered_qos(self, entry: _Entry) -> list[dict[str, Any]]:
         if entry.publisher is not None:
             return [qos_to_dict(entry.publisher.qos_profile)]
+        if entry.offered is not None:
+            return [qos_to_dict(entry.offered)]
         try:
             infos = self._node.get_publishers_info_by_topic(entry.topic)
         except Exception:  # noqa: BLE001 - graph queries fail only when the context is gone

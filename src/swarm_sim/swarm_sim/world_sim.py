@@ -48,7 +48,6 @@ Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad param
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import sys
@@ -63,7 +62,6 @@ from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -90,6 +88,7 @@ from swarm_msgs.msg import (AgentDecision, AgentGoal, CommandTrajectory, GoalAss
                             Rejection, StepAck, VirtualRegion)
 from swarm_ros import startup_gate, topics
 from swarm_ros.admission import Admission, load_swarm_key
+from swarm_ros.batch import declare_batch
 from swarm_ros.cdr import ClockTemplate, OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
 from swarm_ros.node_common import declare_mission, executor_of, init_ros
@@ -98,6 +97,7 @@ from swarm_ros.qos import (EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_R
                            command_watch_qos)
 from visualization_msgs.msg import MarkerArray
 
+from swarm_sim.agent_inputs import AgentInputs
 from swarm_sim.sim_faults import SimFaults
 
 if TYPE_CHECKING:
@@ -333,6 +333,8 @@ class WorldSimNode(Node):
                               "pass realtime_master_timeout:=3.0")
         if self.rt_master_timeout == -1.0:  # the agents' timeout at this rate (the launcher passes it to both)
             self.rt_master_timeout = realtime_margins(self.rate, self.params.dt, self.params.replan_period).master_timeout
+        #: lockstep agent groups write their members' cmd_vel and scans as batches (swarm_ros.batch; 0 = per agent)
+        self.batch_k = declare_batch(self, self.mode == "lockstep", self.params)
         self.seed = int(self.scenario.seed)
         self.out_dir = out_dir
         self.bag_dir = os.path.join(out_dir, "bag") if out_dir else ""
@@ -368,21 +370,24 @@ class WorldSimNode(Node):
     def _build_recorder(self) -> None:
         """Raw subscriptions for every topic others publish (also the barrier's inputs), own topics direct."""
         subs: list[tuple[str, str, QoSProfile, Any]] = []
-        #: each agent's cmd_vel writer offers a liveliness lease (qos.AGENT_COMMAND_QOS); its one reader here
-        #: requests it (the reader's lease is the one Fast DDS checks): so the sim learns within about a second
-        #: that an agent's process is gone or stopped (the graph keeps a SIGKILLed participant about 20 s). One
-        #: reader, not a second one for the lease: Fast DDS addresses a writer's samples to its reader only when it
-        #: has one (else to every reader of this participant, about 3N of them; qos module docstring)
-        events: dict[str, SubscriptionEventCallbacks] = {}
-        watch_qos = command_watch_qos(self.mode == "lockstep", self.watch_lease_s)
+        own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
+               self.status_pub, self.markers_pub, self.rejections_pub, self.faults.pub]
+        if self.record:
+            from swarm_sim.recorder import TopicRecorder  # noqa: PLC0415 (only when recording)
+            os.makedirs(self.out_dir, exist_ok=True)
+            self.recorder = TopicRecorder(self, self.bag_dir, time_fn=self._sim_ns)
+            for pub in own:
+                self.recorder.add_published(pub)
+        #: each agent's cmd_vel writer (or its group's batch writer) offers a liveliness lease
+        #: (qos.AGENT_COMMAND_QOS); its one reader here requests it (the reader's lease is the one Fast DDS checks):
+        #: so the sim learns within about a second that an agent's process is gone or stopped (the graph keeps a
+        #: SIGKILLed participant about 20 s). One reader, not a second one for the lease: Fast DDS addresses a
+        #: writer's samples to its reader only when it has one (else to every reader of this participant, about 3N
+        #: of them; qos module docstring)
+        self.inputs = AgentInputs(self, self.n, self.batch_k, command_watch_qos(self.mode == "lockstep", self.watch_lease_s),
+                                  self.recorder, self._sim_ns, self._on_cmd, self._on_scan, self._on_liveliness,
+                                  self._on_incompatible_cmd_vel)
         for i in range(self.n):
-            subs.append((topics.cmd_vel_topic(i), "geometry_msgs/msg/TwistStamped", watch_qos,
-                         lambda _t, data, _ns, i=i: self._on_cmd(i, data)))
-            events[topics.cmd_vel_topic(i)] = SubscriptionEventCallbacks(
-                liveliness=functools.partial(self._on_liveliness, i),
-                incompatible_qos=functools.partial(self._on_incompatible_cmd_vel, i))
-            subs.append((topics.scan_topic(i), "sensor_msgs/msg/LaserScan", RECORD_SENSOR_QOS,
-                         lambda _t, data, _ns, i=i: self._on_scan(i, data)))
             if self.central_plans:
                 subs.append((topics.goal_topic(i), "swarm_msgs/msg/AgentGoal", RECORD_LATCHED_QOS,
                              lambda _t, data, _ns, i=i: self._on_agent_goal(i, data)))
@@ -406,21 +411,14 @@ class WorldSimNode(Node):
         for topic in (topics.GOALS, topics.REGION, topics.LOAD, topics.MASTER):
             self.admission.watch(topic, RECORD_LATCHED_QOS)
         self.admission.watch(topics.STEP_ACK, RECORD_RELIABLE_QOS)
-        own = [self.clock_pub, self.obstacles_pub, *self.odom_pubs, self.poses_pub, self.object_pub,
-               self.status_pub, self.markers_pub, self.rejections_pub, self.faults.pub]
-        if self.record:
-            from swarm_sim.recorder import TopicRecorder  # noqa: PLC0415 (only when recording)
-            os.makedirs(self.out_dir, exist_ok=True)
-            self.recorder = TopicRecorder(self, self.bag_dir, time_fn=self._sim_ns)
-            for pub in own:
-                self.recorder.add_published(pub)
+        if self.recorder is not None:
             for topic, typ, qos, hook in subs:
-                self.recorder.add(topic, typ, qos, on_message=hook, event_callbacks=events.get(topic))
+                self.recorder.add(topic, typ, qos, on_message=hook)
         else:
             from swarm_sim.recorder import get_message  # noqa: PLC0415
             for topic, typ, qos, hook in subs:
                 cb = (lambda data, h=hook, t=topic: h(t, data, self._sim_ns())) if hook else (lambda data: None)
-                self.create_subscription(get_message(typ), topic, cb, qos, raw=True, event_callbacks=events.get(topic))
+                self.create_subscription(get_message(typ), topic, cb, qos, raw=True)
         self._subs = {sub.topic_name: sub for sub in self.subscriptions}
 
     def _admitted(self, handler: Any) -> Any:
@@ -477,14 +475,14 @@ class WorldSimNode(Node):
         for i in range(self.n):
             if not full and i in self._agents_seen and i not in self._not_alive_since:
                 continue
-            if self._subs[topics.cmd_vel_topic(i)].get_publisher_count() < 1:
-                missing.append(f"{agent_name(i)} (no publisher on {topics.cmd_vel_topic(i)}"
+            if self.inputs.cmd_sub(i).get_publisher_count() < 1:
+                missing.append(f"{agent_name(i)} (no publisher on {self.inputs.cmd_topic(i)}"
                                f"{'; one offers incompatible QoS, see the error above' if i in self.incompatible_cmd_vel else ''})")
-            elif self._subs[topics.scan_topic(i)].get_publisher_count() < 1:
-                missing.append(f"{agent_name(i)} (no publisher on {topics.scan_topic(i)})")
+            elif self.inputs.scan_sub(i).get_publisher_count() < 1:
+                missing.append(f"{agent_name(i)} (no publisher on {self.inputs.scan_topic(i)})")
             elif i in self._not_alive_since and now - self._not_alive_since[i] < LIVELINESS_STALE_S:
                 # e.g. restarted by the launcher: the graph may still list the old one for a while
-                missing.append(f"{agent_name(i)} (its {topics.cmd_vel_topic(i)} writer lost its liveliness and has "
+                missing.append(f"{agent_name(i)} (its {self.inputs.cmd_topic(i)} writer lost its liveliness and has "
                                "not asserted it again)")
             else:
                 self._agents_seen.add(i)
@@ -1079,14 +1077,14 @@ class WorldSimNode(Node):
                 if quiet:
                     self._start_flaps[1] += 1
                 else:
-                    self.get_logger().info(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer is alive again")
+                    self.get_logger().info(f"{agent_name(i)}'s {self.inputs.cmd_topic(i)} writer is alive again")
         elif i not in self._not_alive_since:
             self._not_alive_since[i] = time.monotonic()
             self._not_alive_sim_ns[i] = int(self.world.step_index) * self.dt_ns
             if quiet:
                 self._start_flaps[0] += 1
             else:
-                self.get_logger().warning(f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer lost its liveliness "
+                self.get_logger().warning(f"{agent_name(i)}'s {self.inputs.cmd_topic(i)} writer lost its liveliness "
                                           f"(lease {self.watch_lease_s:g} s): its process is gone or stopped")
 
     def _on_incompatible_cmd_vel(self, i: int, status: Any) -> None:
@@ -1095,7 +1093,7 @@ class WorldSimNode(Node):
         policy = getattr(status.last_policy_kind, "name", str(status.last_policy_kind))
         self.incompatible_cmd_vel.add(i)
         self.get_logger().error(
-            f"a {topics.cmd_vel_topic(i)} writer offers QoS this sim cannot take (policy {policy}): its commands are "
+            f"a {self.inputs.cmd_topic(i)} writer offers QoS this sim cannot take (policy {policy}): its commands are "
             f"ignored. Fix: offer a reliable{'' if self.mode == 'lockstep' else ' or best-effort'} writer with automatic "
             f"liveliness and a lease of at most {self.watch_lease_s:g} s (swarm_ros.qos.AGENT_COMMAND_QOS; "
             "`ros2 topic pub` offers none)", throttle_duration_sec=5.0)
@@ -1134,7 +1132,7 @@ class WorldSimNode(Node):
         since = self._not_alive_since.pop(i)
         self._not_alive_sim_ns.pop(i, None)
         self.get_logger().warning(
-            f"{agent_name(i)}'s {topics.cmd_vel_topic(i)} writer counts as not alive since {time.monotonic() - since:.1f} "
+            f"{agent_name(i)}'s {self.inputs.cmd_topic(i)} writer counts as not alive since {time.monotonic() - since:.1f} "
             f"s, but {why}: taken as alive (Fast DDS missed reporting the recovery); its death will be seen when it "
             "leaves the graph")
 
@@ -1144,8 +1142,8 @@ class WorldSimNode(Node):
         agent is not frozen by an injected fault (nor just back from one), so its process is gone or stopped
         though the graph still lists it (Fast DDS asserts the liveliness from its own thread, so a busy Python
         side does not lose it). A loss its own later commands contradict is dropped (:meth:`_cmd_while_not_alive`)."""
-        topic = topics.cmd_vel_topic(i)
-        if self._subs[topic].get_publisher_count() == 0:
+        topic = self.inputs.cmd_topic(i)
+        if self.inputs.cmd_sub(i).get_publisher_count() == 0:
             return f"left the graph (no publisher on {topic})"
         since = self._not_alive_since.get(i)
         if since is None or now - since < self._liveliness_grace() or i in self.faults.health.frozen or \

@@ -1,0 +1,109 @@
+"""swarm_ros.batch: the AgentBatch wire form (against rclpy's serialiser), the groups, the batcher's rules."""
+
+from __future__ import annotations
+
+import array
+
+import pytest
+
+from ros_harness import Harness  # noqa: F401  (first: names the fix when the workspace is not built)
+
+from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from swarm_core.errors import ConfigError  # noqa: E402
+from swarm_msgs.msg import AgentBatch  # noqa: E402
+from swarm_ros.batch import (ENTRY_TYPES, StepBatcher, batch_groups, batch_topic, decode_batch,  # noqa: E402
+                             encode_batch)
+from swarm_ros.cdr import TwistStampedTemplate  # noqa: E402
+
+TPL = TwistStampedTemplate("world")
+
+
+def _entries(stamp_ns: int, ids: list[int]) -> list[bytes]:
+    return [TPL.serialize(stamp_ns, 0.1 * i, -0.2 * i) for i in ids]
+
+
+@pytest.mark.parametrize("kind", sorted(ENTRY_TYPES))
+@pytest.mark.parametrize("ids", [[], [7], [0, 1, 2], [10, 11, 12, 13, 14]])
+def test_encoded_batch_is_what_rclpy_reads_and_writes(kind, ids):
+    stamp_ns = 12_345_000_017
+    entries = _entries(stamp_ns, ids)
+    data = encode_batch(stamp_ns, kind, ids, entries)
+    msg = deserialize_message(data, AgentBatch)
+    assert (msg.stamp.sec, msg.stamp.nanosec) == (12, 345_000_017)
+    assert msg.topic == kind and msg.type == ENTRY_TYPES[kind] and list(msg.agent_ids) == ids
+    assert bytes(msg.data) == b"".join(entries)
+    assert list(msg.offsets) == [sum(len(e) for e in entries[:j]) for j in range(len(ids) + 1)]
+    # rclpy's bytes of the same message decode to the same entries (padding bytes may differ: Fast CDR leaves
+    # them uninitialised, so the two byte strings are not compared)
+    ours = serialize_message(msg)
+    assert len(ours) == len(data)
+    back = decode_batch(ours, 20)
+    assert back.stamp_ns == stamp_ns and back.kind == kind and back.entries == list(zip(ids, entries))
+
+
+def test_malformed_batches_are_refused_naming_what_is_wrong():
+    good = AgentBatch(topic="cmd_vel", type=ENTRY_TYPES["cmd_vel"], agent_ids=[1, 2], offsets=[0, 3, 5],
+                      data=array.array("B", b"abcde"))
+    assert decode_batch(serialize_message(good), 3).entries == [(1, b"abc"), (2, b"de")]
+    cases = {
+        "not a batched kind": AgentBatch(topic="odom", type="nav_msgs/msg/Odometry", agent_ids=[], offsets=[0]),
+        "do not cut": AgentBatch(topic="cmd_vel", type=ENTRY_TYPES["cmd_vel"], agent_ids=[1, 2], offsets=[0, 3],
+                                 data=array.array("B", b"abc")),
+        "is not in 0..2": AgentBatch(topic="cmd_vel", type=ENTRY_TYPES["cmd_vel"], agent_ids=[5], offsets=[0, 1],
+                                     data=array.array("B", b"a")),
+    }
+    for words, msg in cases.items():
+        with pytest.raises(ConfigError, match=words):
+            decode_batch(serialize_message(msg), 3)
+    with pytest.raises(ConfigError, match="malformed"):
+        decode_batch(serialize_message(good)[:30], 3)
+    with pytest.raises(ConfigError, match="malformed"):
+        decode_batch(b"\x01\x00\x00\x00" + serialize_message(good)[4:], 3)  # big-endian CDR
+
+
+def test_groups_are_the_launchers_runs_of_k_ids():
+    assert batch_groups(7, 3) == [[0, 1, 2], [3, 4, 5], [6]]
+    assert batch_groups(4, 4) == [[0, 1, 2, 3]]
+    assert batch_topic([3, 4, 5], "scan") == "/agent_group_3to5/scan"
+    with pytest.raises(ConfigError, match="agent_batch"):
+        batch_groups(4, 0)
+    with pytest.raises(ConfigError, match="is not batched"):
+        batch_topic([0], "odom")
+
+
+class _Pub:
+    def __init__(self) -> None:
+        self.sent: list[bytes] = []
+
+    def publish(self, data: bytes) -> None:
+        self.sent.append(data)
+
+
+class _Node:
+    def __init__(self) -> None:
+        self.pubs: dict[str, _Pub] = {}
+
+    def create_publisher(self, _type, topic, _qos) -> _Pub:
+        return self.pubs.setdefault(topic, _Pub())
+
+
+def test_batcher_writes_once_every_member_is_in_and_again_on_a_full_resend():
+    node = _Node()
+    b = StepBatcher(node, [4, 5, 6], {"cmd_vel": None, "scan": None}, AgentBatch)  # type: ignore[arg-type, dict-item]
+    sent = node.pubs["/agent_group_4to6/cmd_vel"].sent
+    e = _entries(100, [4, 5, 6])
+    b.put("cmd_vel", 6, 100, e[2])
+    b.put("cmd_vel", 4, 100, e[0])
+    assert sent == [] and b.missing("cmd_vel") == [5]
+    b.put("cmd_vel", 5, 100, e[1])
+    assert len(sent) == 1 and decode_batch(sent[0], 10).entries == list(zip([4, 5, 6], e))  # in id order
+    b.put("cmd_vel", 4, 50, e[0])  # an older step: ignored
+    assert b.missing("cmd_vel") == [4, 5, 6] and len(sent) == 1
+    for i, entry in zip([4, 5, 6], e):  # the same step again (re-sent while it stalls): written again once all are in
+        b.put("cmd_vel", i, 100, entry)
+    assert len(sent) == 2 and sent[1] == sent[0]
+    f = _entries(200, [4, 5, 6])
+    b.put("cmd_vel", 4, 200, f[0])
+    b.put("cmd_vel", 5, 300, f[1])  # a newer stamp before the older batch was complete: the older one is dropped
+    assert b.missing("cmd_vel") == [4, 6] and len(sent) == 2
+    assert b.written == {"cmd_vel": 2, "scan": 0} and node.pubs["/agent_group_4to6/scan"].sent == []
