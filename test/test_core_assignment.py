@@ -220,6 +220,93 @@ def test_every_matching_through_assign_goals(matching, seed):
     assert got == pytest.approx(best, rel=1e-12, abs=1e-9)
 
 
+def _same_assignment(a, b):
+    return (np.array_equal(a.goals, b.goals) and np.array_equal(a.goal_segments, b.goal_segments)
+            and a.chosen_segments == b.chosen_segments and a.segment_counts == b.segment_counts
+            and np.array_equal(a.centroids, b.centroids) and np.array_equal(a.in_footprint, b.in_footprint)
+            and a.matching == b.matching)
+
+
+def _counting_matchings(monkeypatch):
+    calls = []
+    real = assignment.optimal_matching
+
+    def counted(*args, **kwargs):
+        calls.append(args[2] if len(args) > 2 else kwargs["criterion"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(assignment, "optimal_matching", counted)
+    return calls
+
+
+@pytest.mark.parametrize("matching", MATCHING_RULES)
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_goal_assigner_is_assign_goals_at_every_centre_with_one_squared_matching(monkeypatch, matching, seed):
+    """:class:`assignment.GoalAssigner` at several circle centres (m, world frame) gives exactly
+    ``assign_goals(c, ..., footprint + c, ...)`` (goals, segments, counts, matching), for every rule; for
+    "squared" it matches once (Eq. T1: the optimum does not move with a translation of the goals), the
+    other rules match at every centre."""
+    n_agents = 60
+    rng = np.random.default_rng(seed)
+    c0 = rng.uniform(-50, 50, 2)
+    start = c0 + rng.uniform(-15, 15, (n_agents, 2))
+    centres = [c0] + [c0 + off for off in rng.uniform(-40, 40, (6, 2))] + [c0 + [1e-3, -2e-3], c0 + [-350.0, 275.5]]
+    fp = hexagon(5.5, rot=0.3)
+    calls = _counting_matchings(monkeypatch)
+    assigner = assignment.GoalAssigner(R_C, N_SUB, fp, n_agents, matching=matching, start_positions=start)
+    got = [assigner(c) for c in centres]
+    assert len(calls) == {"index": 0, "squared": 1}.get(matching, len(centres))
+    for c, a in zip(centres, got):
+        fresh = assignment.assign_goals(c, R_C, N_SUB, fp + c, n_agents, matching=matching, start_positions=start)
+        assert _same_assignment(a, fresh), c
+
+
+def test_goal_assigner_matches_anew_where_the_goal_set_is_not_the_translate(monkeypatch):
+    """A footprint edge through centroids (a triangle on three of them): the strict inside test flips
+    along it from one centre to another with round-off, so the goal rows differ and that centre gets
+    its own matching; the result is still exactly ``assign_goals``'s."""
+    from swarm_core.packing import local_triangle_centroids
+
+    n, n_agents = 20, 30
+    local = local_triangle_centroids(R_C, n)
+
+    def row(q1, q2):  # triangle a of sub-square (q1, q2)
+        return 2 * ((q1 - 1) * n + (q2 - 1))
+
+    fp = local[[row(3, 3), row(18, 18), row(3, 18)]]  # its hypotenuse runs along centroids
+    rng = np.random.default_rng(0)
+    start = rng.uniform(-15, 15, (n_agents, 2))
+    centres = [np.zeros(2)] + list(rng.uniform(-300, 300, (20, 2)))
+    calls = _counting_matchings(monkeypatch)
+    assigner = assignment.GoalAssigner(R_C, n, fp, n_agents, matching="squared", start_positions=start)
+    got = [assigner(c) for c in centres]
+    assert 1 < len(calls) < len(centres)  # some centres reused the first matching, some did not
+    for c, a in zip(centres, got):
+        fresh = assignment.assign_goals(c, R_C, n, fp + c, n_agents, matching="squared", start_positions=start)
+        assert _same_assignment(a, fresh), c
+
+
+def test_only_the_squared_optimum_survives_a_translation_of_the_goals():
+    """Why :class:`assignment.GoalAssigner` reuses only "squared": moving every goal by one offset keeps the
+    min-sum-of-squares permutation optimal (Eq. T1), not the min-sum or min-max of distances."""
+    n_agents = 60
+    rng = np.random.default_rng(3)
+    start = rng.uniform(-15, 15, (n_agents, 2))
+    c0 = np.zeros(2)
+    goals0 = assignment.assign_goals(c0, R_C, N_SUB, hexagon(5.5), n_agents).goals  # Eq. 11-12 order
+    worse = {"total": 0, "bottleneck": 0}
+    for off in rng.uniform(-40, 40, (6, 2)):
+        goals = goals0 + off
+        perm = assignment.optimal_matching(start, goals, "squared")
+        assert np.array_equal(perm, assignment.optimal_matching(start, goals0, "squared"))
+        for rule, k in (("total", 0), ("bottleneck", 1)):
+            kept = assignment.matching_cost(start, goals[assignment.optimal_matching(start, goals0, rule)])[k]
+            best = assignment.matching_cost(start, goals[assignment.optimal_matching(start, goals, rule)])[k]
+            assert best <= kept + 1e-9
+            worse[rule] += kept > best + 1e-9
+    assert worse["total"] > 0 and worse["bottleneck"] > 0
+
+
 def test_squared_matching_keeps_forming_paths_apart():
     """CAPT: straight, synchronised paths of the squared matching never come closer than the
     smaller of the start and goal spacings / sqrt(2) (Turpin et al. 2014); index order may collide."""

@@ -25,7 +25,8 @@
   of Turpin et al. (2014): with synchronised straight-line motion (``phase1_sync``) the agents'
   paths keep apart by at least the goal/start spacing / sqrt(2), so no two agents meet while
   forming (the paper's index order lets a late agent drive through an agent already seated on a
-  neighbouring goal).
+  neighbouring goal). The ``"squared"`` optimum does not change when every goal moves by one offset,
+  so :class:`GoalAssigner` matches once for the many circle centres a re-plan tries (its Eq. T1).
 * Standing robots (a Phase 1 re-plan after agent loss, :func:`swarm_core.mission_faults.plan_replan`):
   the agents declared lost stand where they stopped and take no part in the assignment, so CAPT's
   guarantee, which holds between agents that all move under one assignment, says nothing about them,
@@ -131,6 +132,39 @@ def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.nda
     the object than the agents it must take, and for unknown rules or missing start positions;
     :class:`~swarm_core.errors.NoClearPaths` when no matching keeps the paths clear of ``standing``.
     """
+    layout, perm = _assign(center, r_c, n, footprint_world, n_agents, segment_pair, matching, start_positions,
+                           standing, clearance)
+    return layout.assignment(perm, matching)
+
+
+@dataclasses.dataclass(frozen=True)
+class _Layout:
+    """Eqs. 9-12 at one circle centre before any matching (:func:`_goal_layout`), world frame, m."""
+
+    centroids: np.ndarray  # (2 n^2, 2) all triangle centroids (Eq. 9)
+    inside: np.ndarray  # (2 n^2,) bool, centroid strictly inside the footprint
+    counts: SegmentCounts  # Delta_1..Delta_4 (Eq. 10)
+    pair: SegmentPair  # (first, second): first supplies ceil(N/2) goals
+    rows: np.ndarray  # (N,) int: centroid row of goal k in the Eq. 11-12 order (agent k's under "index")
+    segments: np.ndarray  # (N,) int 1..4, segment of goal k
+
+    def goals(self) -> np.ndarray:
+        """``(N, 2)`` m, the goals in the Eq. 11-12 order."""
+        result: np.ndarray = self.centroids[self.rows]
+        return result
+
+    def assignment(self, perm: np.ndarray | None, matching: str) -> Assignment:
+        """Agent i takes goal ``perm[i]`` (``(N,)`` int; None: goal i, the paper's order)."""
+        rows, segments = (self.rows, self.segments) if perm is None else (self.rows[perm], self.segments[perm])
+        return Assignment(goals=self.centroids[rows], goal_segments=segments, chosen_segments=self.pair,
+                          segment_counts=self.counts, centroids=self.centroids, in_footprint=self.inside,
+                          matching=matching)
+
+
+def _assign(center: np.ndarray, r_c: float, n: int, footprint_world: np.ndarray, n_agents: int, segment_pair: str,
+            matching: str, start_positions: np.ndarray | None, standing: np.ndarray | None,
+            clearance: float | None) -> tuple[_Layout, np.ndarray | None]:
+    """:func:`assign_goals` as its layout and matching permutation (None for ``"index"``)."""
     c = _center(center)
     if int(n_agents) != n_agents or n_agents < 1:
         raise ConfigError("n_agents", f"must be a whole number >= 1, got {n_agents}", "use at least one agent")
@@ -140,6 +174,28 @@ def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.nda
     if matching != "index" and start_positions is None:
         raise ConfigError("matching", f"'{matching}' matching needs the agents' start positions",
                           "pass start_positions, or use matching 'index'")
+    layout = _goal_layout(c, r_c, n, footprint_world, n_agents, segment_pair)
+    if matching == "index":
+        return layout, None
+    assert start_positions is not None  # refused above with a ConfigError
+    start = as_points(start_positions, "start_positions")
+    if start.shape[0] != n_agents:
+        raise ConfigError("start_positions", f"expected {n_agents} start positions, got {start.shape[0]}",
+                          "pass one [x, y] row per agent")
+    goals = layout.goals()
+    blocked = None
+    if standing is not None and as_points(standing, "standing").shape[0]:
+        gap = centroid_spacing(r_c, n) if clearance is None else float(clearance)
+        if not (math.isfinite(gap) and gap >= 0.0):
+            raise ConfigError("clearance", f"must be a finite distance >= 0 m, got {clearance}",
+                              "pass the clearance from standing robots in metres, or None for 2 r_c / (3 n)")
+        blocked = blocked_paths(start, goals, standing, gap)
+    return layout, optimal_matching(start, goals, matching, blocked=blocked)
+
+
+def _goal_layout(c: np.ndarray, r_c: float, n: int, footprint_world: np.ndarray, n_agents: int,
+                 segment_pair: str) -> _Layout:
+    """Eqs. 9-12 for ``n_agents`` (int >= 1) in the circle ``(c, r_c)``, ``c`` ``(2,)`` m (checked by the caller)."""
     poly = as_polygon(footprint_world, "footprint")
     local = local_triangle_centroids(r_c, n)
     centroids = c + local
@@ -165,27 +221,67 @@ def assign_goals(center: np.ndarray, r_c: float, n: int, footprint_world: np.nda
         order = avail[farthest_first_order(local[avail])][:k]
         goal_idx.append(order)
         goal_seg.append(np.full(k, s, dtype=np.int64))
-    gi = np.concatenate(goal_idx)
-    goals = centroids[gi]
-    goal_segments = np.concatenate(goal_seg)
-    if matching != "index":
-        assert start_positions is not None  # refused above with a ConfigError
-        start = as_points(start_positions, "start_positions")
-        if start.shape[0] != n_agents:
-            raise ConfigError("start_positions", f"expected {n_agents} start positions, got {start.shape[0]}",
-                              "pass one [x, y] row per agent")
-        blocked = None
-        if standing is not None and as_points(standing, "standing").shape[0]:
-            gap = centroid_spacing(r_c, n) if clearance is None else float(clearance)
-            if not (math.isfinite(gap) and gap >= 0.0):
-                raise ConfigError("clearance", f"must be a finite distance >= 0 m, got {clearance}",
-                                  "pass the clearance from standing robots in metres, or None for 2 r_c / (3 n)")
-            blocked = blocked_paths(start, goals, standing, gap)
-        perm = optimal_matching(start, goals, matching, blocked=blocked)
-        goals = goals[perm]
-        goal_segments = goal_segments[perm]
-    return Assignment(goals=goals, goal_segments=goal_segments, chosen_segments=(first, second),
-                      segment_counts=counts, centroids=centroids, in_footprint=inside, matching=matching)
+    return _Layout(centroids=centroids, inside=inside, counts=counts, pair=(first, second),
+                   rows=np.concatenate(goal_idx), segments=np.concatenate(goal_seg))
+
+
+class GoalAssigner:
+    """:func:`assign_goals` for one swarm and one object at many circle centres: the tries of a re-plan
+    around standing robots (:meth:`~swarm_core.roles.CentralPlanner._clear_of`), with one matching for
+    ``"squared"`` instead of one per centre (a Hungarian matching of N x N each: about 0.6 s at N = 1000).
+
+    ``footprint_local`` ``(K, 2)`` m: the object's polygon relative to ``O_c``; at centre ``c`` it is placed
+    at ``footprint_local + c``, as :meth:`~swarm_core.roles.CentralPlanner.plan` places it.
+    ``start_positions`` ``(N, 2)`` m, world frame, the same for every centre; the other arguments as for
+    :func:`assign_goals` (no ``standing``: a blocked pair is not blocked after a translation).
+    ``assigner(c)`` with ``c`` ``(2,)`` m returns ``assign_goals(c, r_c, n, footprint_local + c, ...)``.
+
+    Why one matching serves every centre: Eqs. 9-12 work on the centroid offsets from ``O_c`` (the
+    packing, the segments, Delta, the pair and the farthest-first order), so at centre ``c`` the goals
+    ``g_k(c) = c + o_k`` are those at the first centre ``c0`` moved by ``t = c - c0`` whenever the same
+    centroid rows come out in the same order (checked: the strict footprint test may flip a centroid
+    that lies on the boundary up to round-off, and that centre then gets its own matching). For any
+    perfect matching sigma (agent i takes goal sigma(i); starts ``s_i``)
+
+        sum_i ||s_i - g_sigma(i)(c0) - t||^2
+            = sum_i ||s_i - g_sigma(i)(c0)||^2 - 2 t . (sum_i s_i - sum_k g_k(c0)) + N ||t||^2,   (T1)
+
+    and the last two terms of (T1) do not depend on sigma: the permutation with the least sum of squares
+    at ``c0`` has the least at every ``c``. The goals are computed at ``c`` as :func:`assign_goals`
+    computes them (``c + o_k``, not the ``c0`` goals plus ``t``), so a call returns :func:`assign_goals`'s
+    result bit for bit unless ``linear_sum_assignment`` would break a tie (sums of squares equal up to
+    round-off) the other way at ``c``; both are then optimal. ``"index"`` has no matching to save;
+    ``"total"`` (sum of distances) and ``"bottleneck"`` (largest distance) are not invariant under a
+    translation of the goals, so they match at every centre, as :func:`assign_goals` does.
+    """
+
+    def __init__(self, r_c: float, n: int, footprint_local: np.ndarray, n_agents: int,
+                 segment_pair: str = "opposite_max_min", matching: str = "index",
+                 start_positions: np.ndarray | None = None) -> None:
+        self.r_c = r_c
+        self.n = n
+        self.footprint_local = np.asarray(footprint_local, dtype=np.float64)
+        self.n_agents = n_agents
+        self.segment_pair = segment_pair
+        self.matching = matching
+        self.start_positions = start_positions
+        self._first: tuple[np.ndarray, np.ndarray] | None = None  # (layout rows, permutation) of "squared"
+
+    def __call__(self, center: np.ndarray) -> Assignment:
+        """The assignment at centre ``center`` ``(2,)`` m, world frame (errors as :func:`assign_goals`)."""
+        c = _center(center)
+        if self._first is not None:  # checked on the first call: n_agents, matching "squared", start positions
+            layout = _goal_layout(c, self.r_c, self.n, self.footprint_local + c, int(self.n_agents),
+                                  self.segment_pair)
+            rows, perm = self._first
+            if np.array_equal(layout.rows, rows):
+                return layout.assignment(perm, self.matching)
+        layout, got = _assign(c, self.r_c, self.n, self.footprint_local + c, self.n_agents, self.segment_pair,
+                              self.matching, self.start_positions, None, None)
+        if self.matching == "squared" and self._first is None:
+            assert got is not None  # an optimal matching always has a permutation
+            self._first = (layout.rows, got)
+        return layout.assignment(got, self.matching)
 
 
 def _squared_distance_matrix(start: np.ndarray, goals: np.ndarray) -> np.ndarray:

@@ -22,8 +22,8 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from swarm_core.assignment import (CLEARANCE_TOL, Assignment, assign_goals, capt_bound, paths_blocked,
-                                   synchronised_separation)
+from swarm_core.assignment import (CLEARANCE_TOL, Assignment, GoalAssigner, assign_goals, capt_bound,
+                                   paths_blocked, synchronised_separation)
 from swarm_core.circle_fit import CircleFitter
 from swarm_core.dynamics import eq1_velocity, eq1_velocity_views, integrate, saturate
 from swarm_core.errors import ConfigError, NoClearPaths, NoFreeCircle
@@ -42,7 +42,9 @@ __all__ = ["CentralPlanner", "AgentBrain", "MasterPlanner", "WorldModel", "batch
 
 
 #: A re-plan around standing robots tries at most this many free ring centres besides the fitter's own
-#: (:meth:`CentralPlanner.plan`): each try is one goal assignment (Hungarian, about 10 ms at N = 300).
+#: (:meth:`CentralPlanner.plan`): each try is one goal assignment; with ``"squared"`` the tries share the
+#: first one's matching (:class:`~swarm_core.assignment.GoalAssigner`); with ``"total"`` and
+#: ``"bottleneck"`` each try matches anew (Hungarian, about 10 ms at N = 300, 0.6 s at N = 1000).
 CLEAR_TRIES = 48
 
 
@@ -102,15 +104,13 @@ class CentralPlanner:
         clear pairs in ``center`` (:func:`~swarm_core.assignment.assign_goals` with ``standing``), taken
         only if no two agents come closer on their synchronised paths than CAPT's bound
         (:func:`~swarm_core.assignment.synchronised_separation` >= :func:`~swarm_core.assignment.capt_bound`).
-        Else :class:`~swarm_core.errors.NoClearPaths`."""
+        Else :class:`~swarm_core.errors.NoClearPaths`. The plain assignments come from one
+        :class:`~swarm_core.assignment.GoalAssigner` (with ``"squared"`` one matching for every circle)."""
         p = self.params
         gap = self.standing_clearance()
         fp = self.scenario.footprint_local
-
-        def plain(c: np.ndarray) -> Assignment:
-            return assign_goals(c, p.r_c, p.n, fp + c, pos.shape[0], segment_pair=p.segment_pair,
-                                matching=p.matching, start_positions=pos)
-
+        plain = GoalAssigner(p.r_c, p.n, fp, pos.shape[0], segment_pair=p.segment_pair, matching=p.matching,
+                             start_positions=pos)
         first = plain(center)
         if not paths_blocked(pos, first.goals, still, gap).any():
             return center, first
