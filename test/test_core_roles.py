@@ -224,3 +224,32 @@ def test_batch_on_region_equals_on_region(scen):
     for b1, b2 in zip(one, many):
         assert np.array_equal(b1.goal, b2.goal) and b1.region_seq == b2.region_seq  # one formula: exact
         assert b1.speed_limit == b2.speed_limit
+
+
+@pytest.mark.parametrize("n", [10, 300, 1000])
+def test_group_commands_equal_each_members_own_command_bit_for_bit(n):
+    """An agent group computes its members' Eq. 1 in one call (swarm_agent.agent_group); the numbers must be the
+    ones each member's own AgentBrain.command gives, bit for bit (the ROS run agrees with the headless one to 1e-9
+    only if nothing moves). Rows of a large swarm would take the k-d tree without ``dense``: that must not happen."""
+    import copy
+
+    from swarm_core.roles import group_commands
+    from swarm_core.sensing import RangeSensor
+
+    s = load_scenario("open_field", n_agents=n, seed=1, check_path=False)
+    p = s.params
+    rng = np.random.default_rng(n)
+    pos = np.asarray(s.starts, dtype=np.float64) + rng.normal(0.0, 0.02, (n, 2))
+    brains = [AgentBrain(i, p) for i in range(n)]
+    for b in brains[1:]:  # brain 0 has no goal: it commands zero
+        b.set_goal(pos[b.agent_id] + rng.normal(0.0, 1.0, 2), center=pos.mean(axis=0))  # a pending sync limit
+    members = list(range(0, n, max(1, n // 100)))[:100]
+    alone = copy.deepcopy(brains)
+    want = np.array([alone[i].command(pos) for i in members])
+    got = group_commands([brains[i] for i in members], pos)
+    assert np.array_equal(got, want)
+    assert [brains[i].speed_limit for i in members] == [alone[i].speed_limit for i in members]
+    # ... and the scans of all members at once equal each member's own (noise-free sensing)
+    sensor = RangeSensor(list(s.obstacles), s.bounds, p.sensor_range, p.m, 0.0, 1)
+    each = np.array([sensor.scan(pos[i:i + 1], p.beta)[0] for i in members])
+    assert np.array_equal(sensor.scan(pos[members], p.beta), each)

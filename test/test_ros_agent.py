@@ -283,6 +283,7 @@ def test_batched_agent_group_writes_one_sample_per_kind_and_step():
                 assert convert.stamp_to_ns(scan.header.stamp) == world.stamp_ns(k)
                 assert scan.header.frame_id == topics.base_link_frame(i)
         assert group.batcher is not None and group.batcher.written == {"cmd_vel": 3, "scan": 3}
+        assert group.joint_steps == 3  # one scan simulation and one Eq. 1 for the three members, each step
     finally:
         h.close()
 

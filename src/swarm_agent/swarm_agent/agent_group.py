@@ -34,17 +34,19 @@ support simulated sensing only.
 from __future__ import annotations
 
 import sys
-from typing import Any
+from typing import Any, Callable
 
 import rclpy
 from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from swarm_core.errors import ConfigError
+from swarm_core.roles import group_commands
 from swarm_msgs.msg import AgentBatch, MissionStatus
 
 from swarm_agent.agent_node import AgentNode, decode_pose_sample
 from swarm_ros import startup_gate, topics
+from swarm_ros.convert import stamp_to_ns
 from swarm_ros.batch import StepBatcher, batch_groups, declare_batch
 from swarm_ros.node_common import declare_mission, default_sim_time, run_node_main
 from swarm_ros.pose_clock import PoseClock
@@ -92,6 +94,12 @@ class AgentGroupNode(Node):
                                                                          self.batch_k), NO_TYPE_SERVICE]))
         self.n_agents = self.members[0].n_agents
         self.lockstep = self.members[0].lockstep
+        #: steps taken for several members at once (one scan simulation and one Eq. 1 for all, _step_together)
+        self.joint_steps = 0
+        self._stepping = False
+        if self.batcher is not None:  # the plain lockstep step (batches exclude timed plans and decentralized)
+            for m in self.members:
+                m.step_hook = self._step_members
         #: samples taken by the shared subscriptions (each handed to every member)
         self.samples = {topics.POSES: 0, topics.STATUS: 0}
         self._poses_sub = self.create_subscription(PoseArray, topics.POSES, self._on_poses,
@@ -127,6 +135,9 @@ class AgentGroupNode(Node):
         return True
 
     def _on_poses(self, data: bytes) -> None:
+        self._feed(lambda: self._take_poses(data))
+
+    def _take_poses(self, data: bytes) -> None:
         if not self._put_poses(data):
             return
         if not self.lockstep:
@@ -141,8 +152,61 @@ class AgentGroupNode(Node):
 
     def _on_status(self, msg: MissionStatus) -> None:
         self.samples[topics.STATUS] += 1
+        self._feed(lambda: self._give_status(msg))
+
+    def _give_status(self, msg: MissionStatus) -> None:
         for m in self.members:
             m.feed_status(msg)
+
+    def _feed(self, feed: Callable[[], None]) -> None:
+        """Hand a shared sample to every member; with joint steps the members' step hooks wait meanwhile (one
+        look at who is ready afterwards, not one per member)."""
+        if self.batcher is None:
+            feed()
+            return
+        self._stepping = True
+        try:
+            feed()
+        finally:
+            self._stepping = False
+        self._step_members()
+
+    def _step_members(self) -> None:
+        """Lockstep with batches: take every member's ready step, members of one stamp together (a member's
+        callback calls this instead of stepping alone, :attr:`AgentNode.step_hook`). Re-entered from inside a step
+        (a member's master or claim), it returns: the loop here looks again until no member is ready."""
+        if self._stepping:
+            return
+        self._stepping = True
+        try:
+            while ready := [(m, r) for m in self.members if (r := m.step_ready()) is not None]:
+                by_stamp: dict[int, list[tuple[AgentNode, int, MissionStatus]]] = {}
+                for m, (step, status) in ready:
+                    by_stamp.setdefault(stamp_to_ns(status.header.stamp), []).append((m, step, status))
+                for stamp_ns, items in sorted(by_stamp.items()):
+                    self._step_together(stamp_ns, items)
+        finally:
+            self._stepping = False
+
+    def _step_together(self, stamp_ns: int, items: list[tuple[AgentNode, int, MissionStatus]]) -> None:
+        """Step ``items`` (member, step, status) of the pose sample stamped ``stamp_ns`` (ns): each member brings
+        its brain up to its plans, then one scan simulation (noise-free sensing: the members' sensors are the same
+        map) and one Eq. 1 (:func:`swarm_core.roles.group_commands`) serve them all, with the numbers each would
+        have computed alone; then each finishes its step in id order."""
+        for m, step, status in items:
+            m.begin_step(step, status)
+        members = [m for m, _, _ in items]
+        positions = members[0].poses_at(stamp_ns)
+        ids = [m.agent_id for m in members]
+        params = members[0].params
+        sensor = members[0].sensor
+        ranges = None
+        if sensor is not None and params.sensor_noise_std == 0.0:
+            ranges = sensor.scan(positions[ids], params.beta)
+        v = group_commands([m.brain for m in members], positions)
+        for j, (m, step, status) in enumerate(items):
+            m.finish_step(step, status, stamp_ns, positions, None if ranges is None else ranges[j], v[j])
+        self.joint_steps += len(items) > 1
 
     @property
     def exit_code(self) -> int:

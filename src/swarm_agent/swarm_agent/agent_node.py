@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 import rclpy
@@ -259,6 +259,9 @@ class AgentNode(Node):
                               "process that " + ("was given no batcher" if self.batch_k else "batches"),
                               "agent_batch is set for agent_group processes only (the launcher does it)")
         self._batch = batcher
+        #: set by an agent group (lockstep): called instead of stepping this agent alone (the group steps all ready
+        #: members together)
+        self.step_hook: Callable[[], None] | None = None
         self._scan_pub: Any = None
         if batcher is not None:
             self._scan_pub, self._cmd_pub = batcher.publishers["scan"], batcher.publishers["cmd_vel"]
@@ -561,13 +564,15 @@ class AgentNode(Node):
         designation = self._designations.get(self._applied_term)
         return planner_in_charge(self._applied_term, int(designation.master_id) if designation is not None else -1)
 
-    def _sense(self, positions: np.ndarray, stamp_ns: int) -> "LaserScan | ScanData | None":
+    def _sense(self, positions: np.ndarray, stamp_ns: int, ranges: np.ndarray | None = None) -> "LaserScan | ScanData | None":
         """This step's scan: simulated (Eqs. 2-5; as :class:`~swarm_ros.convert.ScanData`, sent as the bytes of its
-        LaserScan) or the lidar's (the LaserScan received); published on /robot_<i>/scan."""
+        LaserScan; ``ranges`` ``(m,)`` m when its group simulated it already) or the lidar's (the LaserScan
+        received); published on /robot_<i>/scan."""
         scan: LaserScan | ScanData
         if self.sensing_source == "simulated":
             assert self._sensor is not None  # steps start once the obstacle map has built it
-            ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
+            if ranges is None:
+                ranges = self._sensor.scan(positions[self.agent_id:self.agent_id + 1], self.params.beta)[0]
             scan = convert.ranges_to_scan_data(ranges, stamp_ns, self.agent_id, self.params.beta,
                                                self.params.sensor_range)
         else:
@@ -706,15 +711,20 @@ class AgentNode(Node):
     def _try_step(self) -> None:
         if not self.lockstep:
             return
-        while True:
-            pending = [k for k in self._statuses if k > self.last_step]
-            if not pending:
-                return
-            step = min(pending)
-            status = self._statuses[step]
-            if not self._ready(status):
-                return
-            self._do_step(step, status)
+        if self.step_hook is not None:  # an agent group steps its members together (AgentGroupNode)
+            self.step_hook()
+            return
+        while (ready := self.step_ready()) is not None:
+            self._do_step(*ready)
+
+    def step_ready(self) -> tuple[int, MissionStatus] | None:
+        """Lockstep: the next step this agent can take now and its status (poses, plans and gate are in), else None."""
+        pending = [k for k in self._statuses if k > self.last_step]
+        if not pending:
+            return None
+        step = min(pending)
+        status = self._statuses[step]
+        return (step, status) if self._ready(status) else None
 
     def _do_step(self, step: int, status: MissionStatus) -> None:
         if self.timed:
@@ -725,12 +735,39 @@ class AgentNode(Node):
         if self.decentral is not None:
             self._do_step_decentral(step, status, stamp_ns, positions)
             return
+        self.begin_step(step, status)
+        self.finish_step(step, status, stamp_ns, positions)
+
+    def poses_at(self, stamp_ns: int) -> np.ndarray:
+        """The ``(N, 2)`` positions (m, world) of the pose sample stamped ``stamp_ns`` (ns), as held (read-only when
+        shared by a group)."""
+        result: np.ndarray = self._poses[stamp_ns]
+        return result
+
+    @property
+    def sensor(self) -> RangeSensor | None:
+        """The simulated range sensor (None before the obstacle map arrived, or with a real lidar)."""
+        return self._sensor
+
+    def begin_step(self, step: int, status: MissionStatus) -> None:
+        """Lockstep step ``step`` (a ready one, :meth:`step_ready`), first part: bring the brain up to the plans in
+        force (the central node's goal of the step, or the goals, region and designation the status names)."""
         if self.central_plans:
             self._take_own_goal(status)
         else:
             self._apply_plans(int(status.goals_seq), int(status.region_seq), int(status.master_term), step)
-        scan = self._sense(positions, stamp_ns)
-        self._command(positions, stamp_ns)
+
+    def finish_step(self, step: int, status: MissionStatus, stamp_ns: int, positions: np.ndarray,
+                    ranges: np.ndarray | None = None, v: np.ndarray | None = None) -> None:
+        """Lockstep step ``step`` after :meth:`begin_step`: sense, command (Eq. 1), book-keeping, the master's step
+        and a claim. ``ranges`` ``(m,)`` m and ``v`` ``(2,)`` m/s: this agent's scan and command as its group computed
+        them for all members at once (the same numbers, :func:`swarm_core.roles.group_commands`); None: computed
+        here."""
+        scan = self._sense(positions, stamp_ns, ranges)
+        if v is None:
+            self._command(positions, stamp_ns)
+        else:
+            self._publish_command(stamp_ns, v, None)  # lockstep: no command trajectory
         self._step_done(step, scan)
         if self.master is not None and self.master.active:
             mode = self._region_in_force.mode if self._region_in_force is not None else None

@@ -110,13 +110,16 @@ def _repulsion_tree(pos: np.ndarray, r_s: float, form: str, cutoff: float) -> np
 
 
 def eq1_velocity(positions: np.ndarray, goals: np.ndarray, params: Params,
-                 rows: np.ndarray | Sequence[int] | None = None) -> np.ndarray:
+                 rows: np.ndarray | Sequence[int] | None = None, dense: bool = False) -> np.ndarray:
     """Eq. 1 velocity command (m/s, world frame), saturated at ``params.v_max``.
 
     ``positions`` ``(N, 2)`` m, row = agent id. Without ``rows``: ``goals`` is ``(N, 2)`` and the
     result ``(N, 2)``. With ``rows`` (agent ids): only those agents are computed (against all
     neighbours); ``goals`` is then ``(len(rows), 2)`` in the order of ``rows`` or, when it has N rows
-    and ``len(rows) != N``, the full goal table indexed by agent id.
+    and ``len(rows) != N``, the full goal table indexed by agent id. ``dense`` (with ``rows``): every
+    row's repulsion is the dense sum over all N agents, the one a one-row call takes, so each row equals
+    that call's result bit for bit (an agent group's members, :func:`swarm_core.roles.group_commands`);
+    else many rows of a large swarm use the k-d tree (the same terms, summed in another order).
     """
     pos = as_points(positions, "positions")
     g = as_points(goals, "goals")
@@ -145,7 +148,7 @@ def eq1_velocity(positions: np.ndarray, goals: np.ndarray, params: Params,
                 rep = _repulsion_dense(pos, None, params.r_s, params.repulsion, cutoff)
             else:
                 rep = _repulsion_tree(pos, params.r_s, params.repulsion, cutoff)
-        elif sel.size * n <= 64 * _DENSE_MAX or sel.size <= 8:
+        elif dense or sel.size * n <= 64 * _DENSE_MAX or sel.size <= 8:
             rep = _repulsion_dense(pos, sel, params.r_s, params.repulsion, cutoff)
         else:
             rep = _repulsion_tree(pos, params.r_s, params.repulsion, cutoff)[sel]

@@ -38,6 +38,7 @@ from swarm_core.sensing import RangeSensor, scan_points
 from swarm_core.vocabulary import MissionPhase, Phase1Plan, RegionResult, segment_counts_of
 
 __all__ = ["CentralPlanner", "AgentBrain", "MasterPlanner", "WorldModel", "batch_commands", "batch_on_region",
+           "group_commands",
            "NoFreeCircle"]
 
 
@@ -332,6 +333,24 @@ def batch_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.nd
     goals = np.array([brains[int(i)].goal for i in rows])
     out = np.zeros_like(pos)
     out[rows] = _limit_rows(eq1_velocity(pos, goals, fast, rows=rows), limits[rows])
+    return out
+
+
+def group_commands(brains: Sequence[AgentBrain], positions: np.ndarray) -> np.ndarray:
+    """``brains[j].command(positions)`` for every brain of one swarm at once (any agent ids), ``(len(brains), 2)``
+    m/s, row j for ``brains[j]``: one vectorised Eq. 1 for an agent group's members (``swarm_agent.agent_group``),
+    equal to the members' own calls bit for bit (each row's repulsion is the dense sum a one-row call takes,
+    ``eq1_velocity(..., dense=True)``; a pending synchronised limit is settled first, as there)."""
+    pos = np.asarray(positions, dtype=np.float64)
+    out = np.zeros((len(brains), 2))
+    act = [j for j, b in enumerate(brains) if b.goal is not None]
+    if not act:
+        return out
+    for j in act:
+        brains[j].settle_limit(pos)
+    goals = np.array([brains[j].goal for j in act])
+    u = eq1_velocity(pos, goals, _unsaturated(brains[0].params), rows=[brains[j].agent_id for j in act], dense=True)
+    out[act] = _limit_rows(u, np.array([brains[j].speed_limit for j in act]))
     return out
 
 
