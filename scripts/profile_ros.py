@@ -2,7 +2,7 @@
 """Where the lockstep step time goes: sample the sim, the central node and one agent process with py-spy.
 
     scripts/profile_ros.py [--agents 10] [--per-process 1] [--scenario narrow_corners] [--warmup 12]
-                           [--duration 10] [--py-spy PATH] [--out DIR]
+                           [--duration 10] [--discovery simple|server] [--py-spy PATH] [--out DIR]
 
 Runs ``scripts/launch_swarm.py`` in lockstep (``--rate 0``), waits until world_sim starts the clock
 (its log says "starting the clock") plus ``--warmup`` wall seconds, then samples ``world_sim``,
@@ -34,6 +34,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 from benchmark_ros import process_kind  # noqa: E402 - one place that tells the node processes apart
+from benchmark_discovery import launcher_config  # noqa: E402 - the same 600 s discovery timeout
 LAUNCHER = ROOT / "scripts" / "launch_swarm.py"
 #: py-spy's sampling rate (Hz).
 RATE = 100
@@ -98,6 +99,8 @@ def main() -> int:
     ap.add_argument("--warmup", type=float, default=3.0, help="wall s after the clock starts")
     ap.add_argument("--duration", type=float, default=10.0, help="wall s of sampling")
     ap.add_argument("--top", type=int, default=12)
+    ap.add_argument("--discovery", choices=("simple", "server"), default="simple",
+                    help="DDS discovery (launcher --discovery); runs of N >= 300 also get a 600 s discovery timeout")
     ap.add_argument("--py-spy", default="py-spy")
     ap.add_argument("--out", help="keep the run and the raw profiles here (default: a temporary directory)")
     args = ap.parse_args()
@@ -110,7 +113,9 @@ def main() -> int:
     base.mkdir(parents=True, exist_ok=True)
     cmd = [sys.executable, str(LAUNCHER), "--no-progress", "--scenario", args.scenario, "--agents", str(args.agents),
            "--seed", str(args.seed), "--rate", "0", "--agents-per-process", str(args.per_process), "--out",
-           str(base / "run")]
+           str(base / "run"), "--discovery", args.discovery]
+    if args.agents >= 300:  # a large swarm's start-up is profiled after it, not cut by the 60 s default timeout
+        cmd += ["--config", str(launcher_config(base))]
     print(f"profile_ros: N = {args.agents}, {args.per_process} agent(s)/process, {args.scenario}; load "
           f"{os.getloadavg()[0]:.2f}; output in {base}", flush=True)
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=open(base / "launcher_stderr.txt", "w"),

@@ -128,7 +128,9 @@ def test_phase1_plan_round_trip(scenario):
     shuffled = GoalAssignment(agent_ids=list(reversed(msg.agent_ids)), goals=list(reversed(msg.goals)),
                               goal_segments=list(reversed(msg.goal_segments)), center=msg.center,
                               segment_counts=msg.segment_counts)
-    np.testing.assert_array_equal(convert.goal_msg_to_plan(shuffled, scenario.n_agents).goals, plan.goals)
+    back = convert.goal_msg_to_plan(shuffled, scenario.n_agents)
+    np.testing.assert_array_equal(back.goals, plan.goals)
+    np.testing.assert_array_equal(back.goal_segments, plan.goal_segments)
 
 
 def test_bad_goal_assignment_is_a_config_error(scenario):
@@ -140,7 +142,7 @@ def test_bad_goal_assignment_is_a_config_error(scenario):
         convert.goal_msg_to_plan(msg, scenario.n_agents)
     msg = convert.plan_to_goal_msg(plan, 1, convert.ns_to_stamp(0))
     msg.goals[3].x = float("nan")
-    with pytest.raises(ConfigError, match="finite"):
+    with pytest.raises(ConfigError, match=r"goals\[3\].*finite"):
         convert.goal_msg_to_plan(msg, scenario.n_agents)
 
 

@@ -17,11 +17,19 @@ per member: each passes its own admission (signature, sender, term) and they are
 flood, consensus and decision topics; its rounds with the other members go through DDS as with any
 other agent).
 
+Lockstep with batches (``agent_batch`` = K, which the launcher sets for lockstep groups; :mod:`swarm_ros.batch`):
+the members write their step's scan and cmd_vel into the group's :class:`~swarm_ros.batch.StepBatcher` (one
+AgentBatch per kind and step on ``/agent_group_<a>to<b>/{scan,cmd_vel}``; their own topics are not created), and
+the group steps its ready members together (:meth:`AgentGroupNode._step_members`): each brings its brain up to its
+plans, one scan simulation and one Eq. 1 (:func:`swarm_core.roles.group_commands`) give every member the numbers
+it would have computed alone, then each finishes its step (publishing, the master's step, a claim) in id order.
+
 The members answer no services (``start_parameter_services=False`` and ``start_type_description_service``
 false: neither the six parameter services nor ``~/get_type_description``): those were 14 of a member's 26
 DDS endpoints (a request reader and a reply writer each), and at N = 1000 every endpoint is announced to every
 participant of the run. The group node keeps its services (``ros2 param list /agent_group_0to9``: its
-own ``agent_ids``, ``first_id``, ``count``, ``sensing_source``, ``use_sim_time``); a member's parameters are
+own ``agent_ids``, ``first_id``, ``count``, ``sensing_source``, ``use_sim_time``, and the mission parameters it reads to
+check ``agent_batch``); a member's parameters are
 the process's command line and params file, which every member reads alike (plus its own ``agent_id``),
 and ``ros2 param`` cannot reach a member.
 

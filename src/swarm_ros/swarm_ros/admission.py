@@ -24,6 +24,7 @@ a rejected one is logged once (warning) and handed to ``on_reject`` (the world s
 from __future__ import annotations
 
 import array
+import functools
 import hashlib
 import json
 import time
@@ -108,6 +109,14 @@ def load_swarm_key(node: Node) -> bytes | None:
     """Declare ``swarm_key_file`` (str, default "" = no signing) and read the key; ConfigError when bad."""
     path = str(node.declare_parameter("swarm_key_file", "").value)
     return signing.load_key(path, field="swarm_key_file") if path else None
+
+
+@functools.lru_cache(maxsize=16)
+def _decoded(data: bytes, msg_type: Any) -> Any:
+    """``deserialize_message(data, msg_type)``, once per process for the same bytes: an agent group's members each
+    admit the same plan sample (at N = 1000 a GoalAssignment of 1000 goals, decoded by each of 100 members, was
+    most of a group's time). The message is shared: readers only, nobody writes into it."""
+    return deserialize_message(data, msg_type)
 
 
 class Admission:
@@ -286,7 +295,7 @@ class Admission:
 
     def _judge(self, topic: str, data: bytes, publisher: str | None) -> tuple[Any, int, rules.Decision]:
         try:
-            msg = deserialize_message(data, COMMAND_TYPES[topic])
+            msg = _decoded(bytes(data), COMMAND_TYPES[topic])
         except Exception as exc:  # noqa: BLE001 - rclpy raises several types for bad CDR
             return None, 0, rules.Decision(rules.Verdict.REJECT, "malformed", f"does not decode ({exc})")
         if topic == topics.STEP_ACK:  # not signed: only the writer is checked

@@ -297,12 +297,16 @@ def goal_msg_to_plan(msg: GoalAssignment, n_agents: int) -> Phase1Plan:
     if sorted(ids) != list(range(n_agents)):
         raise ConfigError(f"{field}.agent_ids", f"expected each id 0..{n_agents - 1} once, got {ids}",
                           "assign a goal to every agent exactly once")
+    xy = np.array([(p.x, p.y) for p in msg.goals], dtype=np.float64).reshape(-1, 2)
+    bad = np.flatnonzero(~np.isfinite(xy).all(axis=1))
+    if bad.size:  # one check for all goals (per goal it was most of a 1000-agent group's time on each plan)
+        _finite_xy(float(xy[bad[0], 0]), float(xy[bad[0], 1]), f"{field}.goals[{int(bad[0])}]")
+    order = np.asarray(ids, dtype=np.int64)
     goals = np.zeros((n_agents, 2))
+    goals[order] = xy
     segs = np.zeros(n_agents, dtype=np.int64)
-    for k, (i, p) in enumerate(zip(ids, msg.goals)):
-        goals[i] = _finite_xy(p.x, p.y, f"{field}.goals[{k}]")
-        if len(msg.goal_segments):
-            segs[i] = int(msg.goal_segments[k])
+    if len(msg.goal_segments):
+        segs[order] = np.asarray(msg.goal_segments, dtype=np.int64)
     center = _finite_xy(msg.center.x, msg.center.y, f"{field}.center")
     return Phase1Plan(center=center, radius=float(msg.radius), n=int(msg.n),
                       centroid_spacing=float(msg.centroid_spacing),
