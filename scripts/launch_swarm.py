@@ -484,7 +484,8 @@ def build_commands(cfg: dict[str, Any], scenario: Any, out: Path) -> list[tuple[
         mission["swarm_key_file"] = cfg["swarm_key"]  # every node signs and checks with it (swarm_core.signing)
     ws = cfg["world_sim"]
     sim_params = {**mission, "mode": "lockstep" if lockstep else "realtime",
-                  "rate": float(cfg["rate"]) if not lockstep else 1.0, "out_dir": str(out)}
+                  "rate": float(cfg["rate"]) if not lockstep else 1.0, "out_dir": str(out),
+                  "expect_launcher": True}  # the clock waits for this launcher's status reader (StatusWatcher)
     for key in WORLD_SIM_KEYS:
         if key in ws:
             sim_params[key] = float(ws[key]) if key != "record" else bool(ws[key])

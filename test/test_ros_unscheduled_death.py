@@ -129,3 +129,69 @@ def test_agent_sigkilled_by_hand_before_loading_in_real_time_is_a_safe_stop_at_o
     # seen either by its writer's lost liveliness (~3 s) or, killed before its first command was matched, by the
     # graph's lease (~20 s wall); the formation cannot converge without it, so it is never loaded before that
     assert ros["object_intact"] and ros["sim_time_s"] < 60.0, ros["sim_time_s"]  # not t_max (900 s)
+
+
+def _group_pids(pids: list[int]) -> dict[int, int]:
+    """first agent id -> PID of its agent_group process (``-p first_id:=<i>`` on its command line)."""
+    out = {}
+    for pid in pids:
+        try:
+            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        for arg in cmd:
+            m = re.fullmatch(rb"first_id:=(\d+)", arg)
+            if m:
+                out[int(m.group(1))] = pid
+    return out
+
+
+def _group_master(log_dir: Path) -> int | None:
+    for path in sorted(log_dir.glob("agents_*.log")):
+        m = re.search(r"\[robot_(\d+)\.agent\]: designated master, term 1", path.read_text(errors="replace"))
+        if m:
+            return int(m.group(1))
+    return None
+
+
+def test_agent_group_sigkilled_by_hand_takes_every_member_as_killed_as_headless(tmp_path):
+    """A batched agent group (``--agents-per-process 4``: one cmd_vel batch writer for 4 agents, swarm_ros.batch)
+    SIGKILLed in Phase 2: world_sim takes each of its members as killed (the batch writer's liveliness), and the
+    run ends as the headless runner given those kills at those steps does; the object stays intact."""
+    from ros_harness import domain_id
+
+    n, k = 8, 4
+    out = tmp_path / "run"
+    args = ["--scenario", "open_field", "--agents", str(n), "--seed", "1", "--rate", "0", "--agents-per-process",
+            str(k), "--out", str(out), "--domain-id", str(domain_id(73)), "--set", "target=[40, 40]"]
+    proc, err = start_launcher(args, tmp_path / "stderr.txt")
+    try:
+        text = launcher_text_with_pids(tmp_path / "stderr.txt")
+        groups = _group_pids(child_pids(text))
+        assert sorted(groups) == [0, 4], text[-2000:]
+        master = wait_for(lambda: _group_master(out / "logs"), 300, "the master's designation")
+        wait_for(lambda: "(term 1) active from step" in "".join(
+            p.read_text(errors="replace") for p in (out / "logs").glob("agents_*.log")), 120, "Phase 2")
+        victim = 0 if master >= k else 4  # the group without the master: four supports lost at once
+        os.kill(groups[victim], signal.SIGKILL)
+    except BaseException:
+        kill_group(proc)  # a failed wait above: end the run at once
+        err.close()
+        raise
+    code, text = finish_launcher(proc, err, tmp_path / "stderr.txt")
+    ros = json.loads((out / "summary.json").read_text())
+    assert ros["agent_batch"] == k
+    dead = list(range(victim, victim + k))
+    assert sorted(int(f["target"].split("_")[1]) for f in ros["faults"]) == dead, ros["faults"]
+    assert all(f["observed"] and f["kind"] == "kill" for f in ros["faults"]), ros["faults"]
+    assert ros["object_intact"], ros
+    assert code == (0 if ros["reached_target"] else 1), text[-3000:]
+    scen = load_scenario("open_field", n_agents=n, seed=1, overrides=SETS)
+    specs = [f"kill:agent={int(f['target'].split('_')[1])}@{f['t_s']:g}" for f in ros["faults"]]
+    head = HeadlessMission(scen, seed=1, faults=parse_faults(specs, n)).run().summary
+    for key in ("reached_target", "object_broken", "failure_reason", "collisions", "steps", "master_id",
+                "master_term", "agents_lost"):
+        assert ros[key] == head[key], (key, ros[key], head[key])
+    assert abs(ros["sim_time_s"] - head["sim_time_s"]) <= 1e-9
+    for path in (out / "logs").glob("*.log"):
+        assert "Traceback" not in path.read_text(errors="replace"), path.name

@@ -413,6 +413,8 @@ class AgentNode(Node):
             self.admission.heard_master(int(msg.step) - 1 - int(msg.planner_missed))
         self._lost = sorted(int(a) for a in msg.lost_agents)
         self._statuses.put(int(msg.step), msg)
+        if self.master is not None and msg.silent_agents:  # the step's status again, naming agents that died in it
+            self.master.drop_silent(int(msg.step), {int(a) for a in msg.silent_agents})
         self._try_step()
 
     def _on_goals(self, msg: GoalAssignment) -> None:

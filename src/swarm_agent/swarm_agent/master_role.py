@@ -169,6 +169,18 @@ class MasterRole:
         self._scans.drop_below(stamp_ns)
         self.try_finish()
 
+    def drop_silent(self, step: int, silent: set[int]) -> None:
+        """The sim names ``silent`` (agent ids) silent at ``step`` after this role started it (a death taken at the
+        step under way, world_sim's ``_node_died``): the pending step stops waiting for their scans, as the headless
+        master fuses only the agents that act (a scan already held is still fused: it acted)."""
+        if self._pending is None or self._pending[0] != int(step):
+            return
+        held = self._scans.get(self._pending[1], {})
+        acting = [j for j in self._acting if j not in silent or j in held]
+        if acting != self._acting:
+            self._acting = acting
+            self.try_finish()
+
     def waits(self) -> list[str]:
         """What the pending lockstep step waits for (one phrase each; empty when nothing is pending)."""
         if self._pending is None:

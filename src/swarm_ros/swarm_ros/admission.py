@@ -119,6 +119,13 @@ def _decoded(data: bytes, msg_type: Any) -> Any:
     return deserialize_message(data, msg_type)
 
 
+@functools.lru_cache(maxsize=16)
+def _signed(data: bytes, topic: str, key: bytes) -> bool:
+    """:func:`signature_valid` of the sample ``data`` on ``topic`` under ``key``, once per process for the same bytes
+    (the HMAC runs over the JSON of the whole message: 1000 goals at N = 1000, for each member of a group)."""
+    return signature_valid(_decoded(data, COMMAND_TYPES[topic]), topic, key)
+
+
 class Admission:
     """Per node: the acceptance state and the gate of its command subscriptions (module docstring).
 
@@ -302,7 +309,7 @@ class Admission:
             return msg, int(msg.step), rules.accept_ack(str(msg.node), int(msg.step), publisher)
         number = int(msg.term if topic == topics.MASTER else msg.seq)
         if self.key is not None:
-            verdict = rules.signature_decision(True, bytes(msg.signature), signature_valid(msg, topic, self.key))
+            verdict = rules.signature_decision(True, bytes(msg.signature), _signed(bytes(data), topic, self.key))
             if verdict is not None:
                 return msg, number, verdict
         try:

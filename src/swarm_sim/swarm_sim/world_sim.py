@@ -174,6 +174,8 @@ LIVELINESS_GRACE_S = 2.0
 #: announcing itself (a dead or stopped one would have left the graph) and Fast DDS missed reporting the
 #: recovery. Seen at N = 1000 under the start-up's load: 15 agents stayed "lost" for 430 s while they ran.
 LIVELINESS_STALE_S = 30.0
+#: The launcher's node, whose /swarm/status reader the clock waits for with ``expect_launcher``.
+LAUNCHER_NODE = "/launcher"
 #: Lockstep steps whose wall time scales the liveliness grace (:meth:`WorldSimNode._liveliness_grace`).
 STEP_WALLS_KEPT = 20
 
@@ -186,7 +188,8 @@ class WorldSimNode(Node):
     ``seed`` (int, -1 = the scenario's), ``overrides`` (str, YAML mapping of Params fields),
     ``mode`` ("lockstep" | "realtime"), ``rate`` (float > 0, realtime factor; 1 = real time),
     ``out_dir`` (str, the bag goes to ``<out_dir>/bag``), ``record`` (bool),
-    ``expect_central`` (bool, wait for the central node), ``discovery_timeout`` (s),
+    ``expect_central`` (bool, wait for the central node), ``expect_launcher`` (bool, wait for the launcher's
+    ``/swarm/status`` reader, node ``/launcher``), ``discovery_timeout`` (s),
     ``step_timeout`` (s without progress before the mission fails naming the silent nodes),
     ``scan_grace`` (s the barrier waits for missing best-effort scans once all else is in),
     ``markers_period`` (sim s between MarkerArrays, 0 = none), ``resend_period`` (s a lockstep step
@@ -300,6 +303,9 @@ class WorldSimNode(Node):
         # defaults: swarm_core.launch_defaults.WORLD_SIM (the launcher's and config/default.yaml's too)
         self.record = bool(self.declare_parameter("record", bool(SIM_DEFAULTS["record"])).value)
         self.expect_central = bool(self.declare_parameter("expect_central", True).value)
+        #: the launcher (scripts/launch_swarm.py) watches /swarm/status from its node /launcher: wait for that
+        #: reader too, or a short fast run (N = 6 in groups: 600 steps in 2.9 s) ends before it has matched
+        self.expect_launcher = bool(self.declare_parameter("expect_launcher", False).value)
         self.discovery_timeout = float(self.declare_parameter(
             "discovery_timeout", float(SIM_DEFAULTS["discovery_timeout"])).value)
         self.step_timeout = float(self.declare_parameter("step_timeout", float(SIM_DEFAULTS["step_timeout"])).value)
@@ -496,7 +502,8 @@ class WorldSimNode(Node):
         for topic, pub in ((topics.STATUS, self.status_pub), (topics.POSES, self.poses_pub)):
             infos = self.get_subscriptions_info_by_topic(topic)
             present = {o for e in infos for o in _endpoint_owners(e.node_namespace, e.node_name)}
-            absent = sorted(need - present, key=lambda x: (len(x), x))
+            wanted = need | ({LAUNCHER_NODE} if topic == topics.STATUS and self.expect_launcher else set())
+            absent = sorted(wanted - present, key=lambda x: (len(x), x))
             if absent:
                 missing.append(f"{', '.join(a.strip('/') for a in absent[:5])}{' ...' if len(absent) > 5 else ''} "
                                f"(no subscriber on {topic})")
@@ -1165,11 +1172,18 @@ class WorldSimNode(Node):
             return lockstep and not np.isnan(b.cmds[i, 0]) and not (acker == agent_name(i) and b.ack is None)
 
         self._step_had_death = True
+        now_silent = False  # a death taken at the step under way itself
         for i in self.faults.died(gone, step, done):
             k = step + 1 if done(i) else step
+            now_silent |= k == step
             self.get_logger().warning(f"{agent_name(i)} {gone[i]} and no fault injected it: taken as killed from "
                                       f"step {k} (t = {k * self.params.dt:.2f} s)")
         self.faults.publish(lambda pub, msg: self._pub(pub, msg, step * self.dt_ns))
+        if lockstep and now_silent and b.step == self._published_step and not self.done:
+            # the step's status again, naming them silent: a planner that started the step waits for the scans of
+            # every agent acting in it (the master, MasterRole.drop_silent), and these will not come
+            st = self.world.object_status()
+            self._pub(self.status_pub, self._status_msg(st, ns_to_stamp(b.stamp_ns)), b.stamp_ns)
         if not lockstep:
             reason = realtime_gone_before_loading(gone, self.world.t, self.world.object_status().loaded)
             if reason:
