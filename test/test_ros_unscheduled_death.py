@@ -32,8 +32,8 @@ N = 6
 SETS = {"target": [40, 40]}
 
 
-def _agent_pids(pids: list[int]) -> dict[int, int]:
-    """agent id -> PID of its process (``-p agent_id:=<i>`` on its command line)."""
+def _pids_by_arg(pids: list[int], pattern: bytes) -> dict[int, int]:
+    """id -> PID of the process whose command line has an argument matching ``pattern`` (one ``(\\d+)`` group)."""
     out = {}
     for pid in pids:
         try:
@@ -41,10 +41,15 @@ def _agent_pids(pids: list[int]) -> dict[int, int]:
         except OSError:
             continue
         for arg in cmd:
-            m = re.fullmatch(rb"agent_id:=(\d+)", arg)
+            m = re.fullmatch(pattern, arg)
             if m:
                 out[int(m.group(1))] = pid
     return out
+
+
+def _agent_pids(pids: list[int]) -> dict[int, int]:
+    """agent id -> PID of its process (``-p agent_id:=<i>`` on its command line)."""
+    return _pids_by_arg(pids, rb"agent_id:=(\d+)")
 
 
 def _master(log_dir: Path) -> int | None:
@@ -133,17 +138,7 @@ def test_agent_sigkilled_by_hand_before_loading_in_real_time_is_a_safe_stop_at_o
 
 def _group_pids(pids: list[int]) -> dict[int, int]:
     """first agent id -> PID of its agent_group process (``-p first_id:=<i>`` on its command line)."""
-    out = {}
-    for pid in pids:
-        try:
-            cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        for arg in cmd:
-            m = re.fullmatch(rb"first_id:=(\d+)", arg)
-            if m:
-                out[int(m.group(1))] = pid
-    return out
+    return _pids_by_arg(pids, rb"first_id:=(\d+)")
 
 
 def _group_master(log_dir: Path) -> int | None:

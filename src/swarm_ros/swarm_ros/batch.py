@@ -180,9 +180,8 @@ class StepBatcher:
             stamp, held = int(stamp_ns), {}
             self._pending[kind] = (stamp, held)
         held[int(agent_id)] = data
-        if len(held) == len(self.agent_ids):
-            ids = [i for i in self.agent_ids if i in held]
-            self.publishers[kind].publish(encode_batch(stamp, kind, ids, [held[i] for i in ids]))
+        if len(held) == len(self.agent_ids):  # every member's entry, in id order
+            self.publishers[kind].publish(encode_batch(stamp, kind, self.agent_ids, [held[i] for i in self.agent_ids]))
             self.written[kind] += 1
             self._pending[kind] = (stamp, {})
 
