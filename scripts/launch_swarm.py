@@ -60,6 +60,7 @@ for _path in (ROOT / "src" / "swarm_core", ROOT / "src" / "swarm_ros", ROOT / "s
         sys.path.insert(0, str(_path))
 
 from launcher.shm_watch import ShmWatch  # noqa: E402
+from launcher.stall import stall_lines  # noqa: E402
 from launcher.topology import Topology, add_arguments as add_topology_arguments  # noqa: E402
 from swarm_core import launch_defaults  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
@@ -353,8 +354,11 @@ def dump_stacks(children: list[Child], reason: str) -> None:
         except (ProcessLookupError, PermissionError):
             continue
         print(f"launch_swarm: {c.name} stalled; its thread stacks are in {c.log_path}", file=sys.stderr)
+        for line in stall_lines(c.log_path):
+            print(f"launch_swarm:   {c.name}: {line}", file=sys.stderr)
     if named:
         time.sleep(0.5)
+
 
 
 def _data(msg: Any) -> str:

@@ -121,10 +121,11 @@ class FakeWorld:
 
     def publish_step(self, k: int, positions: np.ndarray, phase: MissionPhase | None = None,
                      distance: float = 50.0, goals_seq: int = 0, region_seq: int = 0, load_seq: int = 0,
-                     master_term: int = 0, master_id: int = -1) -> None:
+                     master_term: int = 0, master_id: int = -1, silent_agents: list[int] | None = None) -> None:
         """Step k's ``/swarm/poses`` then ``/swarm/status`` (stamp t_k) naming the plans in force.
 
-        ``phase`` default: the one those plans put the mission in (``protocol.phase_in_force``).
+        ``phase`` default: the one those plans put the mission in (``protocol.phase_in_force``);
+        ``silent_agents``: the ids the status names silent at step k (default none).
         """
         if phase is None:
             phase = phase_in_force(MissionPhase.PLANNING, goals_seq, load_seq, master_term)
@@ -133,7 +134,8 @@ class FakeWorld:
         self.status.publish(MissionStatus(header=convert.header(stamp), step=k, phase=int(phase),
                                           phase_name=phase.label, distance_to_target=float(distance),
                                           goals_seq=goals_seq, region_seq=region_seq, load_seq=load_seq,
-                                          master_term=master_term, master_id=master_id))
+                                          master_term=master_term, master_id=master_id,
+                                          silent_agents=list(silent_agents or [])))
 
 
 class LockstepWorld(FakeWorld):

@@ -81,3 +81,23 @@ def test_bad_faults_are_one_line_and_exit_2():
     r = subprocess.run([sys.executable, str(ROOT / "scripts" / "simulate.py"), "--scenario", "open_field",
                         "--fault", "freeze:master@3"], env=env, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "needs a duration" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_stall_lines_repeat_the_nodes_last_wait_after_its_last_ros_lines_without_fast_dds(tmp_path):
+    from launcher.stall import stall_lines
+
+    log = tmp_path / "robot_4.log"
+    log.write_text("\n".join([
+        "[INFO] [1.0] [robot_4.agent]: agent 4/5 up",
+        "\x1b[37;1m2026-12-21 22:45:08.838 [RTPS_TRANSPORT_SHM Warning] Buffer is being invalidated",
+        "[INFO] [2.0] [robot_4.agent]: step 411 not done after 5 s: waiting for /swarm/region 12; taken: ...",
+        "[WARN] [3.0] [robot_4.agent]: rejected /swarm/region seq 12 from robot_0: unknown_publisher (...)",
+        "[INFO] [4.0] [robot_4.agent]: step 411 not done after 10 s: waiting for /swarm/region 12; taken: ...",
+        "Thread 0x00007f (most recent call first):",
+    ]) + "\n")
+    assert stall_lines(log) == [
+        "[INFO] [1.0] [robot_4.agent]: agent 4/5 up",
+        "[WARN] [3.0] [robot_4.agent]: rejected /swarm/region seq 12 from robot_0: unknown_publisher (...)",
+        "[INFO] [4.0] [robot_4.agent]: step 411 not done after 10 s: waiting for /swarm/region 12; taken: ..."]
+    assert stall_lines(log, keep=2)[0].startswith("[WARN]")
+    assert stall_lines(tmp_path / "absent.log") == []

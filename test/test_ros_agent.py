@@ -175,10 +175,25 @@ def test_agent_lockstep_scan_cmd_plans_and_master(rig):
     h.spin_until(lambda: sim.acks_at(5), what="master's step-5 ack")
     assert sim.acks_at(5)[0].region_seq == 3 and len(sim.regions_by_agent()) == 1
 
+    # steps 6 .. the next plan step: the status names this agent silent (it was frozen then and takes the steps
+    # from its backlog): it commands (its brain stays in step) but neither plans nor acks, as the headless
+    # frozen master misses its plan step
+    plan_step = 4 + p.replan_every
+    for k in range(6, plan_step + 1):
+        sim.world.publish_step(k, pos, goals_seq=2, region_seq=3, master_term=2, master_id=AGENT,
+                               silent_agents=[AGENT])
+        stamp = convert.ns_to_stamp(sim.world.stamp_ns(k))
+        for j, pub in sim.peers.scan_pubs.items():
+            pub.publish(convert.ranges_to_scan(ranges[j], stamp, j, p.beta, p.sensor_range))
+        h.spin_until(lambda k=k: len(sim.cmds_at(k)) == 1, what=f"step-{k} cmd_vel")
+    h.spin_for(0.3)
+    assert [k for k in range(6, plan_step + 1) if sim.acks_at(k)] == [] and len(sim.regions_by_agent()) == 1
+    assert agent.master is not None and agent.master.waits() == []
+
     # every step got exactly one command
-    for k in range(6):
+    for k in range(plan_step + 1):
         assert len(sim.cmds_at(k)) == 1, k
-    assert agent.steps_done == 6
+    assert agent.steps_done == plan_step + 1
 
 
 def test_master_role_moves_with_a_higher_term(rig):
@@ -268,6 +283,9 @@ def test_batched_agent_group_writes_one_sample_per_kind_and_step():
         for i in (3, 4, 5):  # the members' own step topics are not created
             assert h.fake.count_publishers(topics.cmd_vel_topic(i)) == 0 and h.fake.count_publishers(topics.scan_topic(i)) == 0
         world.publish_map()
+        # the map comes on each member's own reader, the step's poses and status on the group's: a member whose
+        # map is late steps alone when it arrives (CI run of 29f2ae6: joint_steps 2), so the steps start after it
+        h.spin_until(lambda: all(m.sensor is not None for m in group.members), what="every member's map")
         pos = np.asarray(s.starts, dtype=np.float64).copy()
         for k in range(3):
             world.publish_step(k, pos + 0.01 * k)

@@ -138,6 +138,47 @@ def test_central_plans_latches_loads_designates_and_steps_back():
         h.close()
 
 
+def test_plan_step_status_sent_again_naming_a_dead_agent_plans_from_the_others_scans():
+    """A death taken at the Phase 1 plan step itself (world_sim's ``_node_died``): the step's status comes again
+    naming the agent silent. The central node stops waiting for its scan and plans from the scans of the agents
+    that act, as the headless runner's central does (``HeadlessMission``: rows ``health.acting()``); before, it
+    waited for the dead agent's scan until the step timeout."""
+    h = Harness(offset=27)
+    try:
+        s = load_scenario("narrow_corners", check_path=False)
+        p, n = s.params, s.n_agents
+        fake = h.fake
+        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
+        poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        acks: list[StepAck] = []
+        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
+        h.add(CentralNode(context=h.ctx))
+        h.spin_until(lambda: status_pub.get_subscription_count() >= 1, what="central's status subscription")
+        pos = np.asarray(s.starts, dtype=np.float64)
+        ranges = RangeSensor(s.obstacles, s.bounds, p.sensor_range, p.m).scan(pos, p.beta)
+        dead = 3
+        poses_pub.publish(convert.array_to_pose_array(pos, _stamp(0, p.dt)))
+        status_pub.publish(MissionStatus(header=convert.header(_stamp(0, p.dt)), step=0))
+        for i in range(n):
+            if i != dead:
+                scan_pubs[i].publish(convert.ranges_to_scan(ranges[i], _stamp(0, p.dt), i, p.beta, p.sensor_range))
+        h.spin_for(0.5)
+        assert not acks, "acked the plan step without the scan of an agent it did not know was dead"
+        status_pub.publish(MissionStatus(header=convert.header(_stamp(0, p.dt)), step=0, silent_agents=[dead]))
+        h.spin_until(lambda: any(a.step == 0 for a in acks), what="step-0 ack after the status named the dead")
+        assert [(a.step, a.goals_seq) for a in acks] == [(0, 1)]
+        late = Latched(fake)
+        h.spin_until(lambda: late.goals, what="latched goals")
+        rows = [i for i in range(n) if i != dead]
+        ref = CentralPlanner(s, s.seed)
+        plan = ref.plan(pos, scan_points(pos[rows], ranges[rows].astype(np.float32).astype(np.float64), p.beta,
+                                         p.sensor_range))
+        np.testing.assert_array_equal(convert.goal_msg_to_plan(late.goals[-1], n).goals, plan.goals)
+    finally:
+        h.close()
+
+
 def test_central_and_agents_reproduce_the_headless_mission():
     """N = 10 agents + central in one process, lockstep: same trajectory as HeadlessMission.
 

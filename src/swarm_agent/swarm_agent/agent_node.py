@@ -771,9 +771,17 @@ class AgentNode(Node):
         else:
             self._publish_command(stamp_ns, v, None)  # lockstep: no command trajectory
         self._step_done(step, scan)
+        silent_ids = {int(a) for a in status.silent_agents}
+        if self.agent_id in silent_ids:
+            # the sim names this agent silent at this step: it was stopped (a freeze) and takes the step from its
+            # backlog after resuming. It keeps its brain in step (the headless runner commands every brain) but
+            # decides nothing for that time: no plan, no ack, no claim (the headless frozen master misses its
+            # plan steps). Before, a master resumed after freeze:master@20+0.5 planned its missed steps under its
+            # old term once it held their scans (CI of 29f2ae6: the barrier then waited for it at step 410)
+            self._log_end(step, status)
+            return
         if self.master is not None and self.master.active:
             mode = self._region_in_force.mode if self._region_in_force is not None else None
-            silent_ids = {int(a) for a in status.silent_agents}
             self.master.on_step(step, stamp_ns, positions, scan, mode, float(status.distance_to_target),
                                 acting=[j for j in range(self.n_agents) if j not in silent_ids])
         self._maybe_claim(step, stamp_ns, status)

@@ -212,7 +212,7 @@ class MasterRole:
         assert self.first_step is not None  # active: start() has run
         if self.schedule.master_plans(step, self.first_step, region_mode, distance):
             rows = self._acting
-            points = convert.scans_to_world_points([held[j] for j in rows], positions[rows])
+            points = convert.scans_to_world_points([held[j] for j in rows], positions[rows], ids=rows)
             self._plan(points, convert.ns_to_stamp(stamp_ns))
         self._ack(step, convert.ns_to_stamp(stamp_ns))
         self._pending = None
@@ -249,7 +249,7 @@ class MasterRole:
             return
         ids = sorted(latest)
         at = np.array([_row(poses_at, latest[j][0], j, positions) for j in ids])
-        points = convert.scans_to_world_points([latest[j][1] for j in ids], at)
+        points = convert.scans_to_world_points([latest[j][1] for j in ids], at, ids=ids)
         self._last_plan_ns = slot_ns
         if self._first_plan_ns is None:
             self._first_plan_ns = slot_ns

@@ -248,10 +248,9 @@ class CentralNode(Node):
                 continue
             lost = {int(a) for a in status.lost_agents}
             replan = self._replan_due(step, status, lost)
-            if replan:  # the step-k scans of the agents that act (the headless runner's rows)
-                need = [i for i in range(self.n_agents) if i not in {int(a) for a in status.silent_agents}]
-            else:
-                need = list(range(self.n_agents)) if self._needs_scans(step, status) else []
+            # the step-k scans of the agents that act (the headless runner's rows); the status of a step may come
+            # again naming agents that died in it (world_sim's _node_died): their scans are then not waited for
+            need = _acting(status, self.n_agents) if replan or self._needs_scans(step, status) else []
             held = self._scans.get(stamp_ns, {})
             if any(i not in held for i in need):
                 return
@@ -328,9 +327,8 @@ class CentralNode(Node):
         stamp = convert.ns_to_stamp(stamp_ns)
         action = self.schedule.action(step)
         if action is CentralAction.PLAN:
-            held = self._scans[stamp_ns]
-            points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
-            self._plan(positions, points, stamp, step)
+            assert status is not None  # lockstep, untimed: the timed plan step fuses what the model delivered
+            self._plan(positions, self._fused(stamp_ns, positions, _acting(status, self.n_agents)), stamp, step)
         elif action is CentralAction.AWAIT_FORMATION:
             if self.planner.formation_converged(positions[self._live()]):
                 self._load(stamp, stamp_ns, step)
@@ -345,8 +343,7 @@ class CentralNode(Node):
         if not self._phase2_plans(step, status):
             return
         assert self.coord is not None and self.goal_table is not None and self._region_pub is not None
-        held = self._scans[stamp_ns]
-        points = convert.scans_to_world_points([held[i] for i in range(self.n_agents)], positions)
+        points = self._fused(stamp_ns, positions, _acting(status, self.n_agents))
         decision = self.coord.phase2(step, positions, np.zeros((self.n_agents, 0)), points)
         region = decision.region
         stamp = convert.ns_to_stamp(stamp_ns)
@@ -368,6 +365,12 @@ class CentralNode(Node):
                                   goal=Point(x=float(goal[0]), y=float(goal[1]), z=0.0),
                                   center=Point(x=float(center[0]), y=float(center[1]), z=0.0),
                                   region_seq=int(region_seq)))
+
+    def _fused(self, stamp_ns: int, positions: np.ndarray, rows: list[int]) -> np.ndarray:
+        """The step's scans of agents ``rows`` (ascending ids) in one ``(K, 2)`` world cloud (Eq. 5), m, each placed
+        at its agent's pose in ``positions`` ``(N, 2)``: the cloud the headless runner's central plans from."""
+        held = self._scans[stamp_ns]
+        return convert.scans_to_world_points([held[i] for i in rows], positions[rows], ids=rows)
 
     def _live(self) -> list[int]:
         """The agents not declared lost (the status's ``lost_agents``), ascending: the rows a re-plan is for."""
@@ -417,8 +420,7 @@ class CentralNode(Node):
         the next goals seq (a lost agent's is where it stands, :func:`swarm_core.mission_faults.replan_goals`)
         and the fitter's map (the master starts from it), and restart the Phase 1 schedule at this step."""
         stamp = convert.ns_to_stamp(stamp_ns)
-        held = self._scans[stamp_ns]
-        points = convert.scans_to_world_points([held[i] for i in acting], positions[acting])
+        points = self._fused(stamp_ns, positions, acting)
         live = self._live()
         try:  # the lost agents stand: obstacles to the plan (the headless runner's call)
             self.plan = plan_replan(self.planner, positions, points, live)
@@ -585,3 +587,9 @@ def main(args: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
+
+
+def _acting(status: MissionStatus, n: int) -> list[int]:
+    """The agents (ascending ids of ``0..n-1``) that act at the status's step: not named in ``silent_agents``."""
+    silent = {int(a) for a in status.silent_agents}
+    return [i for i in range(n) if i not in silent]

@@ -237,9 +237,13 @@ def scan_to_world_points(msg: LaserScan, position: np.ndarray, field: str = "sca
     return np.column_stack([pos[0, 0] + d[hit] * np.cos(angles[hit]), pos[0, 1] + d[hit] * np.sin(angles[hit])])
 
 
-def scans_to_world_points(scans: Sequence[LaserScan], positions: np.ndarray) -> np.ndarray:
-    """Fuse the scans of agents ``0..N-1`` (row order) into one ``(K, 2)`` cloud (Eq. 5), m."""
-    parts = [scan_to_world_points(s, positions[i], f"{scan_topic(i)}") for i, s in enumerate(scans)]
+def scans_to_world_points(scans: Sequence[LaserScan], positions: np.ndarray,
+                          ids: Sequence[int] | None = None) -> np.ndarray:
+    """Fuse the scans of agents ``ids`` (default ``0..N-1``; row ``r`` of ``positions`` ``(N, 2)`` m is the pose of
+    the agent whose scan is ``scans[r]``) into one ``(K, 2)`` cloud (Eq. 5), m. A bad scan's error names its
+    agent's topic."""
+    names = range(len(scans)) if ids is None else ids
+    parts = [scan_to_world_points(s, positions[r], scan_topic(i)) for r, (i, s) in enumerate(zip(names, scans))]
     return np.vstack(parts) if parts else np.zeros((0, 2))
 
 
