@@ -12,7 +12,10 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -49,11 +52,13 @@ def _every_recorded_bag_is_consistent(tmp_path_factory: pytest.TempPathFactory):
     from swarm_core.results.bagcheck import bag_problems
 
     root = tmp_path_factory.getbasetemp()
-    bad: list[str] = []
-    checked = 0
-    for bag_dir in _bag_dirs(root):
-        checked += 1
-        bad += bag_problems(bag_dir)
+    dirs = _bag_dirs(root)
+    # every message of every bag is decoded (about 1.3 s per 25,000 messages): one worker per core, spawned
+    # (not forked from this process, whose DDS threads may hold locks)
+    with ProcessPoolExecutor(max_workers=max(1, min(len(dirs), os.cpu_count() or 1)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        bad = [problem for problems in pool.map(bag_problems, dirs) for problem in problems] if dirs else []
+    checked = len(dirs)
     print(f"\nconftest: checked {checked} recorded bag(s) for consistency, {len(bad)} problem(s)")
     if bad:
         pytest.fail("inconsistent bags recorded by the suite:\n  " + "\n  ".join(bad[:20]), pytrace=False)

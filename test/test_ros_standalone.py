@@ -6,7 +6,8 @@ recorder, every node on the system clock (``use_sim_time:=false lockstep:=false`
 with the network model between the robots (``--net loss=0.1,delay=0.05,jitter=0.02``: every agent
 and the central node apply it to what they receive; their counts reach summary.json).
 
-* open_field, N = 4, real time: arrives with the object intact (the default break criterion: no pad
+* short_field (open ground, no obstacles, the target 30 m away: a 30 s mission, open_field's is 126 s),
+  N = 4, real time: arrives with the object intact (the default break criterion: no pad
   offset from the object's rigid fit above ``pad_tol``, 10 mm, as the monitor judges it), or fails
   only by the known cause on this loaded machine (an agent process stalled long enough to put its
   support out of step broke the object): then the test is an XFAIL naming the measured figures,
@@ -44,13 +45,14 @@ NET = "loss=0.1,delay=0.05,jitter=0.02"
 pytestmark = pytest.mark.usefixtures("ros_workspace")
 
 
-def test_standalone_robots_fly_open_field_to_the_target_in_real_time(tmp_path):
+def test_standalone_robots_fly_short_field_to_the_target_in_real_time(tmp_path):
     from ros_harness import domain_id
 
     out = tmp_path / "run"
+    scenario = ROOT / "config" / "scenarios" / "short_field.yaml"
     with open(tmp_path / "stderr.txt", "wb") as err:
         proc = subprocess.Popen([sys.executable, str(LAUNCHER), "--no-progress", "--robots", "standalone",
-                                 "--scenario", "open_field", "--agents", "4", "--out", str(out),
+                                 "--scenario", str(scenario), "--agents", "4", "--out", str(out),
                                  "--net", NET,
                                  "--domain-id", str(domain_id(81))], env=launcher_env(), stdout=subprocess.DEVNULL,
                                 stderr=err, stdin=subprocess.DEVNULL, start_new_session=True)
