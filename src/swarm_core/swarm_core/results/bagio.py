@@ -301,6 +301,34 @@ def _dump_yaml(data: Any) -> str:
                      allow_unicode=True, width=4096)
 
 
+class _PositionedFile:
+    """The bag's file as the mcap writer's stream: writes go through ``fh`` (a buffered binary file opened at
+    offset 0, written only through here) and the position is counted here, so :meth:`tell` makes no ``lseek``
+    system call. :meth:`BagWriter.write` asks it twice per message whether a chunk went out: as ``lseek64`` that
+    was 8.5 % of world_sim's busy main thread at N = 10 in agent groups (py-spy --native, 2026-12-21)."""
+
+    def __init__(self, fh: Any) -> None:
+        self._fh = fh
+        self._pos = 0
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        written = int(self._fh.write(data))
+        self._pos += written
+        return written
+
+    def tell(self) -> int:
+        return self._pos
+
+    def flush(self) -> None:
+        self._fh.flush()
+
+    def fileno(self) -> int:
+        return int(self._fh.fileno())
+
+    def close(self) -> None:
+        self._fh.close()
+
+
 @dataclass
 class _Topic:
     name: str
@@ -374,7 +402,7 @@ class BagWriter:
         self._pending: list[tuple[str, bytes, int, int, int]] = []
         #: metadata.yaml topic block per kind of topic (:meth:`_topic_block`), name and count as placeholders
         self._meta_kinds: dict[str, str] = {}
-        self._stream = open(self.mcap_path, "wb")
+        self._stream = _PositionedFile(open(self.mcap_path, "wb"))  # noqa: SIM115 - closed in close()
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[self.compression]
         self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=kind)
