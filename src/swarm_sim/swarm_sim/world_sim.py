@@ -48,6 +48,7 @@ Exit code: 0 arrived, 1 mission failed (reason in the final status), 2 bad param
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import sys
@@ -456,16 +457,20 @@ class WorldSimNode(Node):
                           target=Point(x=float(self.target[0]), y=float(self.target[1]), z=0.0))
         self._pub(self.obstacles_pub, msg, 0)
 
-    def _pub(self, pub: Any, msg: Any, t_ns: int, unread_ok: bool = False) -> None:
+    def _pub(self, pub: Any, msg: Any, t_ns: int, unread_ok: bool = False,
+             records: list[tuple[Any, Any, int]] | None = None) -> None:
         """Publish ``msg`` (a message or its CDR bytes) and record the same bytes (serialised once).
 
         ``unread_ok``: a volatile topic nobody may read (odometry in lockstep, where the agents take the
         poses); without a matched reader the write is skipped (no reader, volatile: nothing could receive
-        it) and the message is only recorded."""
+        it) and the message is only recorded. ``records``: append (publisher, bytes, t_ns) there instead of
+        recording now (:meth:`_publish_state` records once the step is out)."""
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
         if not unread_ok or pub.get_subscription_count() > 0:
             pub.publish(data)
-        if self.recorder is not None:
+        if records is not None:
+            records.append((pub, data, t_ns))
+        elif self.recorder is not None:
             self.recorder.record(pub, data, t_ns)
 
     # ------------------------------------------------------------------------------ discovery
@@ -966,26 +971,40 @@ class WorldSimNode(Node):
 
     # ------------------------------------------------------------------------------ outputs
     def _publish_state(self, t_ns: int, failure: str = "") -> None:
-        """Step-k messages in protocol order: /clock, odometry, poses, object, markers, status."""
+        """Step-k messages: /clock, odometry, poses, object, status, then the markers (viewers only).
+
+        They are recorded in protocol order (/clock, odometry, poses, object, markers, status), but once the
+        status is out: the agents step on it while this node builds the markers and writes the bag (about
+        N + 4 writes), and the odometry nobody reads (lockstep) is serialised only then (measured
+        2026-12-21: recording was 31 % of world_sim's busy time at N = 100)."""
         stamp = ns_to_stamp(t_ns)
         self._published_step = self.world.step_index
         self.last_publish_wall = time.monotonic()
         w = self.world
-        self._pub(self.clock_pub, self._clock_tpl.serialize(t_ns), t_ns)
+        records: list[tuple[Any, Any, int]] = []  # (publisher, CDR bytes or a callable giving them, t_ns)
+        self._pub(self.clock_pub, self._clock_tpl.serialize(t_ns), t_ns, records=records)
         pos = w.positions.tolist()
         c, s = self._cos_b, self._sin_b
         vel = w.velocities
         body = np.column_stack([c * vel[:, 0] + s * vel[:, 1], -s * vel[:, 0] + c * vel[:, 1]]).tolist()
         for i in range(self.n):  # twist in the body frame robot_<i>/base_link (rotated by beta)
-            self._pub(self.odom_pubs[i], self._odom_tpl[i].serialize(t_ns, pos[i][0], pos[i][1], *body[i]), t_ns,
-                      unread_ok=True)
-        self._pub(self.poses_pub, self._poses_tpl.serialize(t_ns, w.positions), t_ns)
+            pub, tpl = self.odom_pubs[i], self._odom_tpl[i]
+            if pub.get_subscription_count() > 0:
+                self._pub(pub, tpl.serialize(t_ns, pos[i][0], pos[i][1], *body[i]), t_ns, records=records)
+            else:  # volatile, no reader: only the bag gets it (serialised below)
+                records.append((pub, functools.partial(tpl.serialize, t_ns, pos[i][0], pos[i][1], *body[i]), t_ns))
+        self._pub(self.poses_pub, self._poses_tpl.serialize(t_ns, w.positions), t_ns, records=records)
         st = w.object_status()
-        self._pub(self.object_pub, self._object_msg(st, stamp), t_ns)
-        if self.markers_period > 0 and t_ns >= self.next_marker_ns:
+        self._pub(self.object_pub, self._object_msg(st, stamp), t_ns, records=records)
+        self._pub(self.status_pub, self._status_msg(st, stamp, failure), t_ns, records=records)
+        if self.markers_period > 0 and t_ns >= self.next_marker_ns:  # viewers only: built after the status
             self.next_marker_ns = t_ns + int(round(self.markers_period * _NS))
-            self._publish_markers(st, stamp, t_ns)
-        self._pub(self.status_pub, self._status_msg(st, stamp, failure), t_ns)
+            markers: list[tuple[Any, Any, int]] = []
+            self._publish_markers(st, stamp, t_ns, markers)
+            records[-1:-1] = markers  # the bag keeps the protocol order: markers before the status
+        if self.recorder is not None:
+            for pub, data, at_ns in records:
+                self.recorder.record(pub, data if isinstance(data, bytes) else data(), at_ns)
 
     def _object_msg(self, st: Any, stamp: Time) -> ObjectState:
         return object_state_msg(st, self.params, stamp)
@@ -1009,7 +1028,7 @@ class WorldSimNode(Node):
             collisions=int(self.world.collisions), min_clearance=float(self.world.min_clearance()),
             failure_reason=failure, **self.faults.status_fields(int(self.world.step_index), self.mode == "lockstep"))
 
-    def _publish_markers(self, st: Any, stamp: Time, t_ns: int) -> None:
+    def _publish_markers(self, st: Any, stamp: Time, t_ns: int, records: list[tuple[Any, Any, int]]) -> None:
         try:
             from swarm_sim.markers import build_markers  # noqa: PLC0415 (H5's module; optional at import)
         except ImportError:
@@ -1023,7 +1042,7 @@ class WorldSimNode(Node):
                             st.footprint_world if st.loaded else None, float(st.strain) if st.loaded else None,
                             float(self.params.strain_tol), self.master_id if self.master_id >= 0 else None,
                             self.target, bounds=self.scenario.bounds)
-        self._pub(self.markers_pub, msg, t_ns)
+        self._pub(self.markers_pub, msg, t_ns, records=records)
 
     # ------------------------------------------------------------------------------ watchdog and end
     def _watch(self) -> None:
