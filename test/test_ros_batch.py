@@ -79,12 +79,26 @@ class _Pub:
         self.sent.append(data)
 
 
+class _Logger:
+    def __init__(self) -> None:
+        self.warnings: list[str] = []
+
+    def warning(self, text: str, **_kw) -> None:
+        self.warnings.append(text)
+
+
 class _Node:
     def __init__(self) -> None:
         self.pubs: dict[str, _Pub] = {}
+        self.logger = _Logger()
 
     def create_publisher(self, _type, topic, _qos) -> _Pub:
-        return self.pubs.setdefault(topic, _Pub())
+        pub = self.pubs.setdefault(topic, _Pub())
+        pub.topic_name = topic  # type: ignore[attr-defined]
+        return pub
+
+    def get_logger(self) -> _Logger:
+        return self.logger
 
 
 def test_batcher_writes_once_every_member_is_in_and_again_on_a_full_resend():
@@ -102,8 +116,12 @@ def test_batcher_writes_once_every_member_is_in_and_again_on_a_full_resend():
     for i, entry in zip([4, 5, 6], e):  # the same step again (re-sent while it stalls): written again once all are in
         b.put("cmd_vel", i, 100, entry)
     assert len(sent) == 2 and sent[1] == sent[0]
+    b.put("cmd_vel", 4, 100, e[0])  # a partial re-send of a step already written, then the next step: not news
     f = _entries(200, [4, 5, 6])
     b.put("cmd_vel", 4, 200, f[0])
+    assert node.logger.warnings == []
     b.put("cmd_vel", 5, 300, f[1])  # a newer stamp before the older batch was complete: the older one is dropped
     assert b.missing("cmd_vel") == [4, 6] and len(sent) == 2
     assert b.written == {"cmd_vel": 2, "scan": 0} and node.pubs["/agent_group_4to6/scan"].sent == []
+    (warning,) = node.logger.warnings  # ... and said, naming who did not send
+    assert "t = 0.00 s never got the entries of robot_5, robot_6" in warning and "/agent_group_4to6/cmd_vel" in warning

@@ -170,6 +170,8 @@ class StepBatcher:
             kind: node.create_publisher(msg_type, batch_topic(self.agent_ids, kind), qos[kind]) for kind in ENTRY_TYPES}
         self._pending: dict[str, tuple[int, dict[int, bytes]]] = {kind: (-1, {}) for kind in ENTRY_TYPES}
         self.written = dict.fromkeys(ENTRY_TYPES, 0)  # batches written per kind
+        self._written_ns = dict.fromkeys(ENTRY_TYPES, -1)  # stamp (ns) of the newest batch written per kind
+        self._logger = node.get_logger()
 
     def put(self, kind: str, agent_id: int, stamp_ns: int, data: bytes) -> None:
         """Member ``agent_id``'s CDR message ``data`` of step stamp ``stamp_ns`` (ns) for ``kind``."""
@@ -177,12 +179,18 @@ class StepBatcher:
         if stamp_ns < stamp:
             return
         if stamp_ns > stamp:
+            if held and stamp > self._written_ns[kind]:  # never written (a partial re-send is not news)
+                self._logger.warning(
+                    f"{self.publishers[kind].topic_name}: the {kind} batch of t = {stamp * 1e-9:.2f} s never got the "
+                    f"entries of {', '.join(f'robot_{i}' for i in self.agent_ids if i not in held)}; dropped for "
+                    f"t = {stamp_ns * 1e-9:.2f} s", throttle_duration_sec=5.0)
             stamp, held = int(stamp_ns), {}
             self._pending[kind] = (stamp, held)
         held[int(agent_id)] = data
         if len(held) == len(self.agent_ids):  # every member's entry, in id order
             self.publishers[kind].publish(encode_batch(stamp, kind, self.agent_ids, [held[i] for i in self.agent_ids]))
             self.written[kind] += 1
+            self._written_ns[kind] = stamp
             self._pending[kind] = (stamp, {})
 
     def missing(self, kind: str) -> list[int]:
