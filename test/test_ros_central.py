@@ -54,20 +54,30 @@ class Latched:
         node.create_subscription(PointCloud2, "/swarm/map_points", self.points.append, LATCHED_QOS)
 
 
+class CentralRig:
+    """A CentralNode in ``h`` with the fake world around it: narrow_corners, one scan writer per agent, the
+    ``/swarm/poses`` and ``/swarm/status`` writers, and the step acks it sends (``acks``)."""
+
+    def __init__(self, h: Harness) -> None:
+        self.s = load_scenario("narrow_corners", check_path=False)
+        self.p, self.n = self.s.params, self.s.n_agents
+        fake = h.fake
+        self.scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(self.n)]
+        self.poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
+        self.status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
+        self.acks: list[StepAck] = []
+        fake.create_subscription(StepAck, "/swarm/step_ack", self.acks.append, ACK_QOS)
+        self.central = h.add(CentralNode(context=h.ctx))
+        # the central node subscribes to the step only once every scan publisher is matched
+        h.spin_until(lambda: self.status_pub.get_subscription_count() >= 1, what="central's status subscription")
+
+
 def test_central_plans_latches_loads_designates_and_steps_back():
     h = Harness(offset=21)
     try:
-        s = load_scenario("narrow_corners", check_path=False)
-        p, n = s.params, s.n_agents
-        fake = h.fake
-        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
-        poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
-        status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
-        acks: list[StepAck] = []
-        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
-        central = h.add(CentralNode(context=h.ctx))
-        # the central node subscribes to the step only once every scan publisher is matched
-        h.spin_until(lambda: status_pub.get_subscription_count() >= 1, what="central's status subscription")
+        rig = CentralRig(h)
+        s, p, n, fake = rig.s, rig.p, rig.n, h.fake
+        scan_pubs, poses_pub, status_pub, acks, central = rig.scan_pubs, rig.poses_pub, rig.status_pub, rig.acks, rig.central
         assert all(pub.get_subscription_count() >= 1 for pub in scan_pubs)
 
         def step(k: int, pos: np.ndarray, **seqs) -> None:
@@ -145,16 +155,9 @@ def test_plan_step_status_sent_again_naming_a_dead_agent_plans_from_the_others_s
     waited for the dead agent's scan until the step timeout."""
     h = Harness(offset=27)
     try:
-        s = load_scenario("narrow_corners", check_path=False)
-        p, n = s.params, s.n_agents
-        fake = h.fake
-        scan_pubs = [fake.create_publisher(LaserScan, topics.scan_topic(i), SENSOR_QOS) for i in range(n)]
-        poses_pub = fake.create_publisher(PoseArray, "/swarm/poses", STATE_QOS)
-        status_pub = fake.create_publisher(MissionStatus, "/swarm/status", STATE_QOS)
-        acks: list[StepAck] = []
-        fake.create_subscription(StepAck, "/swarm/step_ack", acks.append, ACK_QOS)
-        h.add(CentralNode(context=h.ctx))
-        h.spin_until(lambda: status_pub.get_subscription_count() >= 1, what="central's status subscription")
+        rig = CentralRig(h)
+        s, p, n, fake = rig.s, rig.p, rig.n, h.fake
+        scan_pubs, poses_pub, status_pub, acks = rig.scan_pubs, rig.poses_pub, rig.status_pub, rig.acks
         pos = np.asarray(s.starts, dtype=np.float64)
         ranges = RangeSensor(s.obstacles, s.bounds, p.sensor_range, p.m).scan(pos, p.beta)
         dead = 3
