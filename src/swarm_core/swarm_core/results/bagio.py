@@ -49,7 +49,7 @@ import sys
 import threading
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping, NamedTuple, Sequence
+from typing import IO, Any, Iterable, Iterator, Mapping, NamedTuple, Sequence, cast
 
 import yaml
 
@@ -405,7 +405,8 @@ class BagWriter:
         self._stream = _PositionedFile(open(self.mcap_path, "wb"))  # noqa: SIM115 - closed in close()
         kind = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
                 "none": CompressionType.NONE}[self.compression]
-        self._writer = Writer(self._stream, chunk_size=self.chunk_size, compression=kind)
+        # the mcap writer calls only write() and tell() on its stream (a file-like object, not an IO subclass)
+        self._writer = Writer(cast(IO[Any], self._stream), chunk_size=self.chunk_size, compression=kind)
         self._writer.start(profile="ros2", library=LIBRARY)
         self._stream.flush()
         self._write_metadata_yaml()
