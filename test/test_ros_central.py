@@ -274,10 +274,17 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
             try:
                 outs.append(proc.communicate(timeout=20))
             except subprocess.TimeoutExpired:
+                # still running 20 s after SIGINT (seen once, CI of 5e29aea: robot_2, nothing logged): its thread
+                # stacks first (faulthandler on SIGUSR1, swarm_ros.node_common.StopRequest), then SIGKILL
+                proc.send_signal(signal.SIGUSR1)
+                try:
+                    proc.communicate(timeout=2)
+                except subprocess.TimeoutExpired:
+                    pass
                 os.killpg(proc.pid, signal.SIGKILL)
                 outs.append(proc.communicate())
     for proc, (_out, err) in zip(procs, outs):
-        assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-2000:])
+        assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-6000:])
 
 
 TINY_WORLD = """\
