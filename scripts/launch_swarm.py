@@ -360,7 +360,6 @@ def dump_stacks(children: list[Child], reason: str) -> None:
         time.sleep(0.5)
 
 
-
 def _data(msg: Any) -> str:
     """A std_msgs/String's text (typed Any: rclpy's message types are opaque to mypy)."""
     return str(msg.data)

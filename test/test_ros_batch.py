@@ -11,8 +11,8 @@ from ros_harness import Harness  # noqa: F401  (first: names the fix when the wo
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from swarm_core.errors import ConfigError  # noqa: E402
 from swarm_msgs.msg import AgentBatch  # noqa: E402
-from swarm_ros.batch import (ENTRY_TYPES, StepBatcher, batch_groups, batch_topic, decode_batch,  # noqa: E402
-                             encode_batch)
+from swarm_ros.batch import (ENTRY_TYPES, BatchedInputs, StepBatcher, batch_groups, batch_topic,  # noqa: E402
+                             decode_batch, encode_batch)
 from swarm_ros.cdr import TwistStampedTemplate  # noqa: E402
 
 TPL = TwistStampedTemplate("world")
@@ -90,6 +90,7 @@ class _Logger:
 class _Node:
     def __init__(self) -> None:
         self.pubs: dict[str, _Pub] = {}
+        self.subs: list[str] = []
         self.logger = _Logger()
 
     def create_publisher(self, _type, topic, _qos) -> _Pub:
@@ -99,6 +100,13 @@ class _Node:
 
     def get_logger(self) -> _Logger:
         return self.logger
+
+    def create_subscription(self, _type, topic, _cb, _qos, raw=False) -> str:
+        self.subs.append(topic)
+        return topic
+
+    def destroy_subscription(self, sub) -> None:
+        self.subs.remove(sub)
 
 
 def test_batcher_writes_once_every_member_is_in_and_again_on_a_full_resend():
@@ -125,3 +133,30 @@ def test_batcher_writes_once_every_member_is_in_and_again_on_a_full_resend():
     assert b.written == {"cmd_vel": 2, "scan": 0} and node.pubs["/agent_group_4to6/scan"].sent == []
     (warning,) = node.logger.warnings  # ... and said, naming who did not send
     assert "t = 0.00 s never got the entries of robot_5, robot_6" in warning and "/agent_group_4to6/cmd_vel" in warning
+
+
+def test_a_reader_in_the_group_process_takes_its_own_groups_batches_in_process_and_reads_the_others():
+    """BatchedInputs with ``local`` (a master in a group): no reader of its own group's batch topic; each batch the
+    group writes reaches the handler right after it is published, with the same entry bytes, in id order, for the
+    wanted agents only; destroy() stops it."""
+    node = _Node()
+    b = StepBatcher(node, [3, 4, 5], {"cmd_vel": None, "scan": None}, AgentBatch)  # type: ignore[arg-type, dict-item]
+    got: list[tuple[int, bytes, int]] = []
+    sent = node.pubs["/agent_group_3to5/scan"].sent
+    inputs = BatchedInputs(node, "scan", 9, [0, 1, 2, 3, 5, 6, 7, 8], 3,  # type: ignore[arg-type]  # the reader: 4
+                           lambda i, data: got.append((i, data, len(sent))), None, None, None, AgentBatch,  # type: ignore[arg-type]
+                           local=b)
+    assert node.subs == ["/agent_group_0to2/scan", "/agent_group_6to8/scan"]
+    e = _entries(100, [3, 4, 5])
+    b.put("scan", 5, 100, e[2])
+    b.put("scan", 3, 100, e[0])
+    assert got == []  # not before the batch is complete
+    b.put("scan", 4, 100, e[1])
+    assert got == [(3, e[0], 1), (5, e[2], 1)]  # after the write, in id order; agent 4 (the reader itself) not wanted
+    b.put("cmd_vel", 3, 100, e[0])
+    assert len(got) == 2  # another kind is not handed over
+    inputs.destroy()
+    assert node.subs == []
+    for i, entry in zip([3, 4, 5], _entries(200, [3, 4, 5])):
+        b.put("scan", i, 200, entry)
+    assert len(got) == 2 and len(sent) == 2

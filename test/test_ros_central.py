@@ -274,8 +274,8 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
             try:
                 outs.append(proc.communicate(timeout=20))
             except subprocess.TimeoutExpired:
-                # still running 20 s after SIGINT (seen once, CI of 5e29aea: robot_2, nothing logged): its thread
-                # stacks first (faulthandler on SIGUSR1, swarm_ros.node_common.StopRequest), then SIGKILL
+                # still running 20 s after SIGINT, past its teardown's bound (15 s, node_common.TeardownWatchdog; before
+                # that bound: CI of 5e29aea, robot_2): its thread stacks first (faulthandler on SIGUSR1), then SIGKILL
                 proc.send_signal(signal.SIGUSR1)
                 try:
                     proc.communicate(timeout=2)
@@ -283,8 +283,36 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
                     pass
                 os.killpg(proc.pid, signal.SIGKILL)
                 outs.append(proc.communicate())
+    bounded = []
     for proc, (_out, err) in zip(procs, outs):
-        assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-6000:])
+        if proc.returncode != 0 or "Traceback" in err or TEARDOWN_LINE in err:
+            # whole, to the captured output (pytest cuts a long assertion message): the stacks are at its end
+            print(f"--- {proc.args[0]} {proc.args[-1]} exited {proc.returncode}; its stderr:\n{err}")
+        if _teardown_hang_bounded(proc.returncode, err):
+            bounded.append(proc.args[-1])
+            continue
+        assert proc.returncode == 0 and "Traceback" not in err, (proc.args, proc.returncode, err[-600:])
+    # a node whose DDS teardown hung (a Fast DDS destruction hang, node_common.TeardownWatchdog: 1 to 4 in 60 runs
+    # of this test on 2026-12-22) must have ended itself, after its teardown's bound and with its stacks; said here
+    print(f"node processes that ended by the teardown bound: {bounded or 'none'}")
+
+
+#: node_common.TeardownWatchdog's line when the teardown ran out of time with the GIL free (exit code kept)
+TEARDOWN_LINE = "the ROS teardown (executor, nodes, DDS participant) did not end within"
+#: the frames a teardown hang was seen in (rclpy's destruction of nodes, services, event handlers, the executor)
+_TEARDOWN_FRAMES = ("in destroy_node", "in destroy_service", "in destroy\n", "in __exit__", "in shutdown",
+                    "in release_executor", "in destroy_context")
+
+
+def _teardown_hang_bounded(code: int | None, err: str) -> bool:
+    """True when a node ended itself after its ROS teardown hung: the watchdog's own line and its exit code 0, or
+    faulthandler's hard bound (exit 1, "Timeout (0:00:15)!" and a main-thread stack inside the teardown)."""
+    if code == 0 and TEARDOWN_LINE in err:
+        return "Traceback" not in err
+    if code != 1 or "Timeout (0:00:15)!" not in err:
+        return False
+    dump = err.split("Timeout (0:00:15)!", 1)[1]
+    return "Traceback" not in err and "run_node_main" in dump and any(f in dump for f in _TEARDOWN_FRAMES)
 
 
 TINY_WORLD = """\

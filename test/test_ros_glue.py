@@ -114,3 +114,97 @@ def test_match_gate_opens_once_a_subscriber_is_matched_and_stays_open():
         assert MatchGate(node, pub, open=True).ready()
     finally:
         h.close()
+
+
+_SHUTDOWN_ORDER = r"""
+from rclpy.node import Node
+from std_msgs.msg import String
+from swarm_ros import node_common
+order = []
+make = node_common.make_executor
+
+class Spy:  # the node's executor, with its shutdown on record
+    def __init__(self, node):
+        self.inner = make(node)
+    def add_node(self, node):
+        self.inner.add_node(node)
+    def spin_once(self, timeout_sec=None):
+        self.inner.spin_once(timeout_sec=timeout_sec)
+    def shutdown(self, timeout_sec=None):
+        order.append("executor shutdown")
+        return self.inner.shutdown(timeout_sec)
+
+class Probe(Node):
+    def __init__(self):
+        super().__init__("shutdown_probe")
+        self.create_publisher(String, "/probe", 10)  # publisher and subscription: QoS event handlers (matched)
+        self.create_subscription(String, "/probe", lambda _m: None, 10)
+        self.spins = 0
+    def destroy_node(self):
+        order.append("destroy_node")
+        super().destroy_node()
+
+node_common.make_executor = Spy
+def done(n):
+    n.spins += 1
+    return n.spins > 3
+code = node_common.run_node_main("shutdown_probe", lambda: [Probe()], [], done=done)
+print("order:", ", ".join(order), "exit", code, flush=True)
+"""
+
+
+def test_a_node_main_shuts_its_executor_down_before_it_destroys_the_nodes():
+    """run_node_main: the executor lets go of the nodes' entities before they are destroyed (else an event handler's
+    destruction waited for the executor object's end, after rclpy shut down, and a node sometimes hung at exit)."""
+    import subprocess
+
+    from ros_harness import domain_env, domain_id
+
+    out = subprocess.run([sys.executable, "-c", _SHUTDOWN_ORDER], env=domain_env(domain_id(97)), capture_output=True,
+                         text=True, timeout=60, stdin=subprocess.DEVNULL)
+    assert "order: executor shutdown, destroy_node exit 0" in out.stdout, (out.stdout, out.stderr)
+
+
+_STUCK_TEARDOWN = r"""
+import ctypes, sys, time
+from rclpy.node import Node
+from swarm_ros import node_common
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__("stuck_probe")
+        self.exit_code = 3
+    def close_outputs(self):
+        print("outputs closed", flush=True)
+    def destroy_node(self):  # as the middleware's teardown hangs at times (TeardownWatchdog)
+        if sys.argv[1] == "gil_held":
+            ctypes.PyDLL(None).sleep(60)  # native code that keeps the GIL, as rcl's spin did
+        else:
+            time.sleep(60)
+
+node_common.run_node_main("stuck_probe", lambda: [Stuck()], [], done=lambda n: True, teardown_timeout_s=1.0)
+print("not reached", flush=True)
+"""
+
+
+@pytest.mark.parametrize("gil", ["gil_released", "gil_held"])
+def test_a_teardown_that_hangs_ends_the_process_after_its_outputs(gil):
+    """TeardownWatchdog: close_outputs runs first; a destroy_node that does not return ends the process after the
+    timeout: with the node's exit code and one line naming what happened, or, when the hang keeps the GIL, by
+    faulthandler's watchdog 5 s later (exit 1, "Timeout" and the stacks). No SIGKILL needed either way."""
+    import subprocess
+    import time
+
+    from ros_harness import domain_env, domain_id
+
+    t0 = time.monotonic()
+    out = subprocess.run([sys.executable, "-c", _STUCK_TEARDOWN, gil], env=domain_env(domain_id(98)),
+                         capture_output=True, text=True, timeout=60, stdin=subprocess.DEVNULL)
+    took = time.monotonic() - t0
+    assert out.stdout == "outputs closed\n", (out.returncode, out.stdout, out.stderr)
+    if gil == "gil_released":
+        assert out.returncode == 3, (out.returncode, out.stderr)
+        assert "stuck_probe: the ROS teardown (executor, nodes, DDS participant) did not end within 1 s" in out.stderr
+    else:
+        assert out.returncode == 1 and "Timeout (0:00:06)!" in out.stderr and "destroy_node" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr and took < 30, (took, out.stderr)

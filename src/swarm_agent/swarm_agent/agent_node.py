@@ -338,11 +338,18 @@ class AgentNode(Node):
         self.admission.destroy()
         if self.decentral is not None:
             self.decentral.destroy()
+        self.close_outputs()
+        super().destroy_node()
+
+    def close_outputs(self) -> None:
+        """Write the node's files (its network counts), before the ROS teardown (``run_node_main``). Idempotent."""
+        if getattr(self, "_outputs_closed", False):
+            return
+        self._outputs_closed = True
         try:
             self.net.write_report(self.net_report_dir)
         except OSError as exc:
             print(f"agent_node: could not write the network counts: {exc}", file=sys.stderr)
-        super().destroy_node()
 
     def _on_odom(self, data: bytes) -> None:
         stamp_ns, x, y, vx, vy = read_odometry(data)  # CDR bytes (raw subscription): no Odometry object per sample
@@ -533,8 +540,7 @@ class AgentNode(Node):
             self.master = None
         if mine and self.master is None:
             self.get_logger().info(f"designated master, term {msg.term}: {msg.reason}")
-            self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, int(msg.term),
-                                     bounds=self.scenario.bounds, key=self.swarm_key, batch=self.batch_k)
+            self.master = self._master_role(int(msg.term))
 
     def _apply_plans(self, goals_seq: int, region_seq: int, master_term: int, step: int) -> None:
         """Bring the brain up to the plans in force (seqs from the status, or the latest held)."""
@@ -953,8 +959,13 @@ class AgentNode(Node):
         self.get_logger().warning(f"claiming term {term} at {when}: {reason}")
         if self.master is not None:
             self.master.destroy()
-        self.master = MasterRole(self, self.agent_id, self.n_agents, self.params, term,
-                                 bounds=self.scenario.bounds, key=self.swarm_key)
+        self.master = self._master_role(term)
+
+    def _master_role(self, term: int) -> MasterRole:
+        """The master role of designation ``term`` (from a designation or a claim): it reads the scans as this run
+        writes them (batched or per agent), its own group's batches in-process."""
+        return MasterRole(self, self.agent_id, self.n_agents, self.params, term, bounds=self.scenario.bounds,
+                          key=self.swarm_key, batch=self.batch_k, batcher=self._batch)
 
     def take_queued_latched(self) -> int:
         """Take every sample already queued on the latched subscriptions and handle it; returns the count.

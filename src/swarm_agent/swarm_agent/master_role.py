@@ -29,7 +29,7 @@ from swarm_msgs.msg import AgentBatch, StepAck, VirtualRegion
 
 from swarm_ros import convert, topics
 from swarm_ros.admission import sign_message
-from swarm_ros.batch import BatchedInputs
+from swarm_ros.batch import BatchedInputs, StepBatcher
 from swarm_ros.matched import MatchGate
 from swarm_ros.qos import ACK_QOS, BATCH_SCAN_QOS, LATCHED_QOS, MAP_DELTA_QOS, SENSOR_QOS
 from swarm_ros.step_cache import StepCache
@@ -39,7 +39,10 @@ class MasterRole:
     """Master duties of agent ``agent_id`` for designation ``term`` (see module docstring)."""
 
     def __init__(self, node: Node, agent_id: int, n_agents: int, params: Params, term: int,
-                 bounds: np.ndarray | None = None, key: bytes | None = None, batch: int = 0) -> None:
+                 bounds: np.ndarray | None = None, key: bytes | None = None, batch: int = 0,
+                 batcher: StepBatcher | None = None) -> None:
+        """``batch``: the run's ``agent_batch`` K (0: per-agent scan topics); ``batcher``: the StepBatcher of the
+        agent's own group process, whose scans the role takes in-process (:class:`swarm_ros.batch.BatchedInputs`)."""
         self.node = node
         self.key = key  # swarm key: regions are signed with it (swarm_core.signing), None = unsigned
         self.agent_id = int(agent_id)
@@ -60,7 +63,8 @@ class MasterRole:
         self._first_plan_ns: int | None = None  # real time: stamp of the term's first plan, the grid's origin
         #: the other agents' scans, per agent or in their groups' batches (swarm_ros.batch)
         self._scan_in = BatchedInputs(node, "scan", self.n_agents, [j for j in range(self.n_agents) if j != self.agent_id],
-                                      batch, self._on_scan_cdr, SENSOR_QOS, BATCH_SCAN_QOS, LaserScan, AgentBatch)
+                                      batch, self._on_scan_cdr, SENSOR_QOS, BATCH_SCAN_QOS, LaserScan, AgentBatch,
+                                      local=batcher)
         self._region_pub = node.create_publisher(VirtualRegion, topics.REGION, LATCHED_QOS)
         self._delta_pub = node.create_publisher(PointCloud2, topics.MAP_DELTA, MAP_DELTA_QOS)
         self._acting: list[int] = list(range(self.n_agents))  # the agents whose scans the step fuses

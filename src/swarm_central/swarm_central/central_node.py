@@ -302,11 +302,18 @@ class CentralNode(Node):
         return not self.exit_code
 
     def destroy_node(self) -> None:
+        self.close_outputs()
+        super().destroy_node()
+
+    def close_outputs(self) -> None:
+        """Write the node's files (its network counts), before the ROS teardown (``run_node_main``). Idempotent."""
+        if getattr(self, "_outputs_closed", False):
+            return
+        self._outputs_closed = True
         try:
             self.net.write_report(self.net_report_dir)
         except OSError as exc:
             print(f"central_node: could not write the network counts: {exc}", file=sys.stderr)
-        super().destroy_node()
 
     def _needs_scans(self, step: int, status: MissionStatus) -> bool:
         """The decision of step k fuses all N step-k scans: the Phase 1 plan, and (centralized) a Phase 2 plan step."""
@@ -580,6 +587,12 @@ class CentralNode(Node):
             self._retire_region_writer()
 
 
+def _acting(status: MissionStatus, n: int) -> list[int]:
+    """The agents (ascending ids of ``0..n-1``) that act at the status's step: not named in ``silent_agents``."""
+    silent = {int(a) for a in status.silent_agents}
+    return [i for i in range(n) if i not in silent]
+
+
 def main(args: list[str] | None = None) -> None:
     """Entry point ``lib/swarm_central/central_node``."""
     sys.exit(run_node_main("central_node", lambda: [CentralNode()], args))
@@ -587,9 +600,3 @@ def main(args: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     main()
-
-
-def _acting(status: MissionStatus, n: int) -> list[int]:
-    """The agents (ascending ids of ``0..n-1``) that act at the status's step: not named in ``silent_agents``."""
-    silent = {int(a) for a in status.silent_agents}
-    return [i for i in range(n) if i not in silent]

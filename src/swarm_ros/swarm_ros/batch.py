@@ -172,6 +172,19 @@ class StepBatcher:
         self.written = dict.fromkeys(ENTRY_TYPES, 0)  # batches written per kind
         self._written_ns = dict.fromkeys(ENTRY_TYPES, -1)  # stamp (ns) of the newest batch written per kind
         self._logger = node.get_logger()
+        #: in-process readers of the written batches, per kind: ``fn(agent id, entry CDR bytes)`` (:meth:`listen`)
+        self._listeners: dict[str, list[Callable[[int, bytes], None]]] = {kind: [] for kind in ENTRY_TYPES}
+
+    def listen(self, kind: str, on_entry: Callable[[int, bytes], None]) -> None:
+        """Hand every batch of ``kind`` this group writes to ``on_entry(agent id, entry CDR bytes)`` too, right after
+        it is published, entry by entry in id order: a reader in the group's own process (its master,
+        :class:`BatchedInputs` with ``local``) takes the group's entries without a DDS delivery and a decode."""
+        self._listeners[kind].append(on_entry)
+
+    def unlisten(self, kind: str, on_entry: Callable[[int, bytes], None]) -> None:
+        """Stop handing batches of ``kind`` to ``on_entry`` (given to :meth:`listen`)."""
+        if on_entry in self._listeners[kind]:
+            self._listeners[kind].remove(on_entry)
 
     def put(self, kind: str, agent_id: int, stamp_ns: int, data: bytes) -> None:
         """Member ``agent_id``'s CDR message ``data`` of step stamp ``stamp_ns`` (ns) for ``kind``."""
@@ -192,6 +205,9 @@ class StepBatcher:
             self.written[kind] += 1
             self._written_ns[kind] = stamp
             self._pending[kind] = (stamp, {})
+            for on_entry in list(self._listeners[kind]):
+                for i in self.agent_ids:
+                    on_entry(i, held[i])
 
     def missing(self, kind: str) -> list[int]:
         """The members whose entry of the newest stamp of ``kind`` is not in yet (all of them once it was written)."""
@@ -204,11 +220,15 @@ class BatchedInputs:
 
     ``batch`` 0: one reader of ``/robot_<i>/<kind>`` per agent with ``qos``; K > 0: one reader of each group's
     :func:`batch_topic` with ``batch_qos``, whose entries of the agents in ``ids`` go to the same handler.
-    ``on_sample(agent_id, cdr_bytes)`` either way. :meth:`missing` names the topics without a publisher yet."""
+    ``on_sample(agent_id, cdr_bytes)`` either way. ``local``: the :class:`StepBatcher` of the reader's own group
+    process (K > 0), whose batches are taken from it in-process (:meth:`StepBatcher.listen`: the same entry bytes,
+    right after the group writes them) instead of by a reader of its topic. A master in a group thus acks as soon
+    as its group's scans are out: at N = 10 in one group, one DDS delivery and one decode less on every step's
+    critical path. :meth:`missing` names the topics without a publisher yet."""
 
     def __init__(self, node: Node, kind: str, n_agents: int, ids: list[int], batch: int,
                  on_sample: Callable[[int, bytes], None], qos: QoSProfile, batch_qos: QoSProfile,
-                 single_type: Any, batch_type: Any) -> None:
+                 single_type: Any, batch_type: Any, local: StepBatcher | None = None) -> None:
         self.node = node
         self.kind = kind
         self.n_agents = int(n_agents)
@@ -216,15 +236,25 @@ class BatchedInputs:
         wanted = set(int(i) for i in ids)
         self._wanted = wanted
         self.subscriptions: list[Any] = []
+        self._local: StepBatcher | None = None
         if batch <= 0:
             for i in sorted(wanted):
                 self.subscriptions.append(node.create_subscription(
                     single_type, f"/{topics.robot_ns(i)}/{kind}", functools.partial(on_sample, i), qos, raw=True))
             return
         for group in batch_groups(self.n_agents, batch):
-            if wanted.intersection(group):
-                self.subscriptions.append(node.create_subscription(
-                    batch_type, batch_topic(group, kind), self._on_batch, batch_qos, raw=True))
+            if not wanted.intersection(group):
+                continue
+            if local is not None and group == local.agent_ids:
+                self._local = local
+                local.listen(kind, self._on_local)
+                continue
+            self.subscriptions.append(node.create_subscription(
+                batch_type, batch_topic(group, kind), self._on_batch, batch_qos, raw=True))
+
+    def _on_local(self, agent_id: int, entry: bytes) -> None:
+        if agent_id in self._wanted:
+            self._on_sample(agent_id, entry)
 
     def _on_batch(self, data: bytes) -> None:
         try:
@@ -244,3 +274,6 @@ class BatchedInputs:
         for sub in self.subscriptions:
             self.node.destroy_subscription(sub)
         self.subscriptions = []
+        if self._local is not None:
+            self._local.unlisten(self.kind, self._on_local)
+            self._local = None

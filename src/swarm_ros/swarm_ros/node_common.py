@@ -17,8 +17,10 @@ line and exits with code 2 (no traceback).
 from __future__ import annotations
 
 import faulthandler
+import os
 import signal
 import sys
+import threading
 from typing import Any, Callable, Sequence
 
 import rclpy
@@ -152,16 +154,22 @@ def init_ros(args: list[str] | None = None) -> StopRequest:
     return StopRequest().install()
 
 
+#: Wall s the ROS teardown of a node process (executor, nodes, DDS participant) may take before the process exits
+#: without it (:class:`TeardownWatchdog`); the launcher escalates to SIGTERM only after its own SIGINT timeout.
+TEARDOWN_TIMEOUT_S = 10.0
+
+
 def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str] | None = None,
-                  done: Callable[[Node], bool] | None = None) -> int:
+                  done: Callable[[Node], bool] | None = None, teardown_timeout_s: float = TEARDOWN_TIMEOUT_S) -> int:
     """Jazzy-style main: init, build the node(s), spin until shutdown, always ``try_shutdown``.
 
     ``build`` returns the nodes to spin (one, or several for agent groups). A ConfigError or a
     parameter type error prints ``<prog>: <message>`` and returns 2; a node may request a different
     exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``. ``done(first node)``,
-    if given, ends the spin too (a node whose work has a natural end: the recorder, the monitor). The
-    nodes' ``destroy_node`` runs on every way out (a stop signal, Ctrl-C, an error), so a node that
-    holds a file closes it there.
+    if given, ends the spin too (a node whose work has a natural end: the recorder, the monitor). On every
+    way out (a stop signal, Ctrl-C, an error) each node's ``close_outputs()`` (if it has one: the files it
+    writes, a bag, its network counts) runs first, then the ROS teardown (:func:`release_executor`, each
+    ``destroy_node``, ``rclpy.try_shutdown``) under a :class:`TeardownWatchdog` of ``teardown_timeout_s``.
     """
     try:
         stop = init_ros(args)
@@ -170,6 +178,7 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
               f"e.g. -p overrides:='\"{{v_max: 1.0}}\"'", file=sys.stderr)
         return EXIT_CONFIG
     nodes: list[Node] = []
+    executor: rclpy.executors.Executor | None = None
     code = 0
     try:
         try:
@@ -195,9 +204,79 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     finally:
         for n in nodes:
             code = code or int(getattr(n, "exit_code", 0))
-            n.destroy_node()
-        rclpy.try_shutdown()
+            close = getattr(n, "close_outputs", None)
+            if close is not None:
+                close()
+        with TeardownWatchdog(prog, code, teardown_timeout_s):
+            release_executor(executor)
+            for n in nodes:
+                n.destroy_node()
+            rclpy.try_shutdown()
+            destroy_context(nodes[0].context if nodes else None)
     return code
+
+
+def destroy_context(context: Any) -> None:
+    """Finalise ``context`` (an rclpy Context, shut down): its DDS participant is deleted now, its threads stopped.
+
+    ``try_shutdown`` alone leaves the participant to the interpreter's exit, which may end the process while
+    a Fast DDS thread is half-way through a write into a peer's shared-memory port. Deleting it here is
+    rclpy's documented end of a context (``Context.destroy``)."""
+    if context is not None:
+        context.destroy()
+
+
+class TeardownWatchdog:
+    """A bound on a node process's ROS teardown: past ``timeout_s`` wall s, one line on stderr and ``os._exit(code)``.
+
+    The teardown can hang inside the middleware when many processes stop at once. test_ros_central's SIGINT test
+    (central + 10 agent processes, SIGINT to all together) was run 60 + 47 times on 2026-12-22 (one core busy for
+    about half of them): 4 of 60, then 2 of 47, had one agent that never got out of destroying an rcl entity (its
+    node, a service, an event handler, a raw reader; py-spy ``--native``: the main thread spinning in
+    ``clock_gettime`` with the GIL held), and before this bound only SIGKILL ended it (the CI failure of 5e29aea).
+    Everything the process owes is written before the teardown (a node's ``close_outputs``, world_sim's bag), so
+    exiting then loses nothing; the peers see the participant go at its lease's end. A context manager around the
+    teardown. When the hang holds the GIL the timer cannot run: faulthandler's watchdog ends the process
+    :attr:`HARD_MARGIN_S` later instead (exit 1, ``Timeout (...)!`` and every thread's stack on stderr).
+    """
+
+    HARD_MARGIN_S = 5.0
+
+    def __init__(self, prog: str, code: int, timeout_s: float) -> None:
+        self.prog, self.code, self.timeout_s = prog, int(code), float(timeout_s)
+        self._timer = threading.Timer(self.timeout_s, self._expire)
+        self._timer.daemon = True
+
+    def __enter__(self) -> "TeardownWatchdog":
+        self._timer.start()
+        # the hard bound, HARD_MARGIN_S later: faulthandler's own C thread, which needs no GIL. A hang in native code
+        # may hold it (py-spy --native: the main thread spinning in clock_gettime under rcl's node destruction,
+        # "active+gil"), and then the timer above never runs. It writes "Timeout (...)!" and every thread's stack,
+        # then exits with 1.
+        faulthandler.dump_traceback_later(self.timeout_s + self.HARD_MARGIN_S, exit=True)
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self._timer.cancel()
+        faulthandler.cancel_dump_traceback_later()
+
+    def _expire(self) -> None:
+        print(f"{self.prog}: the ROS teardown (executor, nodes, DDS participant) did not end within "
+              f"{self.timeout_s:g} s; exiting without it, code {self.code} (its outputs were written before)",
+              file=sys.stderr, flush=True)
+        os._exit(self.code)
+
+
+def release_executor(executor: rclpy.executors.Executor | None) -> None:
+    """Shut ``executor`` down (it lets go of its nodes' entities): call it before the nodes are destroyed.
+
+    The events executor holds every entity it serves "in use" until it is shut down, so a node destroyed while
+    it still holds them only marks them for destruction, and they were really destroyed when the executor object
+    was freed, after ``rclpy.try_shutdown``, on the way out of ``main`` (the stack of a node hung at SIGINT ended
+    in ``rclpy/event_handler.py`` ``__exit__`` under ``main``). rclpy's order is the executor first, then the nodes,
+    then the context. This order alone did not end the hang (:class:`TeardownWatchdog` bounds it)."""
+    if executor is not None:
+        executor.shutdown()
 
 
 EXECUTORS = ("events", "single_threaded")

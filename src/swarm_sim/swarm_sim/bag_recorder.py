@@ -91,10 +91,16 @@ class BagRecorderNode(Node):
         """0 once the mission's end is recorded (:attr:`finished`), 130 when stopped before that."""
         return EXIT_OK if self.finished else EXIT_INTERRUPTED
 
-    def destroy_node(self) -> None:
-        """Close the bag (every way out of ``main`` comes here, see ``run_node_main``), then the node."""
+    def close_outputs(self) -> None:
+        """Close the bag (``run_node_main`` calls this on every way out of ``main``, before the ROS teardown)."""
+        if self.recorder.closed:
+            return
         self.recorder.close()
         print(f"bag_recorder: {self.recorder.total_count()} messages in {self.bag_dir}", file=sys.stderr)
+
+    def destroy_node(self) -> None:
+        """Close the bag if that has not happened yet, then the node."""
+        self.close_outputs()
         super().destroy_node()
 
 

@@ -92,7 +92,8 @@ from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.batch import declare_batch
 from swarm_ros.cdr import ClockTemplate, OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
-from swarm_ros.node_common import declare_mission, executor_of, init_ros
+from swarm_ros.node_common import (TEARDOWN_TIMEOUT_S, TeardownWatchdog, declare_mission, destroy_context, executor_of,
+                                   init_ros, release_executor)
 from swarm_ros.qos import (EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS,
                            RECORD_SENSOR_QOS, STATE_QOS, command_watch_lease_s,
                            command_watch_qos)
@@ -457,17 +458,13 @@ class WorldSimNode(Node):
                           target=Point(x=float(self.target[0]), y=float(self.target[1]), z=0.0))
         self._pub(self.obstacles_pub, msg, 0)
 
-    def _pub(self, pub: Any, msg: Any, t_ns: int, unread_ok: bool = False,
-             records: list[tuple[Any, Any, int]] | None = None) -> None:
+    def _pub(self, pub: Any, msg: Any, t_ns: int, records: list[tuple[Any, Any, int]] | None = None) -> None:
         """Publish ``msg`` (a message or its CDR bytes) and record the same bytes (serialised once).
 
-        ``unread_ok``: a volatile topic nobody may read (odometry in lockstep, where the agents take the
-        poses); without a matched reader the write is skipped (no reader, volatile: nothing could receive
-        it) and the message is only recorded. ``records``: append (publisher, bytes, t_ns) there instead of
-        recording now (:meth:`_publish_state` records once the step is out)."""
+        ``records``: append (publisher, bytes, t_ns) there instead of recording now (:meth:`_publish_state`
+        records once the step is out)."""
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
-        if not unread_ok or pub.get_subscription_count() > 0:
-            pub.publish(data)
+        pub.publish(data)
         if records is not None:
             records.append((pub, data, t_ns))
         elif self.recorder is not None:
@@ -1275,6 +1272,7 @@ def main(args: list[str] | None = None) -> None:
               file=sys.stderr)
         sys.exit(EXIT_CONFIG)
     node: WorldSimNode | None = None
+    executor: rclpy.executors.Executor | None = None
     code = EXIT_CONFIG
     try:
         try:
@@ -1301,8 +1299,13 @@ def main(args: list[str] | None = None) -> None:
                 node.record_interrupted()
                 code = EXIT_INTERRUPTED
             node.close_recording()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with TeardownWatchdog("world_sim", code, TEARDOWN_TIMEOUT_S):  # the bag is closed: a DDS hang loses nothing
+            release_executor(executor)  # before the node is destroyed (see there: else a node may hang at exit)
+            context = node.context if node is not None else None
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
+            destroy_context(context)
     sys.exit(code)
 
 
