@@ -8,6 +8,11 @@
   on; it fails (never skips) with the fix named when the workspace is not built or not sourced
   (:func:`workspace_check.require_workspace`, the same check the ROS test modules run before their
   imports).
+* Two workers (``scripts/test`` runs pytest-xdist ``-n 2 --dist loadgroup``; ``SWARM_TEST_WORKERS=1`` runs
+  serially): every test of a module that starts DDS participants, node processes or a launcher (:func:`_starts_ros`)
+  is in the xdist group ``ros``, which one worker runs alone, one test after another, as the serial suite did.
+  The pure-Python tests run on the other worker meanwhile: at most one more busy core beside a ROS test, the
+  loaded machine the timing-sensitive tests must stand anyway (the brief's standard).
 """
 
 from __future__ import annotations
@@ -32,6 +37,34 @@ _EXEMPT: set[Path] = set()
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "damaged_bags: the test damages bags on purpose (not swept for consistency)")
+
+
+#: Words in a test module's source that mean it may start DDS participants or processes (ROS nodes, a launcher,
+#: the scripts that run them): rclpy or the project's ROS packages, the harnesses, subprocesses.
+_ROS_WORDS = ("rclpy", "swarm_ros", "swarm_msgs", "ros_harness", "launcher_harness", "lockstep_world", "subprocess",
+              "ros_workspace", "scripts/", "SCRIPTS")
+#: Modules with such words that start no DDS participant and no node: they use ROS message types, serialise CDR,
+#: write bags, import the launcher's module or run a headless script (simulate.py, report.py).
+_NO_ROS_ANYWAY = {"test_bag_writer.py", "test_bandwidth.py", "test_core_cli.py", "test_core_layers.py",
+                  "test_launch_defaults.py", "test_launcher_topology.py", "test_markers_build.py",
+                  "test_package_deps.py", "test_report_data.py", "test_report_figures.py", "test_ros_convert.py",
+                  "test_suite_rules.py"}
+_ROS_MODULES: dict[Path, bool] = {}
+
+
+def _starts_ros(path: Path) -> bool:
+    """True when the test module at ``path`` may start ROS (see :data:`_ROS_WORDS`); read once per module."""
+    if path not in _ROS_MODULES:
+        text = path.read_text(encoding="utf-8")
+        _ROS_MODULES[path] = path.name not in _NO_ROS_ANYWAY and any(word in text for word in _ROS_WORDS)
+    return _ROS_MODULES[path]
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The ROS tests share one xdist group, so one worker runs them in turn (module docstring)."""
+    for item in items:
+        if _starts_ros(Path(str(item.path))):
+            item.add_marker(pytest.mark.xdist_group("ros"))
 
 
 @pytest.fixture(autouse=True)

@@ -58,3 +58,17 @@ def test_waits_poll_a_condition(path):
     """``time.sleep`` only as the period of a ``while`` loop that re-checks its condition (ros_harness.wait_until)."""
     lines = _sleeps_outside_loops(_tree(path))
     assert not lines, f"{path.name}:{lines[0]}: time.sleep outside a polling loop; wait on the condition instead"
+
+
+def test_modules_run_beside_the_ros_tests_start_no_participant():
+    """conftest's pure-Python exceptions (run on the second xdist worker, beside a ROS test) start no DDS participant,
+    no node and no process that could: else two ROS tests would share the machine's domains and cores."""
+    import conftest
+
+    starts = ("Harness(", "start_launcher(", "rclpy.init(", "create_node(", "run_node_main(", "Popen(", "Listener(")
+    assert conftest._NO_ROS_ANYWAY <= {p.name for p in MODULES}, "a listed module does not exist"
+    for name in sorted(conftest._NO_ROS_ANYWAY - {Path(__file__).name}):  # this module names the calls above
+        text = (TEST_DIR / name).read_text(encoding="utf-8")
+        found = [w for w in starts if w in text]
+        assert not found, f"{name} calls {found}: it starts ROS, so it belongs in the xdist group 'ros' (conftest)"
+    assert conftest._starts_ros(TEST_DIR / "test_ros_e2e.py") and not conftest._starts_ros(TEST_DIR / "test_core_mission.py")
