@@ -111,6 +111,9 @@ def run_one(n: int, k: int, scenario: str, seed: int, out: Path, max_time: float
         cmd += ["--config", str(config)]
     if max_time is not None:
         cmd += ["--set", f"max_time={max_time:g}"]
+    if out.is_dir() and any(out.iterdir()):
+        # the launcher would refuse it (exit 2) and the summary.json there would be read as this run's figures
+        raise SystemExit(f"benchmark_ros: {out} already holds a run. Fix: give a new --out directory (or remove it)")
     t0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
