@@ -301,7 +301,7 @@ def test_node_processes_reproduce_headless_and_stop_cleanly_on_sigint():
 TEARDOWN_LINE = "the ROS teardown (executor, nodes, DDS participant) did not end within"
 #: the frames a teardown hang was seen in (rclpy's destruction of nodes, services, event handlers, the executor)
 _TEARDOWN_FRAMES = ("in destroy_node", "in destroy_service", "in destroy\n", "in __exit__", "in shutdown",
-                    "in release_executor", "in destroy_context")
+                    "in teardown_ros")
 
 
 def _teardown_hang_bounded(code: int | None, err: str) -> bool:

@@ -343,13 +343,7 @@ class AgentNode(Node):
 
     def close_outputs(self) -> None:
         """Write the node's files (its network counts), before the ROS teardown (``run_node_main``). Idempotent."""
-        if getattr(self, "_outputs_closed", False):
-            return
-        self._outputs_closed = True
-        try:
-            self.net.write_report(self.net_report_dir)
-        except OSError as exc:
-            print(f"agent_node: could not write the network counts: {exc}", file=sys.stderr)
+        self.net.close_report(self.net_report_dir, "agent_node")
 
     def _on_odom(self, data: bytes) -> None:
         stamp_ns, x, y, vx, vy = read_odometry(data)  # CDR bytes (raw subscription): no Odometry object per sample

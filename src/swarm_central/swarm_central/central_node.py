@@ -307,13 +307,7 @@ class CentralNode(Node):
 
     def close_outputs(self) -> None:
         """Write the node's files (its network counts), before the ROS teardown (``run_node_main``). Idempotent."""
-        if getattr(self, "_outputs_closed", False):
-            return
-        self._outputs_closed = True
-        try:
-            self.net.write_report(self.net_report_dir)
-        except OSError as exc:
-            print(f"central_node: could not write the network counts: {exc}", file=sys.stderr)
+        self.net.close_report(self.net_report_dir, "central_node")
 
     def _needs_scans(self, step: int, status: MissionStatus) -> bool:
         """The decision of step k fuses all N step-k scans: the Phase 1 plan, and (centralized) a Phase 2 plan step."""

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -81,6 +82,7 @@ class NetFilter:
         self.dt = float(dt)
         self.dt_ns = int(round(self.dt * 1e9))
         self.lockstep = bool(lockstep)
+        self._report_closed = False  # close_report has run
         self._seen: set[tuple[str, str, int]] = set()
         self._waiting: list[tuple[int, int, str, str, int, int, Any]] = []  # (send step, order, class, sender, key, bytes, item)
         self._order = 0
@@ -158,6 +160,18 @@ class NetFilter:
         tmp.write_text(json.dumps({"receiver": self.receiver, "counts": self.model.counters.to_raw()}) + "\n")
         os.replace(tmp, path)
         return path
+
+
+    def close_report(self, directory: str, prog: str) -> None:
+        """The node's last word on its counts (its ``close_outputs``): :meth:`write_report` once; later calls do
+        nothing. A file that cannot be written is one line on stderr naming ``prog``, not an error."""
+        if self._report_closed:
+            return
+        self._report_closed = True
+        try:
+            self.write_report(directory)
+        except OSError as exc:
+            print(f"{prog}: could not write the network counts: {exc}", file=sys.stderr)
 
 
 def merge_reports(paths: Iterable[Path]) -> tuple[dict[str, Any], list[str]]:

@@ -168,8 +168,8 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
     exit code by setting ``node.exit_code`` and calling ``rclpy.try_shutdown()``. ``done(first node)``,
     if given, ends the spin too (a node whose work has a natural end: the recorder, the monitor). On every
     way out (a stop signal, Ctrl-C, an error) each node's ``close_outputs()`` (if it has one: the files it
-    writes, a bag, its network counts) runs first, then the ROS teardown (:func:`release_executor`, each
-    ``destroy_node``, ``rclpy.try_shutdown``) under a :class:`TeardownWatchdog` of ``teardown_timeout_s``.
+    writes, a bag, its network counts) runs first, then the ROS teardown (:func:`teardown_ros`) under a
+    :class:`TeardownWatchdog` of ``teardown_timeout_s``.
     """
     try:
         stop = init_ros(args)
@@ -207,23 +207,31 @@ def run_node_main(prog: str, build: Callable[[], Sequence[Node]], args: list[str
             close = getattr(n, "close_outputs", None)
             if close is not None:
                 close()
-        with TeardownWatchdog(prog, code, teardown_timeout_s):
-            release_executor(executor)
-            for n in nodes:
-                n.destroy_node()
-            rclpy.try_shutdown()
-            destroy_context(nodes[0].context if nodes else None)
+        teardown_ros(prog, code, executor, nodes, teardown_timeout_s)
     return code
 
 
-def destroy_context(context: Any) -> None:
-    """Finalise ``context`` (an rclpy Context, shut down): its DDS participant is deleted now, its threads stopped.
+def teardown_ros(prog: str, code: int, executor: rclpy.executors.Executor | None, nodes: Sequence[Node],
+                 timeout_s: float = TEARDOWN_TIMEOUT_S) -> None:
+    """A node process's ROS teardown, in rclpy's order and under a :class:`TeardownWatchdog` (``code``: the exit
+    code it keeps if the bound ends the process); call it once the process's files are written.
 
-    ``try_shutdown`` alone leaves the participant to the interpreter's exit, which may end the process while
-    a Fast DDS thread is half-way through a write into a peer's shared-memory port. Deleting it here is
-    rclpy's documented end of a context (``Context.destroy``)."""
-    if context is not None:
-        context.destroy()
+    1. The executor is shut down: the events executor holds every entity it serves "in use" until then, so a node
+       destroyed before only marks them for destruction, and they were really destroyed when the executor object
+       was freed, after ``rclpy.try_shutdown``, on the way out of ``main`` (the stack of a node hung at SIGINT ended
+       in ``rclpy/event_handler.py`` ``__exit__`` under ``main``). This order alone did not end the hang.
+    2. The nodes are destroyed, then ``rclpy.try_shutdown()``.
+    3. The context is destroyed (``Context.destroy``): its DDS participant is deleted now, its threads stopped,
+       instead of at the interpreter's exit."""
+    context = nodes[0].context if nodes else None
+    with TeardownWatchdog(prog, code, timeout_s):
+        if executor is not None:
+            executor.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown()
+        if context is not None:
+            context.destroy()
 
 
 class TeardownWatchdog:
@@ -265,18 +273,6 @@ class TeardownWatchdog:
               f"{self.timeout_s:g} s; exiting without it, code {self.code} (its outputs were written before)",
               file=sys.stderr, flush=True)
         os._exit(self.code)
-
-
-def release_executor(executor: rclpy.executors.Executor | None) -> None:
-    """Shut ``executor`` down (it lets go of its nodes' entities): call it before the nodes are destroyed.
-
-    The events executor holds every entity it serves "in use" until it is shut down, so a node destroyed while
-    it still holds them only marks them for destruction, and they were really destroyed when the executor object
-    was freed, after ``rclpy.try_shutdown``, on the way out of ``main`` (the stack of a node hung at SIGINT ended
-    in ``rclpy/event_handler.py`` ``__exit__`` under ``main``). rclpy's order is the executor first, then the nodes,
-    then the context. This order alone did not end the hang (:class:`TeardownWatchdog` bounds it)."""
-    if executor is not None:
-        executor.shutdown()
 
 
 EXECUTORS = ("events", "single_threaded")

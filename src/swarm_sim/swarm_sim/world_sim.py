@@ -92,8 +92,7 @@ from swarm_ros.admission import Admission, load_swarm_key
 from swarm_ros.batch import declare_batch
 from swarm_ros.cdr import ClockTemplate, OdometryTemplate, PoseArrayTemplate, read_stamp, read_twist_stamped
 from swarm_ros.convert import array_to_polygon, msg_to_trajectory, ns_to_stamp, object_state_msg
-from swarm_ros.node_common import (TEARDOWN_TIMEOUT_S, TeardownWatchdog, declare_mission, destroy_context, executor_of,
-                                   init_ros, release_executor)
+from swarm_ros.node_common import declare_mission, executor_of, init_ros, teardown_ros
 from swarm_ros.qos import (EVENTS_QOS, LATCHED_QOS, RECORD_LATCHED_QOS, RECORD_RELIABLE_QOS,
                            RECORD_SENSOR_QOS, STATE_QOS, command_watch_lease_s,
                            command_watch_qos)
@@ -1299,13 +1298,7 @@ def main(args: list[str] | None = None) -> None:
                 node.record_interrupted()
                 code = EXIT_INTERRUPTED
             node.close_recording()
-        with TeardownWatchdog("world_sim", code, TEARDOWN_TIMEOUT_S):  # the bag is closed: a DDS hang loses nothing
-            release_executor(executor)  # before the node is destroyed (see there: else a node may hang at exit)
-            context = node.context if node is not None else None
-            if node is not None:
-                node.destroy_node()
-            rclpy.try_shutdown()
-            destroy_context(context)
+        teardown_ros("world_sim", code, executor, [node] if node is not None else [])  # the bag is closed first
     sys.exit(code)
 
 
